@@ -1,0 +1,213 @@
+"""Independent slip and contact audit of exported wheel poses.
+
+Nothing here reads the model's equations.  From the poses alone (rotation
+``R`` and centre ``c`` of each wheel over time, the exported contact point
+``p``), finite differences of fourth order give the velocity of the wheel's
+material point at the contact (physics-notes section 3)
+
+    v_slip = c' + omega x (p - c),    [omega]_x = R' R^T,
+
+which must vanish for rolling without slip.  The contact point is checked
+against the torus in closed form (distance from the tube) and against the
+terrain (vertical distance from ``h(x, y)``); the wheel normal (closed form of
+the torus) is compared with the terrain normal (finite differences of ``h``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+__all__ = ["SlipAudit", "audit_poses", "fd_derivative"]
+
+
+def _fornberg(x0: float, x: np.ndarray) -> np.ndarray:
+    """Weights of the first derivative at ``x0`` from values at nodes ``x`` (Fornberg 1988)."""
+    n = len(x)
+    c = np.zeros((n, 2))
+    c1, c4 = 1.0, x[0] - x0
+    c[0, 0] = 1.0
+    for i in range(1, n):
+        mn = min(i, 1)
+        c2, c5, c4 = 1.0, c4, x[i] - x0
+        for j in range(i):
+            c3 = x[i] - x[j]
+            c2 *= c3
+            if j == i - 1:
+                for k in range(mn, 0, -1):
+                    c[i, k] = c1 * (k * c[i - 1, k - 1] - c5 * c[i - 1, k]) / c2
+                c[i, 0] = -c1 * c5 * c[i - 1, 0] / c2
+            for k in range(mn, 0, -1):
+                c[j, k] = (c4 * c[j, k] - k * c[j, k - 1]) / c3
+            c[j, 0] = c4 * c[j, 0] / c3
+        c1 = c2
+    return c[:, 1]
+
+
+def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray:
+    """Time derivative of samples ``y`` (N, ...) on the grid ``t`` (N,) by finite differences.
+
+    Each derivative uses the ``points`` nearest samples (centred inside,
+    one-sided at the ends); for 5 points the error is O(dt^4).
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    n = len(t)
+    if n < points:
+        raise ValueError(f"finite differences need at least {points} samples, got {n}")
+    out = np.empty_like(y)
+    h = points // 2
+    dt = np.diff(t)
+    uniform = np.allclose(dt, dt[0], rtol=1e-9, atol=0)
+    cache = {}
+    for i in range(n):
+        lo = min(max(i - h, 0), n - points)
+        idx = slice(lo, lo + points)
+        if uniform:
+            key = i - lo
+            if key not in cache:
+                cache[key] = _fornberg(float(key), np.arange(points, dtype=float)) / dt[0]
+            w = cache[key]
+        else:
+            w = _fornberg(t[i], t[idx])
+        out[i] = np.tensordot(w, y[idx], axes=(0, 0))
+    return out
+
+
+@dataclass
+class SlipAudit:
+    """Result of :func:`audit_poses`; arrays have shape (N, W) unless noted.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+    slip_velocity : ndarray, shape (N, W, 3)
+        Velocity of the wheel's material point at the contact (m/s, world).
+    slip_speed : ndarray
+        ``|slip_velocity|`` (m/s).
+    centre_speed : ndarray
+        Speed of the wheel centre (m/s).
+    relative_slip : ndarray
+        ``slip_speed / centre_speed`` (where the centre moves).
+    torus_distance : ndarray
+        Distance of the exported contact point from the torus (m).
+    terrain_distance : ndarray or None
+        Vertical distance of the contact point from the terrain (m).
+    normal_angle : ndarray
+        Angle between the wheel's outward normal and minus the ground normal (rad).
+    """
+
+    t: np.ndarray
+    slip_velocity: np.ndarray
+    slip_speed: np.ndarray
+    centre_speed: np.ndarray
+    relative_slip: np.ndarray
+    torus_distance: np.ndarray
+    terrain_distance: Optional[np.ndarray]
+    normal_angle: np.ndarray
+    notes: list = field(default_factory=list)
+
+    @property
+    def max_relative_slip(self) -> float:
+        return float(np.max(self.relative_slip)) if self.relative_slip.size else 0.0
+
+    @property
+    def max_slip_speed(self) -> float:
+        return float(np.max(self.slip_speed)) if self.slip_speed.size else 0.0
+
+    @property
+    def max_contact_residual(self) -> float:
+        """Largest distance of the contact point from the torus or the terrain (m)."""
+        vals = [np.max(np.abs(self.torus_distance))]
+        if self.terrain_distance is not None:
+            vals.append(np.max(np.abs(self.terrain_distance)))
+        return float(max(vals))
+
+    def per_wheel(self) -> dict:
+        """Largest relative slip, slip speed, contact residual and normal angle of each wheel."""
+        W = self.slip_speed.shape[1]
+        out = {}
+        for i in range(W):
+            row = {"relative_slip": float(np.max(self.relative_slip[:, i])),
+                   "slip_speed": float(np.max(self.slip_speed[:, i])),
+                   "torus_distance": float(np.max(np.abs(self.torus_distance[:, i]))),
+                   "normal_angle": float(np.max(self.normal_angle[:, i]))}
+            if self.terrain_distance is not None:
+                row["terrain_distance"] = float(np.max(np.abs(self.terrain_distance[:, i])))
+            out[i + 1] = row
+        return out
+
+    def summary(self) -> str:
+        text = (f"max relative slip {self.max_relative_slip:.2e}, max slip speed {self.max_slip_speed:.2e} m/s, "
+                f"max contact residual {self.max_contact_residual:.2e} m, "
+                f"max normal angle {float(np.max(self.normal_angle)):.2e} rad")
+        return text
+
+
+def _vee_skew(A: np.ndarray) -> np.ndarray:
+    return 0.5 * np.stack([A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0],
+                           A[..., 1, 0] - A[..., 0, 1]], -1)
+
+
+def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, terrain=None,
+                ground_normal=None, fd_step: float = 1e-5) -> SlipAudit:
+    """Audit exported poses for slip and contact, by finite differences.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times (s), strictly increasing, N >= 5.
+    wheel_R : array_like, shape (N, W, 3, 3)
+        Rotation of each wheel frame {w} in the world.
+    wheel_center : array_like, shape (N, W, 3)
+    contact_point : array_like, shape (N, W, 3)
+        The contact point on the ground.
+    r1, r2 : float
+        Torus radii (m).
+    terrain : Terrain, optional
+        If given, the contact is checked against ``terrain.height`` and the
+        ground normal is taken from finite differences of it.
+    ground_normal : array_like, shape (N, W, 3), optional
+        Used for the normal check when no terrain is given.
+    fd_step : float
+        Step (m) of the central differences of the terrain height.
+    """
+    t = np.asarray(t, float)
+    R = np.asarray(wheel_R, float)
+    c = np.asarray(wheel_center, float)
+    p = np.asarray(contact_point, float)
+    Rdot = fd_derivative(t, R)
+    omega = _vee_skew(np.einsum("nwij,nwkj->nwik", Rdot, R))
+    cdot = fd_derivative(t, c)
+    slip = cdot + np.cross(omega, p - c)
+    slip_speed = np.linalg.norm(slip, axis=-1)
+    centre_speed = np.linalg.norm(cdot, axis=-1)
+    floor = max(1e-6 * float(np.max(centre_speed, initial=0.0)), 1e-12)
+    moving = centre_speed > floor
+    relative = np.where(moving, slip_speed / np.maximum(centre_speed, floor), 0.0)
+
+    # contact point in each wheel frame, against the torus in closed form
+    pw = np.einsum("nwji,nwj->nwi", R, p - c)
+    rho = np.hypot(pw[..., 1], pw[..., 2])
+    torus_distance = np.hypot(rho - r2, pw[..., 0]) - r1
+    tube = np.stack([np.zeros_like(rho), r2 * pw[..., 1] / rho, r2 * pw[..., 2] / rho], -1)
+    n_w = (pw - tube) / np.linalg.norm(pw - tube, axis=-1, keepdims=True)
+    n_wheel = np.einsum("nwij,nwj->nwi", R, n_w)
+
+    terrain_distance = None
+    if terrain is not None:
+        x, y = p[..., 0], p[..., 1]
+        terrain_distance = p[..., 2] - terrain.height(x, y)
+        hx = (terrain.height(x + fd_step, y) - terrain.height(x - fd_step, y)) / (2 * fd_step)
+        hy = (terrain.height(x, y + fd_step) - terrain.height(x, y - fd_step)) / (2 * fd_step)
+        n_g = np.stack([-hx, -hy, np.ones_like(hx)], -1)
+        n_g /= np.linalg.norm(n_g, axis=-1, keepdims=True)
+    elif ground_normal is not None:
+        n_g = np.asarray(ground_normal, float)
+    else:
+        n_g = -n_wheel
+    cosang = np.clip(np.sum(n_wheel * -n_g, axis=-1), -1.0, 1.0)
+    # arccos loses precision near 1; use the cross product's norm there
+    angle = np.arctan2(np.linalg.norm(np.cross(n_wheel, -n_g), axis=-1), cosang)
+    return SlipAudit(t, slip, slip_speed, centre_speed, relative, torus_distance, terrain_distance, angle)

@@ -1,0 +1,92 @@
+"""Command line: ``wmr simulate FILE --out DIR`` and ``wmr plan FILE --out DIR``.
+
+Errors are printed as one line on stderr (``wmr: error: ...``) with a non-zero
+exit status and no traceback; ``--debug`` shows the traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import PlanningError, SimulationError, WmrError
+
+__all__ = ["main"]
+
+
+def _say_error(msg: str) -> None:
+    print(f"wmr: error: {' '.join(str(msg).split())}", file=sys.stderr)
+
+
+def cmd_simulate(args) -> int:
+    from .scenario import load_scenario
+    out = Path(args.out)
+    scen = load_scenario(args.file)
+    tic = time.perf_counter()
+    try:
+        traj = scen.run()
+    except SimulationError as exc:
+        out.mkdir(parents=True, exist_ok=True)
+        if exc.result is not None and len(exc.result.t):
+            exc.result.to_npz(out / "trajectory.npz")
+            if len(exc.result.t) >= 5:
+                exc.result.plot(out)
+            print(exc.result.summary())
+            print(f"partial trajectory up to t = {exc.t:.4g} s written to {out / 'trajectory.npz'}")
+        _say_error(str(exc))
+        return 1
+    wall = time.perf_counter() - tic
+    out.mkdir(parents=True, exist_ok=True)
+    traj.to_npz(out / "trajectory.npz")
+    traj.plot(out)
+    print(f"scenario {args.file}")
+    print(traj.summary())
+    print(f"total wall time including model build {wall:.3f} s")
+    print(f"wrote {out / 'trajectory.npz'} and figures in {out}/")
+    return 0
+
+
+def cmd_plan(args) -> int:
+    from .scenario import load_scenario
+    scen = load_scenario(args.file)
+    if getattr(scen, "kind", "") != "plan":
+        _say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
+        return 2
+    from .planner import run_plan_scenario
+    return run_plan_scenario(scen, Path(args.out))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="wmr", description="Kinematics of wheeled mobile robots with "
+                                     "toroidal wheels on uneven terrain.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("simulate", help="simulate a scenario file (single wheel or vehicle)")
+    p.add_argument("file", help="scenario file (.toml)")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser("plan", help="plan slip-free inputs to a goal, then re-simulate them")
+    p.add_argument("file", help="planning scenario file (.toml)")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.set_defaults(func=cmd_plan)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (WmrError, ValueError, TypeError, OSError) as exc:
+        if args.debug:
+            raise
+        _say_error(str(exc))
+        return 1
+    except KeyboardInterrupt:
+        _say_error("interrupted")
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the CLI promises one line, never a traceback
+        if args.debug:
+            raise
+        _say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

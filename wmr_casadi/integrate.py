@@ -1,0 +1,179 @@
+"""Running CasADi integrators over an output grid, with failure recovery.
+
+A registry of methods (as in scipy's ``solve_ivp``) maps a name to the CasADi
+plugin; the fast path integrates the whole output grid in one call (one
+solver run, no restarts).  If that call fails, the same problem is stepped
+sample by sample to keep everything computed up to the failure and to name
+the time at which it happened.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["IntegratorOptions", "METHODS", "GridRun", "run_grid"]
+
+#: Integrator methods: name -> (CasADi plugin, handles algebraic states).
+METHODS = {"idas": ("idas", True), "cvodes": ("cvodes", False)}
+
+
+@dataclass
+class IntegratorOptions:
+    """Settings of the CasADi integrator (SUNDIALS IDAS or CVODES)."""
+
+    method: str = "auto"
+    """'idas', 'cvodes', or 'auto' (CVODES for an ODE, IDAS for a DAE)."""
+    rtol: float = 1e-10
+    """Relative tolerance; tight by default so that slip-free shows in exported poses."""
+    atol: float = 1e-12
+    """Absolute tolerance."""
+    max_num_steps: int = 200000
+    """Most internal steps allowed over the whole run."""
+    expand: bool = True
+    """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
+
+    def validate(self) -> None:
+        if self.method not in ("auto", *METHODS):
+            raise InputError(f"integrator `method` must be one of 'auto', {', '.join(map(repr, METHODS))}; "
+                             f"got {self.method!r}")
+        for key in ("rtol", "atol"):
+            val = getattr(self, key)
+            if not (isinstance(val, (int, float)) and 0 < val < 1):
+                raise InputError(f"integrator `{key}` must be a number in (0, 1), got {val!r}")
+        if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
+            raise InputError(f"integrator `max_num_steps` must be a positive integer, got {self.max_num_steps!r}")
+
+
+@dataclass
+class GridRun:
+    """Samples of a run on an output grid.
+
+    ``x`` (N, nx) and ``z`` (N, nz) hold the samples that were computed;
+    ``failed`` is None or the integrator's message (cleaned to one line) for
+    the interval after the last sample.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    failed: str | None = None
+    stats: dict = field(default_factory=dict)
+
+
+def clean_message(exc: BaseException) -> str:
+    """The SUNDIALS flag and its text from a CasADi exception, on one line."""
+    text = str(exc)
+    flags = re.findall(r"\b(?:IDA|CV|IDAS|CVODE)_[A-Z_]+\b", text)
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    detail = next((ln for ln in reversed(lines) if any(f in ln for f in flags)), lines[-1] if lines else text)
+    detail = re.sub(r"^.*?\.cpp:\d+: ", "", detail)
+    detail = re.sub(r"\s+", " ", detail)
+    if flags and flags[-1] not in detail:
+        detail = f"{flags[-1]}: {detail}"
+    return detail[:300]
+
+
+def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool):
+    method = opts.method
+    if method == "auto":
+        method = "idas" if algebraic else "cvodes"
+    plugin, handles_alg = METHODS[method]
+    if algebraic and not handles_alg:
+        raise InputError(f"integrator method {method!r} cannot integrate a DAE with algebraic states; use 'idas'")
+    o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps,
+         "expand": opts.expand}
+    if method == "idas":
+        o["calc_ic"] = True
+    return ca.integrator("wmr_" + method, plugin, dae, 0.0, list(grid), o)
+
+
+def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray,
+             opts: IntegratorOptions, p_extra=None) -> GridRun:
+    """Integrate ``dae`` over the output grid ``times``.
+
+    Parameters
+    ----------
+    dae : dict
+        CasADi DAE with keys ``x``, ``z`` (optional), ``p``, ``t``, ``ode``,
+        ``alg``.  ``p[0]`` must be the time offset: the model's time is
+        ``t + p[0]``, so that one integrator serves any start time.
+    x0 : array_like, shape (nx,)
+    z0 : array_like, shape (nz,) or None
+    times : array_like, shape (N,)
+        Output times; ``times[0]`` is the initial time.
+    opts : IntegratorOptions
+    p_extra : array_like, optional
+        The rest of ``p``.
+    """
+    times = np.asarray(times, float)
+    algebraic = "z" in dae and dae["z"].numel() > 0
+    nz = dae["z"].numel() if algebraic else 0
+    p_rest = [] if p_extra is None else list(np.ravel(p_extra))
+    x0 = np.asarray(x0, float).ravel()
+    z0v = np.zeros(nz) if z0 is None else np.asarray(z0, float).ravel()
+    F = _build(dae, times[1:] - times[0], opts, algebraic)
+    args = {"x0": x0, "p": [times[0]] + p_rest}
+    if algebraic:
+        args["z0"] = z0v
+    try:
+        out = F(**args)
+        xs = np.array(out["xf"]).T
+        zs = np.array(out["zf"]).T if algebraic else np.zeros((len(times) - 1, 0))
+        stats = F.stats()
+        run = GridRun(times, np.vstack([x0, xs]), np.vstack([_z_at_start(F, stats, z0v, zs), zs]),
+                      None, {"steps": _steps(stats)})
+        if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
+            return run
+        first_message = "the solution became NaN or inf"
+    except RuntimeError as exc:
+        first_message = clean_message(exc)
+    return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, first_message)
+
+
+def _z_at_start(F, stats, z0, zs):
+    # IDAS corrects z0 (calc_ic); the first output's z is the best estimate we have
+    # without a second solve, but the caller recomputes z at t0 exactly where it can.
+    return z0
+
+
+def _steps(stats: dict) -> int:
+    for key in ("nsteps", "n_steps"):
+        if key in stats:
+            return int(stats[key])
+    return -1
+
+
+def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) -> GridRun:
+    xs, zs = [x0], [z0]
+    failed = first_message
+    cache = {}
+    for k in range(len(times) - 1):
+        dt = times[k + 1] - times[k]
+        key = round(dt, 15)
+        if key not in cache:
+            cache[key] = _build(dae, np.array([dt]), opts, algebraic)
+        F = cache[key]
+        args = {"x0": xs[-1], "p": [times[k]] + p_rest}
+        if algebraic:
+            args["z0"] = zs[-1]
+        try:
+            out = F(**args)
+        except RuntimeError as exc:
+            failed = clean_message(exc)
+            break
+        x = np.array(out["xf"]).ravel()
+        z = np.array(out["zf"]).ravel() if algebraic else np.zeros(0)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+            failed = "the solution became NaN or inf"
+            break
+        xs.append(x)
+        zs.append(z)
+    else:
+        failed = None
+    n = len(xs)
+    return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": -1})

@@ -1,0 +1,142 @@
+"""Figures of the paper for single-wheel and vehicle runs (matplotlib, no screen needed)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline") \
+        and not matplotlib.is_interactive():
+    matplotlib.use("Agg")  # batch runs and CI have no display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["plot_wheel", "plot_vehicle", "save_figures", "terrain_surface"]
+
+WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
+
+
+def terrain_surface(ax, terrain, points=None, n: int = 60, pad: float = 0.5, alpha: float = 0.5):
+    """Draw the terrain as a 3-D surface over the domain (or around ``points``)."""
+    (x0, x1), (y0, y1) = terrain.plot_extent(points, pad)
+    X, Y = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n), indexing="ij")
+    Z = terrain.height(X, Y)
+    ax.plot_surface(X, Y, Z, cmap="terrain", alpha=alpha, linewidth=0, antialiased=True)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    return ax
+
+
+def _equal_xy(ax, pts):
+    p = np.asarray(pts).reshape(-1, 3)
+    c = 0.5 * (p.min(0) + p.max(0))
+    r = 0.5 * max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), 1e-3) * 1.1
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+
+
+def plot_wheel(traj) -> dict:
+    """Single-wheel figures: terrain (paper fig. 5), u, v, psi over time (fig. 6), traces (fig. 7)."""
+    figs = {}
+    pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    terrain_surface(ax, traj.terrain, pts if not traj.terrain.bounded() else None)
+    ax.set_title("Terrain")
+    figs["terrain"] = fig
+
+    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
+    for ax, k, label in zip(axes, (0, 1, 4), ("u (rad)", "v (rad)", "psi (rad)")):
+        ax.plot(traj.t, traj.contact_coords[:, 0, k])
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title("Wheel contact coordinates")
+    fig.tight_layout()
+    figs["coordinates"] = fig
+
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    terrain_surface(ax, traj.terrain, pts, alpha=0.3)
+    c, p = traj.wheel_center[:, 0], traj.contact_point[:, 0]
+    ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:red", label="wheel centre")
+    ax.plot(p[:, 0], p[:, 1], p[:, 2], color="k", label="contact point")
+    ax.legend()
+    ax.set_title("Traces of wheel centre and contact point")
+    figs["traces"] = fig
+    return figs
+
+
+def plot_vehicle(traj) -> dict:
+    """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17)."""
+    figs = {}
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(traj.t, traj.joints[:, 3], label="delta1")
+    ax.plot(traj.t, traj.joints[:, 4], label="delta2")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("lateral tilt (rad)")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    ax.set_title("Lateral tilts of the rear wheels")
+    fig.tight_layout()
+    figs["tilts"] = fig
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    floor = 1e-17
+    for k, name in enumerate(traj.closure_names):
+        ax.semilogy(traj.t, np.maximum(np.abs(traj.closure[:, k]), floor), label=name, lw=1)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("|residual| (m or rad)")
+    ax.set_title("Constraint satisfaction")
+    ax.legend(fontsize=6, ncol=2)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    figs["constraints"] = fig
+
+    pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    terrain_surface(ax, traj.terrain, pts, alpha=0.25)
+    for i in range(traj.n_wheels):
+        c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
+        ax.plot(c[:, 0], c[:, 1], c[:, 2], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=WHEEL_COLOURS[i], ls=":", label=f"contact {i + 1}")
+    P = traj.platform_p
+    ax.plot(P[:, 0], P[:, 1], P[:, 2], color="k", label="P")
+    ax.legend(fontsize=7)
+    ax.set_title("Loci of wheel centres, contact points and P")
+    figs["loci_3d"] = fig
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    (x0, x1), (y0, y1) = traj.terrain.plot_extent(pts, 0.5)
+    X, Y = np.meshgrid(np.linspace(x0, x1, 80), np.linspace(y0, y1, 80), indexing="ij")
+    cs = ax.contourf(X, Y, traj.terrain.height(X, Y), levels=20, cmap="terrain", alpha=0.6)
+    fig.colorbar(cs, ax=ax, label="z (m)")
+    for i in range(traj.n_wheels):
+        c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
+        ax.plot(c[:, 0], c[:, 1], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
+        ax.plot(p[:, 0], p[:, 1], color=WHEEL_COLOURS[i], ls=":")
+    ax.plot(P[:, 0], P[:, 1], color="k", label="P")
+    ax.plot(P[0, 0], P[0, 1], "ko", ms=4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7)
+    ax.set_title("Plan view")
+    fig.tight_layout()
+    figs["plan_view"] = fig
+    return figs
+
+
+def save_figures(figs: dict, out_dir, prefix: str = "") -> list:
+    """Save each figure as ``out_dir/<prefix><name>.png``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in figs.items():
+        path = out / f"{prefix}{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

@@ -1,0 +1,198 @@
+"""Result objects: trajectories with named signals, ``.plot()``, ``.to_npz()``, ``.audit()``."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from .audit import SlipAudit, audit_poses
+
+__all__ = ["Trajectory"]
+
+#: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
+NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
+            "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
+            "inputs", "input_names", "kmin")
+
+
+@dataclass
+class Trajectory:
+    """A simulated motion of one wheel (W = 1) or a vehicle (W = 3).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times (s).
+    r1, r2 : float
+        Torus radii (m).
+    wheel_R : ndarray, shape (N, W, 3, 3)
+        Rotation of each wheel's body frame {w} in the world (axle = x; turns
+        with the wheel's spin).
+    wheel_center : ndarray, shape (N, W, 3)
+    contact_point : ndarray, shape (N, W, 3)
+        Contact point on the ground.
+    ground_normal : ndarray, shape (N, W, 3)
+    contact_coords : ndarray, shape (N, W, 5)
+        ``u, v, ug, vg, psi`` of each wheel.
+    kmin : ndarray, shape (N, W)
+        Smallest eigenvalue of ``K1 + K*`` (1/m); zero means a singular contact.
+    success : bool
+        False if the run stopped before ``t_end``.
+    message : str
+    platform_R, platform_p, joints, joint_names, closure, closure_names, inputs, input_names
+        Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3),
+        joints (N, 6) named theta1, theta2, theta3, delta1, delta2, phi3,
+        constraint residuals (N, k) and the actuated rates (N, 3).
+    terrain : Terrain
+        The terrain (not saved).
+    stats : dict
+        Wall times (s) and integrator steps.
+    """
+
+    t: np.ndarray
+    r1: float
+    r2: float
+    wheel_R: np.ndarray
+    wheel_center: np.ndarray
+    contact_point: np.ndarray
+    ground_normal: np.ndarray
+    contact_coords: np.ndarray
+    kmin: np.ndarray
+    success: bool = True
+    message: str = "completed"
+    terrain: Any = None
+    platform_R: Optional[np.ndarray] = None
+    platform_p: Optional[np.ndarray] = None
+    joints: Optional[np.ndarray] = None
+    joint_names: tuple = ()
+    closure: Optional[np.ndarray] = None
+    closure_names: tuple = ()
+    inputs: Optional[np.ndarray] = None
+    input_names: tuple = ()
+    stats: dict = field(default_factory=dict)
+    _audit: Optional[SlipAudit] = field(default=None, repr=False)
+
+    @property
+    def n_wheels(self) -> int:
+        return self.wheel_R.shape[1]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    # named signals -----------------------------------------------------
+    def signal(self, name: str) -> np.ndarray:
+        """A named signal over time: ``'u1'``, ``'psi2'``, ``'delta1'``, ``'phi3'``, ``'x'``...
+
+        Contact coordinates are ``u, v, ug, vg, psi`` followed by the wheel
+        number (a single wheel also answers to the bare name); joints by their
+        names; ``x, y, z`` is the point P (vehicle) or the wheel centre.
+        """
+        names = ["u", "v", "ug", "vg", "psi"]
+        for k, base in enumerate(names):
+            if name == base and self.n_wheels == 1:
+                return self.contact_coords[:, 0, k]
+            if name.startswith(base) and name[len(base):].isdigit():
+                i = int(name[len(base):]) - 1
+                if 0 <= i < self.n_wheels and name[len(base):] == str(i + 1):
+                    return self.contact_coords[:, i, k]
+        if name in self.joint_names:
+            return self.joints[:, self.joint_names.index(name)]
+        if name in self.input_names:
+            return self.inputs[:, self.input_names.index(name)]
+        if name in ("x", "y", "z"):
+            pos = self.platform_p if self.platform_p is not None else self.wheel_center[:, 0]
+            return pos[:, "xyz".index(name)]
+        raise KeyError(f"no signal {name!r}; available: {', '.join(self.signal_names())}")
+
+    def signal_names(self) -> list:
+        names = ["x", "y", "z"]
+        for i in range(self.n_wheels):
+            suffix = "" if self.n_wheels == 1 else str(i + 1)
+            names += [b + suffix for b in ("u", "v", "ug", "vg", "psi")]
+        return names + list(self.joint_names) + list(self.input_names)
+
+    # audit -------------------------------------------------------------
+    def audit(self) -> SlipAudit:
+        """Independent slip and contact audit of the exported poses (see :mod:`wmr_casadi.audit`)."""
+        if self._audit is None:
+            self._audit = audit_poses(self.t, self.wheel_R, self.wheel_center, self.contact_point,
+                                      self.r1, self.r2, terrain=self.terrain,
+                                      ground_normal=self.ground_normal)
+        return self._audit
+
+    def max_closure_residual(self) -> float:
+        if self.closure is None or not self.closure.size:
+            return 0.0
+        return float(np.max(np.abs(self.closure)))
+
+    def summary(self) -> str:
+        """A few lines: samples, time span, slip, contact and closure residuals."""
+        lines = [f"{'completed' if self.success else 'STOPPED'}: {len(self.t)} samples, "
+                 f"t = {self.t[0]:g} .. {self.t[-1]:g} s"]
+        if len(self.t) >= 5:
+            a = self.audit()
+            if self.n_wheels == 1:
+                lines.append(f"max relative slip {a.max_relative_slip:.2e} "
+                             f"(slip speed {a.max_slip_speed:.2e} m/s), "
+                             f"max contact residual {a.max_contact_residual:.2e} m")
+            else:
+                for i, row in a.per_wheel().items():
+                    lines.append(f"wheel {i}: max relative slip {row['relative_slip']:.2e}, "
+                                 f"contact residual {max(row['torus_distance'], row.get('terrain_distance', 0)):.2e} m")
+        if self.closure is not None:
+            lines.append(f"max closure residual {self.max_closure_residual():.2e}")
+        if self.joints is not None:
+            d = self.joints[:, 3:5]
+            lines.append(f"max |tilt| delta1 {np.max(np.abs(d[:, 0])):.4f} rad, "
+                         f"delta2 {np.max(np.abs(d[:, 1])):.4f} rad")
+            P = self.platform_p[-1]
+            y = self.platform_R[-1][:, 1]
+            lines.append(f"final pose: P = ({P[0]:.4f}, {P[1]:.4f}, {P[2]:.4f}) m, "
+                         f"heading {np.degrees(np.arctan2(y[1], y[0])):.2f} deg, phi3 {self.joints[-1, 5]:.4f} rad")
+        if "wall_time" in self.stats:
+            extra = f", integrator steps {self.stats['steps']}" if self.stats.get("steps", -1) >= 0 else ""
+            lines.append(f"wall time {1e3 * self.stats['wall_time']:.1f} ms{extra}")
+        if not self.success:
+            lines.append(self.message)
+        return "\n".join(lines)
+
+    # output ------------------------------------------------------------
+    def arrays(self) -> dict:
+        """The exported arrays (the keys of :meth:`to_npz`)."""
+        out = {}
+        for key in NPZ_KEYS:
+            val = getattr(self, key)
+            if val is None or (isinstance(val, tuple) and not val):
+                continue
+            out[key] = np.asarray(val)
+        return out
+
+    def to_npz(self, path: str | Path) -> Path:
+        """Write the trajectory's arrays to ``path`` (.npz).
+
+        Keys: ``t`` (N,), ``r1``, ``r2``, ``wheel_R`` (N, W, 3, 3),
+        ``wheel_center``, ``contact_point``, ``ground_normal`` (N, W, 3),
+        ``contact_coords`` (N, W, 5), ``kmin`` (N, W); for a vehicle also
+        ``platform_R`` (N, 3, 3), ``platform_p`` (N, 3), ``joints`` (N, 6),
+        ``joint_names``, ``closure`` (N, k), ``closure_names``, ``inputs``
+        (N, 3), ``input_names``.
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, **self.arrays())
+        return path
+
+    def plot(self, out_dir: str | Path | None = None, show_terrain: bool = True) -> dict:
+        """The paper's figures for this run; with ``out_dir``, also saved as PNG.
+
+        Returns
+        -------
+        dict of matplotlib Figures
+        """
+        from . import plots
+        figs = plots.plot_wheel(self) if self.n_wheels == 1 else plots.plot_vehicle(self)
+        if out_dir is not None:
+            plots.save_figures(figs, out_dir)
+        return figs

@@ -1,0 +1,469 @@
+"""Terrains: height fields ``z = h(x, y)`` as Monge patches ``X(u, v) = (u, v, h(u, v))``.
+
+Every terrain is a :class:`~wmr_casadi.surfaces.Surface` whose coordinates are
+the world's ``x`` and ``y`` (so ``ug, vg`` of a contact are the contact's
+horizontal position) with a known rectangular domain.  The parametrisation is
+not orthogonal where ``h_x h_y != 0``; the general ``J``, ``K``, ``T`` of
+:mod:`wmr_casadi.surfaces` handle that.
+
+Kinds: :class:`FlatTerrain`, :class:`InclinedPlane`, :class:`RampTerrain`
+(flat ground joined to an incline by a C2 blend), :class:`BicubicPatch`,
+:class:`DEMTerrain` (bicubic spline through a digital elevation model) and
+:class:`ExpressionTerrain` (any CasADi expression).
+"""
+from __future__ import annotations
+
+import ast
+import math
+from pathlib import Path
+from typing import Callable, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError, InputTypeError, describe
+from .surfaces import Surface
+
+__all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
+           "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
+
+INF = float("inf")
+
+
+def _number(value, name: str) -> float:
+    if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
+        raise InputTypeError(f"`{name}` must be a number, got {describe(value)}")
+    if not np.isfinite(value):
+        raise InputError(f"`{name}` must be finite, got {value!r}")
+    return float(value)
+
+
+def _vector(value, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if arr is None or arr.shape != (n,):
+        raise InputError(f"`{name}` must be a list of {n} numbers, got {describe(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"`{name}` must be finite, got {list(arr)}")
+    return arr
+
+
+class Terrain(Surface):
+    """A height field ``z = h(x, y)`` on a rectangular domain.
+
+    Parameters
+    ----------
+    height : callable
+        ``height(x, y)`` returns a CasADi expression of the SX scalars x, y.
+    domain : tuple of tuple of float
+        ``((xmin, xmax), (ymin, ymax))``; infinite bounds are allowed.
+    name : str
+        Name of the generated CasADi Functions.
+    """
+
+    kind = "expression"
+
+    def __init__(self, height: Callable, domain=((-INF, INF), (-INF, INF)), name: str = "terrain"):
+        (x0, x1), (y0, y1) = domain
+        if not (x0 < x1 and y0 < y1):
+            raise InputError(f"terrain `domain` must have min < max on each axis, got {domain!r}")
+        self.domain = ((float(x0), float(x1)), (float(y0), float(y1)))
+        xs, ys = ca.SX.sym("x"), ca.SX.sym("y")
+        self._height_fun = ca.Function(f"{name}_height", [xs, ys], [height(xs, ys)], ["x", "y"], ["z"])
+        super().__init__(lambda u, v: ca.vertcat(u, v, height(u, v)), name=name)
+
+    # numerical helpers (vectorised over arrays of points)
+    def height(self, x, y) -> np.ndarray:
+        """Height ``h(x, y)`` at arrays of points (numpy broadcasting)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        flat_x, flat_y = x.ravel(), y.ravel()
+        if flat_x.size == 0:
+            return np.zeros(x.shape)
+        f = self._height_fun.map(flat_x.size)
+        return np.array(f(flat_x[None, :], flat_y[None, :])).reshape(x.shape)
+
+    def contains(self, x, y, margin: float = 0.0) -> np.ndarray:
+        """True where ``(x, y)`` lies inside the domain shrunk by ``margin``."""
+        (x0, x1), (y0, y1) = self.domain
+        x, y = np.asarray(x), np.asarray(y)
+        return (x >= x0 + margin) & (x <= x1 - margin) & (y >= y0 + margin) & (y <= y1 - margin)
+
+    def bounded(self) -> bool:
+        """True if the domain is finite."""
+        return all(np.isfinite(self.domain).ravel())
+
+    def describe_domain(self) -> str:
+        (x0, x1), (y0, y1) = self.domain
+        return f"x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}]"
+
+    def plot_extent(self, points: np.ndarray | None = None, pad: float = 0.5):
+        """A finite rectangle for plotting: the domain, or the points plus ``pad``."""
+        (x0, x1), (y0, y1) = self.domain
+        if points is not None and len(points):
+            p = np.asarray(points).reshape(-1, 3)
+            px0, px1 = p[:, 0].min() - pad, p[:, 0].max() + pad
+            py0, py1 = p[:, 1].min() - pad, p[:, 1].max() + pad
+            x0, x1 = max(x0, px0), min(x1, px1)
+            y0, y1 = max(y0, py0), min(y1, py1)
+        if not np.isfinite([x0, x1, y0, y1]).all():
+            x0, x1, y0, y1 = -2.0, 2.0, -2.0, 2.0
+        return (x0, x1), (y0, y1)
+
+
+class FlatTerrain(Terrain):
+    """Horizontal plane ``z = height``.
+
+    Parameters
+    ----------
+    height : float
+        Height of the plane (m).
+    domain : tuple, optional
+        ``((xmin, xmax), (ymin, ymax))``; unbounded by default.
+    """
+
+    kind = "flat"
+
+    def __init__(self, height: float = 0.0, domain=((-INF, INF), (-INF, INF))):
+        self.z0 = _number(height, "height")
+        super().__init__(lambda x, y: self.z0 + 0 * x, domain, name="flat")
+
+
+class InclinedPlane(Terrain):
+    """Plane of slope angle ``slope`` falling along ``downhill``.
+
+    ``h(x, y) = z0 - tan(slope) * ((x, y) - origin) . d``, with ``d`` the unit
+    downhill direction.
+
+    Parameters
+    ----------
+    slope : float
+        Slope angle (rad), ``0 <= slope < pi/2``.
+    downhill : array_like, shape (2,)
+        Horizontal direction in which the plane falls (normalised here).
+    origin : array_like, shape (3,)
+        A point ``(x, y, z)`` on the plane.
+    domain : tuple, optional
+        ``((xmin, xmax), (ymin, ymax))``; unbounded by default.
+    """
+
+    kind = "incline"
+
+    def __init__(self, slope: float, downhill=(1.0, 0.0), origin=(0.0, 0.0, 0.0),
+                 domain=((-INF, INF), (-INF, INF))):
+        self.slope = _number(slope, "slope")
+        if not 0 <= self.slope < math.pi / 2:
+            raise InputError(f"`slope` must be in [0, pi/2) rad, got {slope!r}")
+        d = _vector(downhill, 2, "downhill")
+        if np.linalg.norm(d) == 0:
+            raise InputError("`downhill` must be a non-zero direction, got [0, 0]")
+        self.downhill = d / np.linalg.norm(d)
+        self.origin = _vector(origin, 3, "origin")
+        t = math.tan(self.slope)
+        dx, dy = self.downhill
+        ox, oy, oz = self.origin
+        super().__init__(lambda x, y: oz - t * ((x - ox) * dx + (y - oy) * dy), domain, name="incline")
+
+
+class RampTerrain(Terrain):
+    """Flat ground that turns into an incline across a straight crease, blended C2.
+
+    Let ``s`` be the signed distance from the crease line, positive uphill.
+    The height is ``tan(slope) * B(s)`` with ``B(s) = 0`` for ``s <= -blend``,
+    ``B(s) = s`` for ``s >= blend``, and in between the integral of the
+    cubic smoothstep, so that slope and curvature are continuous (C2): a
+    toroidal wheel can cross the crease inside the smooth theory.  The largest
+    curvature, in the middle of the blend, is ``3 tan(slope) / (4 blend)``.
+
+    Parameters
+    ----------
+    slope : float
+        Slope of the incline (rad), ``0 <= slope < pi/2``.
+    crease_point : array_like, shape (2,)
+        A point ``(x, y)`` on the crease line.
+    uphill : array_like, shape (2,)
+        Horizontal direction, normal to the crease, in which the incline rises.
+    blend : float
+        Half-width of the blend (m), ``> 0``.
+    height : float
+        Height of the flat part (m).
+    domain : tuple, optional
+        ``((xmin, xmax), (ymin, ymax))``; unbounded by default.
+    """
+
+    kind = "ramp"
+
+    def __init__(self, slope: float, crease_point=(0.0, 0.0), uphill=(1.0, 0.0), blend: float = 0.2,
+                 height: float = 0.0, domain=((-INF, INF), (-INF, INF))):
+        self.slope = _number(slope, "slope")
+        if not 0 <= self.slope < math.pi / 2:
+            raise InputError(f"`slope` must be in [0, pi/2) rad, got {slope!r}")
+        self.blend = _number(blend, "blend")
+        if self.blend <= 0:
+            raise InputError(f"`blend` must be > 0 m, got {blend!r}")
+        self.crease_point = _vector(crease_point, 2, "crease_point")
+        d = _vector(uphill, 2, "uphill")
+        if np.linalg.norm(d) == 0:
+            raise InputError("`uphill` must be a non-zero direction, got [0, 0]")
+        self.uphill = d / np.linalg.norm(d)
+        self.z0 = _number(height, "height")
+        t, b = math.tan(self.slope), self.blend
+        (cx, cy), (dx, dy) = self.crease_point, self.uphill
+
+        def h(x, y):
+            s = (x - cx) * dx + (y - cy) * dy
+            w = (ca.fmin(ca.fmax(s, -b), b) + b) / (2 * b)  # 0..1 across the blend
+            inside = 2 * b * (w ** 3 - 0.5 * w ** 4)          # integral of 3w^2 - 2w^3
+            return self.z0 + t * (inside + ca.fmax(s - b, 0))
+
+        super().__init__(h, domain, name="ramp")
+
+
+class BicubicPatch(Terrain):
+    """Bicubic patch ``h = sum_ij a_ij s^i r^j`` over a rectangle (paper section 2).
+
+    ``s = (x - x0)/(x1 - x0)`` and ``r = (y - y0)/(y1 - y0)`` run over [0, 1].
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (4, 4)
+        Algebraic coefficients ``a_ij`` (row i: power of s, column j: power of r).
+    x_range, y_range : tuple of float
+        ``(x0, x1)`` and ``(y0, y1)``: the patch's rectangle, also its domain.
+    """
+
+    kind = "bicubic_patch"
+
+    def __init__(self, coeffs, x_range=(0.0, 1.0), y_range=(0.0, 1.0)):
+        a = np.asarray(coeffs, dtype=float) if isinstance(coeffs, (list, tuple, np.ndarray)) else None
+        if a is None or a.shape != (4, 4):
+            raise InputError(f"bicubic patch `coeffs` must be a 4x4 array, got {describe(coeffs)}")
+        if not np.all(np.isfinite(a)):
+            raise InputError("bicubic patch `coeffs` must be finite")
+        (x0, x1), (y0, y1) = _vector(x_range, 2, "x_range"), _vector(y_range, 2, "y_range")
+        self.coeffs = a
+
+        def h(x, y):
+            s, r = (x - x0) / (x1 - x0), (y - y0) / (y1 - y0)
+            return sum(a[i, j] * s ** i * r ** j for i in range(4) for j in range(4))
+
+        super().__init__(h, ((x0, x1), (y0, y1)), name="bicubic_patch")
+
+    @classmethod
+    def from_points(cls, z, x_range=(0.0, 1.0), y_range=(0.0, 1.0)) -> "BicubicPatch":
+        """Patch through 16 heights ``z[i, j]`` at ``s = i/3, r = j/3`` (i, j = 0..3).
+
+        Parameters
+        ----------
+        z : array_like, shape (4, 4)
+            Heights on the uniform 4x4 grid of the rectangle.
+        """
+        z = np.asarray(z, dtype=float) if isinstance(z, (list, tuple, np.ndarray)) else None
+        if z is None or z.shape != (4, 4):
+            raise InputError(f"bicubic patch `points` must be a 4x4 array of heights, got {describe(z)}")
+        V = np.vander(np.arange(4) / 3.0, 4, increasing=True)  # V[i, k] = s_i^k
+        a = np.linalg.solve(V, np.linalg.solve(V, z).T).T          # z = V a V^T
+        return cls(a, x_range, y_range)
+
+
+def bspline_basis(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
+    """B-spline basis matrix ``B[i, j] = N_j(x_i)`` by the Cox-de Boor recursion.
+
+    Parameters
+    ----------
+    knots : ndarray, shape (m,)
+        Non-decreasing knots with ``degree + 1`` repeated end knots.
+    degree : int
+    x : ndarray, shape (n,)
+        Points inside ``[knots[0], knots[-1]]``.
+
+    Returns
+    -------
+    ndarray, shape (n, m - degree - 1)
+    """
+    t = np.asarray(knots, float)
+    x = np.asarray(x, float)
+    B = ((t[:-1] <= x[:, None]) & (x[:, None] < t[1:])).astype(float)
+    last = np.nonzero(t[:-1] < t[1:])[0].max()
+    at_end = x >= t[-1]
+    B[at_end, :] = 0.0
+    B[at_end, last] = 1.0
+    for d in range(1, degree + 1):
+        left = t[d:-1] - t[:-d - 1]
+        right = t[d + 1:] - t[1:-d]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            wl = np.where(left > 0, (x[:, None] - t[:-d - 1]) / left, 0.0)
+            wr = np.where(right > 0, (t[d + 1:] - x[:, None]) / right, 0.0)
+        B = wl * B[:, :-1] + wr * B[:, 1:]
+    return B
+
+
+def _not_a_knot(x: np.ndarray, k: int) -> np.ndarray:
+    h = (k + 1) // 2
+    return np.r_[[x[0]] * (k + 1), x[h:len(x) - h], [x[-1]] * (k + 1)]
+
+
+class DEMTerrain(Terrain):
+    """Terrain from a digital elevation model, interpolated by a tensor B-spline.
+
+    ``z[i, j]`` is the height at ``(x[i], y[j])``.  The spline (degree 3 by
+    default, "not-a-knot" end conditions) passes through every grid point.
+    The coefficients are fitted here with two dense 1-D solves (a 1000x1000
+    grid takes well under a second, where CasADi's own lsqr fit takes
+    minutes) and evaluated by ``casadi.Function.bspline``.  The spline is
+    wrapped in a never-inlined MX Function so that SX graphs call it as one
+    node; its derivatives are again B-splines, so K is exact.
+
+    Parameters
+    ----------
+    x : array_like, shape (nx,)
+        Strictly increasing grid abscissae (m), at least ``degree + 1`` of them.
+    y : array_like, shape (ny,)
+        Strictly increasing grid ordinates (m).
+    z : array_like, shape (nx, ny)
+        Finite heights (m).
+    degree : int
+        Spline degree, 3 (bicubic) or 5.
+    source : str
+        Where the data came from, for error messages (for example a file name).
+    """
+
+    kind = "dem"
+
+    def __init__(self, x, y, z, degree: int = 3, source: str = "DEM"):
+        if degree not in (3, 5):
+            raise InputError(f"{source}: `degree` must be 3 or 5, got {degree!r}")
+        x = self._axis(x, "x", degree, source)
+        y = self._axis(y, "y", degree, source)
+        z = np.asarray(z)
+        if z.dtype.kind not in "iuf":
+            raise InputTypeError(f"{source}: `z` must be an array of numbers, got dtype {z.dtype}")
+        z = z.astype(float)
+        if z.shape != (len(x), len(y)):
+            raise InputError(f"{source}: `z` must have shape (len(x), len(y)) = ({len(x)}, {len(y)}), got {z.shape}")
+        bad = np.argwhere(~np.isfinite(z))
+        if len(bad):
+            i, j = bad[0]
+            raise InputError(f"{source}: `z` must be finite, got {z[i, j]!r} at index ({i}, {j}) "
+                             f"and {len(bad) - 1} more")
+        self.x, self.y, self.z, self.degree = x, y, z, degree
+        kx, ky = _not_a_knot(x, degree), _not_a_knot(y, degree)
+        C = np.linalg.solve(bspline_basis(kx, degree, x), z)
+        C = np.linalg.solve(bspline_basis(ky, degree, y), C.T).T
+        spline = ca.Function.bspline("dem_spline", [kx.tolist(), ky.tolist()],
+                                     C.ravel(order="F").tolist(), [degree, degree], 1,
+                                     {"lookup_mode": ["binary", "binary"]})
+        qm = ca.MX.sym("q", 2)
+        # never_inline: SX graphs keep one call node (a B-spline cannot be evaluated in SX)
+        self.spline = ca.Function("dem", [qm], [spline(qm)], ["q"], ["z"], {"never_inline": True})
+        super().__init__(lambda u, v: self.spline(ca.vertcat(u, v)),
+                         ((x[0], x[-1]), (y[0], y[-1])), name="dem")
+
+    @staticmethod
+    def _axis(a, key: str, degree: int, source: str) -> np.ndarray:
+        arr = np.asarray(a)
+        if arr.dtype.kind not in "iuf":
+            raise InputTypeError(f"{source}: `{key}` must be an array of numbers, got dtype {arr.dtype}")
+        if arr.ndim != 1:
+            raise InputError(f"{source}: `{key}` must be one-dimensional, got shape {arr.shape}")
+        arr = arr.astype(float)
+        if len(arr) < degree + 1:
+            raise InputError(f"{source}: `{key}` needs at least {degree + 1} points for a degree-{degree} "
+                             f"spline, got {len(arr)}")
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{source}: `{key}` must be finite, got {arr[~np.isfinite(arr)][0]!r}")
+        steps = np.diff(arr)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0))
+            raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {arr[k]!r} "
+                             f"and {key}[{k + 1}] = {arr[k + 1]!r}")
+        return arr
+
+    @classmethod
+    def from_file(cls, path: str | Path, degree: int = 3) -> "DEMTerrain":
+        """Load a DEM from an ``.npz`` file with arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)."""
+        x, y, z = load_dem(path)
+        return cls(x, y, z, degree=degree, source=str(path))
+
+
+def load_dem(path: str | Path):
+    """Read arrays ``x``, ``y``, ``z`` from an ``.npz`` DEM file, with clear errors."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"DEM file {str(path)!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in ("x", "y", "z") if k not in data.files]
+            if missing:
+                raise InputError(f"DEM file {str(path)!r} lacks the array(s) {missing}; it has {data.files}")
+            return data["x"], data["y"], data["z"]
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"DEM file {str(path)!r} is not a readable .npz file: {exc}") from None
+
+
+# Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).
+_FUNCS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log,
+          "sqrt": ca.sqrt, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh, "atan": ca.atan,
+          "atan2": ca.atan2, "abs": ca.fabs, "fmin": ca.fmin, "fmax": ca.fmax}
+_CONSTS = {"pi": math.pi, "e": math.e}
+_BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
+           ast.Div: lambda a, b: a / b, ast.Pow: lambda a, b: a ** b}
+
+
+def _compile_expression(text: str, name: str) -> Callable:
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError as exc:
+        raise InputError(f"`{name}` is not a valid expression: {text!r} ({exc.msg})") from None
+
+    def ev(node, env):
+        if isinstance(node, ast.Expression):
+            return ev(node.body, env)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
+                and not isinstance(node.value, bool):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            if node.id in env:
+                return env[node.id]
+            if node.id in _CONSTS:
+                return _CONSTS[node.id]
+            raise InputError(f"`{name}`: unknown name {node.id!r} in {text!r}; allowed: x, y, "
+                             f"{', '.join(sorted(_CONSTS))}, functions {', '.join(sorted(_FUNCS))}")
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+            return _BINOPS[type(node.op)](ev(node.left, env), ev(node.right, env))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            val = ev(node.operand, env)
+            return -val if isinstance(node.op, ast.USub) else val
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS \
+                and not node.keywords:
+            return _FUNCS[node.func.id](*[ev(a, env) for a in node.args])
+        raise InputError(f"`{name}`: {ast.unparse(node)!r} is not allowed in a terrain expression "
+                         f"(numbers, x, y, + - * / **, and the functions {', '.join(sorted(_FUNCS))})")
+
+    ev(tree, {"x": ca.SX.sym("x"), "y": ca.SX.sym("y")})  # validate once, eagerly
+    return lambda x, y: ev(tree, {"x": x, "y": y})
+
+
+class ExpressionTerrain(Terrain):
+    """Terrain ``z = f(x, y)`` from any CasADi expression (analytic studies, tests).
+
+    Parameters
+    ----------
+    f : callable or str
+        ``f(x, y)`` returning a CasADi expression, or a string such as
+        ``"0.1*sin(x)*cos(y)"`` (numbers, x, y, arithmetic and common functions).
+    domain : tuple, optional
+        ``((xmin, xmax), (ymin, ymax))``; unbounded by default.
+    """
+
+    kind = "expression"
+
+    def __init__(self, f, domain=((-INF, INF), (-INF, INF))):
+        if isinstance(f, str):
+            self.text = f
+            f = _compile_expression(f, "z")
+        elif not callable(f):
+            raise InputTypeError(f"terrain expression must be callable or a string, got {describe(f)}")
+        else:
+            self.text = None
+        super().__init__(f, domain, name="expression")

@@ -1,0 +1,222 @@
+"""A single toroidal wheel rolling without slip on a terrain (paper section "single wheel").
+
+The input is the wheel's angular velocity relative to the ground, in the
+wheel's contact frame ``{e1, e2, n1}``: ``omega = (wx, wy, wz)``; each
+component is a :class:`~wmr_casadi.signals.Signal`.  The state is the
+contact coordinates ``q = (u, v, ug, vg, psi)`` and obeys Montana's
+equations with zero slip (an ODE, integrated by CVODES by default).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from .contact import ContactModel
+from .errors import InputError, SimulationError
+from .integrate import IntegratorOptions, run_grid
+from .results import Trajectory
+from .signals import Signal, as_signal
+from .surfaces import Torus
+from .terrain import Terrain
+
+__all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
+
+#: The paper's single-wheel initial contact coordinates (u, v, ug, vg, psi).
+PAPER_WHEEL_Q0 = (np.pi / 2, 3 * np.pi / 2, 0.0, 0.0, -np.pi)
+
+
+def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
+    """Output times ``t0, t0 + dt_out, ...`` ending exactly at ``t0 + t_end``.
+
+    Raises
+    ------
+    InputError
+        If ``t_end`` or ``dt_out`` is not positive and finite, or ``dt_out > t_end``.
+    """
+    for key, val in (("t_end", t_end), ("dt_out", dt_out)):
+        if not isinstance(val, (int, float)) or isinstance(val, bool) or not np.isfinite(val) or val <= 0:
+            raise InputError(f"`{key}` must be a positive number, got {val!r}")
+    if dt_out > t_end:
+        raise InputError(f"`dt_out` = {dt_out!r} must not exceed `t_end` = {t_end!r}")
+    n = t_end / dt_out
+    if n > 1e6:
+        raise InputError(f"`t_end / dt_out` = {n:.3g} samples is too many (at most 1e6)")
+    steps = int(round(n))
+    if abs(steps - n) < 1e-9 * max(1.0, n):
+        return t0 + np.linspace(0.0, t_end, steps + 1)
+    grid = np.arange(0.0, t_end, dt_out)
+    return t0 + np.append(grid, t_end)
+
+
+@dataclass
+class StopChecks:
+    """Limits that stop a run with an error (shared by wheel and vehicle)."""
+
+    kmin_floor: float = 1e-3
+    """Smallest eigenvalue of K1 + K* (1/m) below which a contact counts as singular."""
+    kmin_drop: float = 0.02
+    """On an integrator failure, a fall of kmin below this fraction of its start value names the cause."""
+    extra: dict = field(default_factory=dict)
+
+
+def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels):
+    """First sample at which a wheel is off the terrain or its contact is singular.
+
+    Returns ``(index, cause, message)`` or ``None``.
+    """
+    N, W = kmin.shape
+    inside = terrain.contains(contact_xy[..., 0], contact_xy[..., 1])
+    bad_dom = ~inside
+    bad_k = kmin <= checks.kmin_floor
+    bad = bad_dom | bad_k
+    if not bad.any():
+        return None
+    k = int(np.argmax(bad.any(axis=1)))
+    i = int(np.argmax(bad[k]))
+    if bad_dom[k, i]:
+        x, y = contact_xy[k, i]
+        return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
+                             f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
+    return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
+                                   f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
+                                   f"the wheel's, and Montana's equations do not hold there")
+
+
+class WheelSimulator:
+    """Reusable single-wheel simulator: builds the CasADi model once.
+
+    Parameters
+    ----------
+    wheel : Torus
+    terrain : Terrain
+    omega : sequence of 3 signals
+        ``(wx, wy, wz)`` (rad/s): numbers, ``{'poly': [...]}``,
+        ``{'t': [...], 'value': [...]}`` or :class:`~wmr_casadi.signals.Signal`.
+    options : IntegratorOptions, optional
+    """
+
+    def __init__(self, wheel: Torus, terrain: Terrain, omega: Sequence, options: IntegratorOptions | None = None):
+        if not isinstance(wheel, Torus):
+            raise InputError(f"`wheel` must be a Torus, got {type(wheel).__name__}")
+        if not isinstance(terrain, Terrain):
+            raise InputError(f"`terrain` must be a Terrain, got {type(terrain).__name__}")
+        if not isinstance(omega, (list, tuple)) or len(omega) != 3:
+            raise InputError(f"`omega` must be 3 signals (wx, wy, wz), got {omega!r}")
+        self.wheel, self.terrain = wheel, terrain
+        self.omega = [as_signal(s, f"omega[{k}]") for k, s in enumerate(omega)]
+        self.options = options or IntegratorOptions()
+        self.options.validate()
+        self.contact = ContactModel(wheel, terrain)
+        q = ca.SX.sym("q", 5)
+        t = ca.SX.sym("t")
+        t0 = ca.SX.sym("t0")
+        w = ca.vertcat(*[s.expr(t + t0) for s in self.omega])
+        qdot, kmin = self.contact.rates(q, w, ca.DM.zeros(3))
+        self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}
+        self._diag = ca.Function("wheel_diag", [q], [kmin])
+        self.checks = StopChecks()
+
+    def simulate(self, q0: Sequence[float] = PAPER_WHEEL_Q0, t_end: float = 10.0, dt_out: float = 0.01,
+                 t0: float = 0.0) -> Trajectory:
+        """Integrate from the contact coordinates ``q0``.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (5,)
+            Initial ``(u, v, ug, vg, psi)``.
+        t_end : float
+            Duration (s).
+        dt_out : float
+            Output sample spacing (s).
+        t0 : float
+            Start time (s) at which the input signals are evaluated.
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SimulationError
+            If the wheel leaves the terrain, the contact becomes singular or
+            the integrator fails; ``err.result`` holds the run up to there.
+        """
+        q0 = np.asarray(q0, dtype=float).ravel()
+        if q0.shape != (5,) or not np.all(np.isfinite(q0)):
+            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {q0.tolist()!r}")
+        if not self.terrain.contains(q0[2], q0[3]):
+            raise InputError(f"initial contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain's "
+                             f"domain {self.terrain.describe_domain()}")
+        times = output_grid(t_end, dt_out, t0)
+        tic = time.perf_counter()
+        run = run_grid(self.dae, q0, None, times, self.options)
+        wall = time.perf_counter() - tic
+        traj = self._trajectory(run.t, run.x)
+        traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
+        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"])
+        if stop is not None:
+            k, cause, msg = stop
+            self._fail(traj, k, cause, msg)
+        if run.failed is not None:
+            k = len(traj.t) - 1
+            cause, why = self._explain(traj, run.x[-1], times, k)
+            msg = (f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
+                   f"integrator: {run.failed}")
+            self._fail(traj, k + 1, cause, msg)
+        return traj
+
+    def _explain(self, traj, x_last, times, k):
+        """Name the likely cause of an integrator failure from the last good sample."""
+        kmin = traj.kmin[:, 0]
+        if kmin[-1] < self.checks.kmin_drop * kmin[0]:
+            return "singular_contact", f"K1 + K* is becoming singular: smallest eigenvalue {kmin[-1]:.3g} 1/m"
+        if k + 1 < len(times):
+            dt = times[k + 1] - times[k]
+            qdot = np.array(ca.Function("f", [self.dae["x"], self.dae["p"], self.dae["t"]],
+                                        [self.dae["ode"]])(x_last, 0.0, times[k])).ravel()
+            nxt = x_last[2:4] + 2 * dt * qdot[2:4]
+            if not self.terrain.contains(nxt[0], nxt[1]):
+                return "domain", f"the wheel is about to leave the terrain {self.terrain.describe_domain()}"
+        return "integrator", "cause not identified"
+
+    def _fail(self, traj: Trajectory, k: int, cause: str, message: str):
+        part = _truncate(traj, k)
+        part.success, part.message = False, message
+        raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"),
+                              cause=cause, result=part)
+
+    def _trajectory(self, t, Q) -> Trajectory:
+        N = len(t)
+        pose = self.contact.pose.map(N)
+        R, c, p, n, _ = pose(Q.T)
+        R = np.array(R).reshape(3, N, 3).transpose(1, 0, 2) if N else np.zeros((0, 3, 3))
+        # CasADi's map stacks matrix outputs horizontally: (3, 3N) -> (N, 3, 3)
+        R = np.array(pose(Q.T)[0]).reshape(3, N, 3).transpose(1, 0, 2)
+        kmin = np.array(self._diag.map(N)(Q.T)).reshape(N, 1)
+        return Trajectory(
+            t=np.asarray(t), r1=self.wheel.r1, r2=self.wheel.r2,
+            wheel_R=R[:, None], wheel_center=np.array(c).T[:, None], contact_point=np.array(p).T[:, None],
+            ground_normal=np.array(n).T[:, None], contact_coords=Q[:, None, :], kmin=kmin,
+            terrain=self.terrain)
+
+
+def _truncate(traj: Trajectory, k: int) -> Trajectory:
+    """The trajectory's first ``k`` samples (all arrays cut along time)."""
+    import dataclasses
+    kw = {}
+    for f in dataclasses.fields(traj):
+        val = getattr(traj, f.name)
+        if isinstance(val, np.ndarray) and val.ndim >= 1 and len(val) == len(traj.t) and f.name != "joint_names":
+            kw[f.name] = val[:k]
+    return dataclasses.replace(traj, **kw, _audit=None)
+
+
+def simulate_wheel(wheel: Torus, terrain: Terrain, omega: Sequence, q0: Sequence[float] = PAPER_WHEEL_Q0,
+                   t_end: float = 10.0, dt_out: float = 0.01, options: IntegratorOptions | None = None
+                   ) -> Trajectory:
+    """One-shot single-wheel simulation (see :class:`WheelSimulator`)."""
+    return WheelSimulator(wheel, terrain, omega, options).simulate(q0, t_end, dt_out)
