@@ -33,7 +33,7 @@ class IntegratorOptions:
     atol: float = 1e-12
     """Absolute tolerance."""
     max_num_steps: int = 200000
-    """Most internal steps allowed over the whole run."""
+    """Most internal steps allowed between two output samples."""
     expand: bool = True
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
 
@@ -89,6 +89,10 @@ def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool
          "expand": opts.expand}
     if method == "idas":
         o["calc_ic"] = True
+        # z = z(x) for an index-1 DAE: its error is controlled through x.  Including
+        # z in IDAS's local error test made steps 300x smaller on the vehicle.
+        o["suppress_algebraic"] = True
+    o["disable_internal_warnings"] = True  # SUNDIALS prints to stderr otherwise; we report failures ourselves
     return ca.integrator("wmr_" + method, plugin, dae, 0.0, list(grid), o)
 
 

@@ -390,21 +390,26 @@ def load_dem(path: str | Path):
     if not path.is_file():
         raise InputError(f"DEM file {str(path)!r} does not exist")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in ("x", "y", "z") if k not in data.files]
-            if missing:
-                raise InputError(f"DEM file {str(path)!r} lacks the array(s) {missing}; it has {data.files}")
-            return data["x"], data["y"], data["z"]
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:  # numpy raises OSError, ValueError, BadZipFile... for bad files
         raise InputError(f"DEM file {str(path)!r} is not a readable .npz file: {exc}") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise InputError(f"DEM file {str(path)!r} holds a single array; it must be an .npz with arrays x, y, z")
+    with data:
+        missing = [k for k in ("x", "y", "z") if k not in data.files]
+        if missing:
+            raise InputError(f"DEM file {str(path)!r} lacks the array(s) {missing}; it has {data.files}")
+        try:
+            return data["x"], data["y"], data["z"]
+        except Exception as exc:
+            raise InputError(f"DEM file {str(path)!r}: cannot read its arrays: {exc}") from None
 
 
 # Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).
 _FUNCS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log,
           "sqrt": ca.sqrt, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh, "atan": ca.atan,
           "atan2": ca.atan2, "abs": ca.fabs, "fmin": ca.fmin, "fmax": ca.fmax}
+_NARGS = {"atan2": 2, "fmin": 2, "fmax": 2}
 _CONSTS = {"pi": math.pi, "e": math.e}
 _BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
            ast.Div: lambda a, b: a / b, ast.Pow: lambda a, b: a ** b}
@@ -430,12 +435,21 @@ def _compile_expression(text: str, name: str) -> Callable:
             raise InputError(f"`{name}`: unknown name {node.id!r} in {text!r}; allowed: x, y, "
                              f"{', '.join(sorted(_CONSTS))}, functions {', '.join(sorted(_FUNCS))}")
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            return _BINOPS[type(node.op)](ev(node.left, env), ev(node.right, env))
+            left, right = ev(node.left, env), ev(node.right, env)
+            try:
+                return _BINOPS[type(node.op)](left, right)
+            except (ArithmeticError, ValueError) as exc:
+                raise InputError(f"`{name}`: {ast.unparse(node)!r} in {text!r} cannot be evaluated "
+                                 f"({exc})") from None
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             val = ev(node.operand, env)
             return -val if isinstance(node.op, ast.USub) else val
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS \
                 and not node.keywords:
+            want = _NARGS.get(node.func.id, 1)
+            if len(node.args) != want:
+                raise InputError(f"`{name}`: {node.func.id}() takes {want} argument(s), got {len(node.args)} "
+                                 f"in {text!r}")
             return _FUNCS[node.func.id](*[ev(a, env) for a in node.args])
         raise InputError(f"`{name}`: {ast.unparse(node)!r} is not allowed in a terrain expression "
                          f"(numbers, x, y, + - * / **, and the functions {', '.join(sorted(_FUNCS))})")

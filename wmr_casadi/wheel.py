@@ -104,6 +104,8 @@ class WheelSimulator:
             raise InputError(f"`wheel` must be a Torus, got {type(wheel).__name__}")
         if not isinstance(terrain, Terrain):
             raise InputError(f"`terrain` must be a Terrain, got {type(terrain).__name__}")
+        if isinstance(omega, np.ndarray):
+            omega = omega.tolist()
         if not isinstance(omega, (list, tuple)) or len(omega) != 3:
             raise InputError(f"`omega` must be 3 signals (wx, wy, wz), got {omega!r}")
         self.wheel, self.terrain = wheel, terrain
@@ -145,7 +147,10 @@ class WheelSimulator:
             If the wheel leaves the terrain, the contact becomes singular or
             the integrator fails; ``err.result`` holds the run up to there.
         """
-        q0 = np.asarray(q0, dtype=float).ravel()
+        try:
+            q0 = np.asarray(q0, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {q0!r}") from None
         if q0.shape != (5,) or not np.all(np.isfinite(q0)):
             raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {q0.tolist()!r}")
         if not self.terrain.contains(q0[2], q0[3]):

@@ -1,0 +1,513 @@
+"""The three-wheeled 3-DOF vehicle on uneven terrain: one CasADi DAE, IDAS, consistent placement.
+
+Conventions
+-----------
+* Platform frame {p}: ``x`` along the rear axle (towards wheel 1, the vehicle's
+  right), ``y`` forward, ``z`` up.  Wheel 1 is at ``(+la, 0, 0)``, wheel 2 at
+  ``(-la, 0, 0)``, wheel 3 (steered) at ``(0, ls, 0)``.  The reference point
+  P is ``p_ahead`` (default ``ls/3``) ahead of the axle midpoint, in the plane
+  of the wheel centres.
+* Heading: angle of the platform's forward axis ``y`` from world ``+x``,
+  counter-clockwise.  ``R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll)``.
+* Joints: ``R_wheel_i = R_p M Rz(phi_i) Ry(delta_i) Rx(theta_i)`` with the
+  constant mounting ``M = Rz(pi)``: every wheel's axle (torus ``x``) points to
+  the platform's left, so that a positive rate ``theta_i'`` rolls the vehicle
+  forward (+y), and a positive steering ``phi_3`` turns left (counter-clockwise
+  about the platform's ``z``).  A positive tilt ``delta_i`` leans the top of
+  the wheel to the platform's left.  Rear wheels: passive ``delta_1, delta_2``,
+  ``phi = 0``; front wheel: steering ``phi_3``, no tilt.  Actuated:
+  ``theta1', theta2', phi3'``; passive: ``delta1, delta2, theta3``.
+
+Formulation (why semi-explicit index 1)
+----------------------------------------
+Differential states ``x`` (21): the contact coordinates ``(u, v, ug, vg, psi)``
+of the three wheels and the joints ``theta1, theta2, theta3, delta1, delta2,
+phi3``.  Contact is built into the contact coordinates (Montana), so each
+wheel stays on the terrain exactly.  Algebraic states ``z`` (9): the
+platform's angular velocity ``Omega`` and the velocity ``V`` of P (world
+frame) and the passive rates ``delta1', delta2', theta3'``.  The algebraic
+equations are the no-slip and no-separation conditions of all three wheels,
+
+    v_i = c_i' + omega_i x (p_i - c_i) = 0        (3 per wheel, 9 in all)
+
+with the wheel velocities carried by the rigid platform and its joints.  They
+are linear in ``z`` with a 9x9 matrix that is regular away from singular
+configurations (the Gruebler count: 3 instantaneous DOF for 3 inputs), so
+the DAE is index 1 and IDAS integrates it directly; velocity-level unknowns as
+algebraic variables avoid the paper's symbolic differentiation of eq. 6 into
+18 ODEs and keep one copy of the geometry (the contact graphs of
+:mod:`wmr_casadi.contact`).
+
+The platform pose is taken from wheel 1: ``R_p = R_1 (M Ry(delta1) Rx(theta1))^T``,
+``P = c_1 - R_p c_1^p``.  The rest of the closure (wheels 2 and 3: centre
+fixed in the platform, orientation equal to ``R_p`` times their joint
+rotations; 12 conditions) holds at velocity level and would drift at
+position level; a first-order stabilisation (gain ``gamma``, 1/s) in the
+velocities that wheels 2 and 3 receive makes the drift decay instead of
+accumulate.  All closure residuals, and the paper's distance constraints
+(eq. 6), are exported over time.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from .contact import ContactModel
+from .errors import InputError, PlacementError, SimulationError
+from .integrate import IntegratorOptions, run_grid
+from .results import Trajectory
+from .signals import as_signal
+from .surfaces import Torus
+from .terrain import Terrain
+from .wheel import StopChecks, _truncate, first_stop, output_grid
+
+__all__ = ["VehicleParams", "Vehicle", "VehicleSimulator", "Placement", "simulate_vehicle", "JOINT_NAMES", "INPUT_NAMES",
+           "steering_for_rates"]
+
+JOINT_NAMES = ("theta1", "theta2", "theta3", "delta1", "delta2", "phi3")
+INPUT_NAMES = ("theta1_dot", "theta2_dot", "phi3_dot")
+CLOSURE_NAMES = ("d12", "d13", "d23", "c2_x", "c2_y", "c2_z", "c3_x", "c3_y", "c3_z",
+                 "R2_x", "R2_y", "R2_z", "R3_x", "R3_y", "R3_z")
+
+
+def Rx(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def Ry(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def Rz(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+MOUNT = np.diag([-1.0, -1.0, 1.0])  # Rz(pi): wheel axles point to the platform's left
+
+
+def _vee_skew(A):
+    return 0.5 * ca.vertcat(A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1])
+
+
+def steering_for_rates(theta1_dot: float, theta2_dot: float, la: float, ls: float) -> float:
+    """Steering angle that makes constant rear rates slip-free with zero tilt on flat ground (paper eq. 10)."""
+    return math.atan2(ls * (theta1_dot - theta2_dot), la * (theta1_dot + theta2_dot))
+
+
+@dataclass
+class VehicleParams:
+    """Geometry of the 3-DOF vehicle (paper values by default)."""
+
+    la: float = 1.0
+    """Half the rear axle length (m): wheels 1 and 2 at x = +la and -la."""
+    ls: float = 1.5
+    """Distance of the front wheel centre ahead of the axle midpoint (m)."""
+    r1: float = 0.05
+    """Torus tube radius (m)."""
+    r2: float = 0.25
+    """Distance from the axle to the tube centre (m)."""
+    p_ahead: float | None = None
+    """Distance of P ahead of the axle midpoint (m); None means ls/3."""
+    gamma: float = 5.0
+    """Closure stabilisation gain (1/s): position drift decays like exp(-gamma t)."""
+
+    def validate(self) -> None:
+        for key in ("la", "ls", "r1", "r2", "gamma"):
+            val = getattr(self, key)
+            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val <= 0:
+                raise InputError(f"vehicle `{key}` must be a positive number, got {val!r}")
+        if self.p_ahead is not None and (not isinstance(self.p_ahead, (int, float)) or not math.isfinite(self.p_ahead)):
+            raise InputError(f"vehicle `p_ahead` must be a number, got {self.p_ahead!r}")
+        if self.r2 + self.r1 >= self.la:
+            raise InputError(f"vehicle: the rear wheels would overlap: r1 + r2 = {self.r1 + self.r2:g} "
+                             f"must be < la = {self.la:g}")
+
+    @property
+    def ahead(self) -> float:
+        return self.ls / 3.0 if self.p_ahead is None else float(self.p_ahead)
+
+    def centres(self) -> np.ndarray:
+        """Wheel centres relative to P in the platform frame, shape (3, 3) (one row a wheel)."""
+        a = self.ahead
+        return np.array([[self.la, -a, 0.0], [-self.la, -a, 0.0], [0.0, self.ls - a, 0.0]])
+
+
+@dataclass
+class Placement:
+    """A consistent initial configuration (all closure and contact conditions hold).
+
+    Attributes
+    ----------
+    x0 : ndarray, shape (21,)
+        DAE state: contact coordinates of wheels 1-3 then the joints.
+    z0 : ndarray, shape (9,)
+        Algebraic state at t0 (platform twist and passive rates).
+    platform_R : ndarray, shape (3, 3)
+    platform_p : ndarray, shape (3,)
+    residual : float
+        Largest residual of the placement equations.
+    wall_time : float
+        Time to solve (s).
+    """
+
+    x0: np.ndarray
+    z0: np.ndarray
+    platform_R: np.ndarray
+    platform_p: np.ndarray
+    residual: float
+    wall_time: float = 0.0
+
+
+class Vehicle:
+    """The 3-DOF vehicle model on a terrain, as named CasADi Functions.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    params : VehicleParams, optional
+
+    Attributes
+    ----------
+    contact : ContactModel
+        The one wheel/terrain contact model that all three wheels use.
+    dae_functions : dict of casadi.Function
+        ``ode(x, z, u) -> xdot``, ``alg(x, z, u) -> residual``,
+        ``outputs(x) -> (wheel poses, platform pose, closure, kmin)``.
+    """
+
+    nx, nz, nu = 21, 9, 3
+
+    def __init__(self, terrain: Terrain, params: VehicleParams | None = None):
+        if not isinstance(terrain, Terrain):
+            raise InputError(f"`terrain` must be a Terrain, got {type(terrain).__name__}")
+        self.params = params or VehicleParams()
+        self.params.validate()
+        self.terrain = terrain
+        self.torus = Torus(self.params.r1, self.params.r2)
+        self.contact = ContactModel(self.torus, terrain)
+        self.checks = StopChecks()
+        self._build()
+
+    # model ---------------------------------------------------------------
+    def _build(self) -> None:
+        prm = self.params
+        x = ca.SX.sym("x", self.nx)
+        z = ca.SX.sym("z", self.nz)
+        u = ca.SX.sym("u", self.nu)
+        e = self.kinematics(x, z, u)
+        self.ode = ca.Function("vehicle_ode", [x, z, u], [e["xdot"]], ["x", "z", "u"], ["xdot"])
+        self.alg = ca.Function("vehicle_alg", [x, z, u], [e["alg"]], ["x", "z", "u"], ["alg"])
+        # alg is linear in z: alg = A(x) z - b(x, u).  Evaluate at z = 0 by calling the
+        # Function (substitute() does not reach into the call nodes of spline terrains).
+        zero = ca.DM.zeros(self.nz)
+        jac = ca.Function("j", [x, z, u], [ca.jacobian(e["alg"], ca.vertcat(z, u))])
+        G = jac(x, zero, u)
+        b = -self.alg(x, zero, u)
+        self.velocity_system = ca.Function("vehicle_velocity_system", [x, u], [G[:, :self.nz], b],
+                                           ["x", "u"], ["A", "b"])
+        self.constraint_jacobian = ca.Function("vehicle_constraint_jacobian", [x, u], [G], ["x", "u"], ["G"])
+        outs = [ca.horzcat(*e["R"]), ca.horzcat(*e["c"]), ca.horzcat(*e["p"]), ca.horzcat(*e["n"]),
+                e["Rp"], e["P"], e["closure"], ca.vertcat(*e["kmin"])]
+        self.outputs = ca.Function("vehicle_outputs", [x], outs,
+                                   ["x"], ["wheel_R", "wheel_center", "contact", "normal", "Rp", "P",
+                                           "closure", "kmin"])
+        self.closure_residual = ca.Function("vehicle_closure", [x], [e["closure"]], ["x"], ["closure"])
+        self.closure_names = CLOSURE_NAMES
+
+    def kinematics(self, x, z, u) -> dict:
+        """The vehicle's kinematic relations as expressions of ``x`` (21,), ``z`` (9,), ``u`` (3,).
+
+        This one graph is what IDAS integrates and what the planner collocates.
+        """
+        prm = self.params
+        q = [x[5 * i:5 * i + 5] for i in range(3)]
+        th1, th2, th3, d1, d2, ph3 = [x[15 + k] for k in range(6)]
+        Om, V = z[0:3], z[3:6]
+        dd1, dd2, dth3 = z[6], z[7], z[8]
+        th_dot = [u[0], u[1], dth3]
+        d_dot = [dd1, dd2, 0]
+        ph_dot = [0, 0, u[2]]
+        theta, delta, phi = [th1, th2, th3], [d1, d2, 0], [0, 0, ph3]
+        M = ca.DM(MOUNT)
+        cp = prm.centres()
+        e = [self.contact.expressions(q[i], ca.SX.zeros(3)) for i in range(3)]
+        R = [ei["R"] for ei in e]
+        c = [ei["centre"] for ei in e]
+        # platform from wheel 1
+        Rj = [ca.mtimes([M, Rz(phi[i]), Ry(delta[i]), Rx(theta[i])]) for i in range(3)]
+        Rp = ca.mtimes(R[0], Rj[0].T)
+        P = c[0] - ca.mtimes(Rp, ca.DM(cp[0]))
+        alg, qdot, closure_pos, closure_rot = [], [], [], []
+        for i in range(3):
+            # joint angular velocity of wheel i relative to the platform, in platform coordinates
+            wj = ca.mtimes(M, ca.vertcat(0, 0, ph_dot[i]) + ca.mtimes(Rz(phi[i]), ca.vertcat(0, d_dot[i], 0))
+                           + ca.mtimes([Rz(phi[i]), Ry(delta[i]), ca.vertcat(th_dot[i], 0, 0)]))
+            arm = ca.mtimes(Rp, ca.DM(cp[i]))
+            c_target = P + arm
+            R_target = ca.mtimes(Rp, Rj[i])
+            err_c = c[i] - c_target
+            err_R = _vee_skew(ca.mtimes(R[i], R_target.T))
+            omega = Om + ca.mtimes(Rp, wj) - prm.gamma * err_R
+            cdot = V + ca.cross(Om, arm) - prm.gamma * err_c
+            slip = cdot + ca.cross(omega, e[i]["contact"] - c[i])
+            alg.append(slip)
+            w_contact = ca.mtimes(e[i]["Fc"].T, omega)
+            qd, _ = self.contact.rates(q[i], w_contact, ca.DM.zeros(3))
+            qdot.append(qd)
+            if i > 0:
+                closure_pos.append(err_c)
+                closure_rot.append(err_R)
+        dist = []
+        for (i, j) in ((0, 1), (0, 2), (1, 2)):
+            dist.append(ca.norm_2(c[i] - c[j]) - float(np.linalg.norm(cp[i] - cp[j])))
+        closure = ca.vertcat(*dist, *closure_pos, *closure_rot)
+        xdot = ca.vertcat(*qdot, u[0], u[1], dth3, dd1, dd2, u[2])
+        kmin = [self.contact.rates(q[i], ca.DM([0, 1, 0]), ca.DM.zeros(3))[1] for i in range(3)]
+        return {"xdot": xdot, "alg": ca.vertcat(*alg), "R": R, "c": c, "p": [ei["contact"] for ei in e],
+                "n": [ei["normal"] for ei in e], "Rp": Rp, "P": P, "closure": closure, "kmin": kmin}
+
+    # placement -----------------------------------------------------------
+    def place(self, x: float, y: float, heading: float, phi3: float = 0.0, delta1: float = 0.0,
+              delta2: float = 0.0) -> Placement:
+        """Consistent initial placement from P's horizontal position, heading and joint angles.
+
+        Solves for the height of P, the platform's pitch and roll and the 15
+        contact coordinates (18 equations: centre and orientation of each
+        wheel; the paper's eqs. 7-8 with the closure of physics-notes
+        section 4) by Newton's method from a flat-terrain guess.
+
+        Raises
+        ------
+        PlacementError
+            If a wheel would be off the terrain or Newton's method finds no
+            placement.
+        """
+        for key, val in (("x", x), ("y", y), ("heading", heading), ("phi3", phi3), ("delta1", delta1),
+                         ("delta2", delta2)):
+            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
+                raise InputError(f"placement `{key}` must be a finite number, got {val!r}")
+        tic = time.perf_counter()
+        prm = self.params
+        rho = prm.r1 + prm.r2
+        yaw = heading - math.pi / 2
+        cz, sz = math.cos(yaw), math.sin(yaw)
+        Rz0 = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        cp = prm.centres()
+        xy = np.array([x, y]) + (Rz0 @ cp.T).T[:, :2]
+        inside = self.terrain.contains(xy[:, 0], xy[:, 1])
+        if not self.terrain.contains(x, y):
+            raise PlacementError(f"placement: P = ({x:g}, {y:g}) is outside the terrain "
+                                 f"({self.terrain.describe_domain()})")
+        for i in range(3):
+            if not inside[i]:
+                raise PlacementError(f"placement: wheel {i + 1} at ({xy[i, 0]:.4g}, {xy[i, 1]:.4g}) would be off "
+                                     f"the terrain ({self.terrain.describe_domain()})")
+        # unknowns w = [zP, pitch, roll, q1, q2, q3]
+        w = ca.SX.sym("w", 18)
+        zP, pitch, roll = w[0], w[1], w[2]
+        Rp = ca.mtimes([ca.DM(Rz0), Rx(pitch), Ry(roll)])
+        P = ca.vertcat(x, y, zP)
+        joints = [(0.0, delta1, 0.0), (0.0, delta2, 0.0), (0.0, 0.0, phi3)]  # (theta, delta, phi)
+        res = []
+        for i in range(3):
+            qi = w[3 + 5 * i:8 + 5 * i]
+            R, c, _, _, _ = self.contact.pose(qi)
+            th, de, ph = joints[i]
+            Rt = ca.mtimes([Rp, ca.DM(MOUNT), Rz(ph), Ry(de), Rx(th)])
+            res.append(c - (P + ca.mtimes(Rp, ca.DM(cp[i]))))
+            res.append(_vee_skew(ca.mtimes(R, Rt.T)))
+        G = ca.vertcat(*res)
+        rf = ca.rootfinder("placement", "newton", ca.Function("g", [w], [G]),
+                           {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
+        h = self.terrain.height(xy[:, 0], xy[:, 1])
+        # flat-terrain guess: plane through the three ground points
+        A = np.c_[xy, np.ones(3)]
+        coef = np.linalg.solve(A, h)
+        n = np.array([-coef[0], -coef[1], 1.0])
+        n /= np.linalg.norm(n)
+        nb = Rz0.T @ n  # normal in the yawed frame
+        pitch0 = math.atan2(nb[1], nb[2])
+        roll0 = -math.atan2(nb[0], math.hypot(nb[1], nb[2]))
+        z0 = coef @ np.array([x, y, 1.0]) + rho / n[2]
+        guess = [z0, pitch0, roll0]
+        for i in range(3):
+            phi_i = joints[i][2]
+            psi0 = _wrap(math.pi / 2 - heading - phi_i)
+            guess += [math.pi / 2 - joints[i][1], 3 * math.pi / 2, xy[i, 0], xy[i, 1], psi0]
+        sol = np.array(rf(guess)).ravel()
+        resid = np.array(ca.Function("g", [w], [G])(sol)).ravel()
+        err = float(np.max(np.abs(resid))) if np.all(np.isfinite(resid)) else float("inf")
+        if not (err < 1e-9):
+            raise PlacementError(f"placement: no consistent placement found at P = ({x:g}, {y:g}), heading "
+                                 f"{heading:g} rad (Newton residual {err:.2e}); a wheel may be unable to touch "
+                                 f"the ground there")
+        qs = sol[3:].reshape(3, 5)
+        for i in range(3):
+            if not self.terrain.contains(qs[i, 2], qs[i, 3]):
+                raise PlacementError(f"placement: wheel {i + 1}'s contact ({qs[i, 2]:.4g}, {qs[i, 3]:.4g}) is off "
+                                     f"the terrain ({self.terrain.describe_domain()})")
+            if not 0 < qs[i, 0] < math.pi:
+                raise PlacementError(f"placement: wheel {i + 1} touches the ground with the inner side of the "
+                                     f"torus (u = {qs[i, 0]:.3g}); no physical placement")
+            qs[i, 4] = _wrap(qs[i, 4])
+        x0 = np.r_[qs.ravel(), 0.0, 0.0, 0.0, delta1, delta2, phi3]
+        Rp_num = Rz0 @ np.array(Rx(sol[1])) @ np.array(Ry(sol[2]))
+        return Placement(x0, np.zeros(self.nz), Rp_num, np.array([x, y, sol[0]]), err,
+                         time.perf_counter() - tic)
+
+    def solve_velocities(self, x0, u0, t: float = 0.0) -> np.ndarray:
+        """The algebraic state (platform twist, passive rates) at state ``x0`` and inputs ``u0``."""
+        A, b = self.velocity_system(x0, u0)
+        A, b = np.array(A), np.array(b).ravel()
+        s = np.linalg.svd(A, compute_uv=False)
+        if s[-1] <= 1e-10 * s[0]:
+            raise SimulationError(f"the velocity equations are singular at t = {t:.4g} s (smallest singular "
+                                  f"value {s[-1]:.2e} of {s[0]:.2e}): the inputs do not determine the motion",
+                                  t=t, cause="singular_velocity")
+        return np.linalg.solve(A, b)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class VehicleSimulator:
+    """Reusable vehicle simulation for fixed inputs (builds the DAE once).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    inputs : sequence of 3 signals
+        ``theta1_dot, theta2_dot, phi3_dot`` (rad/s): numbers, ``{'poly': [...]}``,
+        ``{'t': [...], 'value': [...]}`` or Signals; evaluated inside IDAS.
+    options : IntegratorOptions, optional
+    """
+
+    def __init__(self, vehicle: Vehicle, inputs: Sequence, options: IntegratorOptions | None = None):
+        if not isinstance(inputs, (list, tuple)) or len(inputs) != 3:
+            raise InputError(f"`inputs` must be 3 signals (theta1_dot, theta2_dot, phi3_dot), got {inputs!r}")
+        self.vehicle = vehicle
+        self.inputs = [as_signal(s, n) for s, n in zip(inputs, INPUT_NAMES)]
+        self.options = options or IntegratorOptions()
+        self.options.validate()
+        x = ca.SX.sym("x", vehicle.nx)
+        z = ca.SX.sym("z", vehicle.nz)
+        t = ca.SX.sym("t")
+        t0 = ca.SX.sym("t0")
+        u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
+        self.dae = {"x": x, "z": z, "p": t0, "t": t, "ode": vehicle.ode(x, z, u), "alg": vehicle.alg(x, z, u)}
+
+    def u_at(self, t) -> np.ndarray:
+        """Input values at times ``t``, shape (len(t), 3)."""
+        return np.stack([s(np.atleast_1d(t)) for s in self.inputs], -1)
+
+    def simulate(self, placement: Placement, t_end: float = 20.0, dt_out: float = 0.01,
+                 t0: float = 0.0) -> Trajectory:
+        """Integrate from a consistent placement (see :meth:`Vehicle.place`).
+
+        Raises
+        ------
+        SimulationError
+            If a wheel leaves the terrain, a contact or the velocity system
+            becomes singular, or IDAS fails; ``err.result`` holds the run up to there.
+        """
+        veh = self.vehicle
+        times = output_grid(t_end, dt_out, t0)
+        z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
+        tic = time.perf_counter()
+        run = run_grid(self.dae, placement.x0, z0, times, self.options)
+        wall = time.perf_counter() - tic
+        traj = self.trajectory(run.t, run.x)
+        traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
+                      "placement_time": placement.wall_time}
+        labels = ["wheel 1", "wheel 2", "wheel 3"]
+        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, veh.checks, labels)
+        sing = self._singular_velocity(run.x, traj.t)
+        if sing is not None and (stop is None or sing[0] < stop[0]):
+            stop = sing
+        if stop is not None:
+            k, cause, msg = stop
+            self._fail(traj, k, cause, msg)
+        if run.failed is not None:
+            k = len(traj.t)
+            cause, why = self._explain(traj, run, times)
+            self._fail(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
+                                       f"IDAS: {run.failed}")
+        return traj
+
+    def _singular_velocity(self, X, t):
+        veh = self.vehicle
+        N = len(t)
+        A, _ = veh.velocity_system.map(N)(X.T, self.u_at(t).T)
+        A = np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2)
+        s = np.linalg.svd(A, compute_uv=False)
+        ratio = s[:, -1] / s[:, 0]
+        bad = ratio <= 1e-9
+        if not bad.any():
+            return None
+        k = int(np.argmax(bad))
+        return k, "singular_velocity", (f"the velocity equations are singular at t = {t[k]:.4g} s (singular value "
+                                        f"ratio {ratio[k]:.2e}): the inputs no longer determine the motion")
+
+    def _explain(self, traj, run, times):
+        k = len(traj.t) - 1
+        kmin = traj.kmin
+        if np.any(kmin[-1] < self.vehicle.checks.kmin_drop * kmin[0]):
+            i = int(np.argmin(kmin[-1] / kmin[0]))
+            return "singular_contact", f"wheel {i + 1}: K1 + K* is becoming singular"
+        A, _ = self.vehicle.velocity_system(run.x[-1], self.u_at(traj.t[-1])[0])
+        s = np.linalg.svd(np.array(A), compute_uv=False)
+        if s[-1] < 1e-6 * s[0]:
+            return "singular_velocity", f"the velocity equations are nearly singular (ratio {s[-1] / s[0]:.1e})"
+        if k + 1 < len(times):
+            dt = times[k + 1] - times[k]
+            xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1] if run.z.shape[1] else np.zeros(9),
+                                           self.u_at(traj.t[-1])[0])).ravel()
+            for i in range(3):
+                nxt = run.x[-1][5 * i + 2:5 * i + 4] + 2 * dt * xd[5 * i + 2:5 * i + 4]
+                if not self.vehicle.terrain.contains(nxt[0], nxt[1]):
+                    return "domain", f"wheel {i + 1} is about to leave the terrain"
+        return "integrator", "cause not identified"
+
+    def _fail(self, traj, k, cause, message):
+        part = _truncate(traj, k)
+        part.success, part.message = False, message
+        raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
+                              result=part)
+
+    def trajectory(self, t, X) -> Trajectory:
+        """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, 21)."""
+        veh = self.vehicle
+        N = len(t)
+        o = veh.outputs.map(N)(X.T)
+        R = np.array(o[0]).reshape(3, N, 3, 3).transpose(1, 2, 0, 3)  # (3, N*3*3) -> (N, W, 3, 3)
+        c = np.array(o[1]).reshape(3, N, 3).transpose(1, 2, 0)
+        p = np.array(o[2]).reshape(3, N, 3).transpose(1, 2, 0)
+        n = np.array(o[3]).reshape(3, N, 3).transpose(1, 2, 0)
+        Rp = np.array(o[4]).reshape(3, N, 3).transpose(1, 0, 2)
+        P = np.array(o[5]).T
+        closure = np.array(o[6]).T
+        kmin = np.array(o[7]).T
+        return Trajectory(
+            t=np.asarray(t), r1=veh.params.r1, r2=veh.params.r2, wheel_R=R, wheel_center=c, contact_point=p,
+            ground_normal=n, contact_coords=X[:, :15].reshape(N, 3, 5), kmin=kmin, terrain=veh.terrain,
+            platform_R=Rp, platform_p=P, joints=X[:, 15:21], joint_names=JOINT_NAMES, closure=closure,
+            closure_names=CLOSURE_NAMES, inputs=self.u_at(t), input_names=INPUT_NAMES)
+
+
+def simulate_vehicle(terrain: Terrain, inputs: Sequence, x: float = 0.0, y: float = 0.0,
+                     heading: float = math.pi / 2, phi3: float = 0.0, t_end: float = 20.0, dt_out: float = 0.01,
+                     params: VehicleParams | None = None, options: IntegratorOptions | None = None,
+                     delta1: float = 0.0, delta2: float = 0.0) -> Trajectory:
+    """One-shot vehicle simulation: place the vehicle, then integrate (see :class:`VehicleSimulator`)."""
+    veh = Vehicle(terrain, params)
+    placement = veh.place(x, y, heading, phi3, delta1, delta2)
+    return VehicleSimulator(veh, inputs, options).simulate(placement, t_end, dt_out)

@@ -1,0 +1,96 @@
+"""Vehicle scenario files: ``[vehicle]``, ``[terrain]``, ``[inputs]``, ``[initial]``, ``[simulation]``."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import InputError, WmrError
+from .integrate import IntegratorOptions
+from .scenario import Section, _check_sections, build_terrain, integrator_options
+from .terrain import Terrain
+from .vehicle import INPUT_NAMES, Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
+
+__all__ = ["VehicleScenario", "vehicle_scenario"]
+
+
+@dataclass
+class VehicleScenario:
+    """A vehicle scenario read from a file (see ``problems/vehicle_case*.toml``)."""
+
+    path: Path
+    params: VehicleParams
+    terrain: Terrain
+    inputs: list
+    initial: dict
+    t_end: float
+    dt_out: float
+    options: IntegratorOptions = field(default_factory=IntegratorOptions)
+    kind: str = "vehicle"
+
+    def vehicle(self) -> Vehicle:
+        return Vehicle(self.terrain, self.params)
+
+    def run(self):
+        """Place the vehicle and simulate; returns a Trajectory (raises SimulationError with the partial run)."""
+        veh = self.vehicle()
+        try:
+            placement = veh.place(**self.initial)
+        except WmrError as exc:
+            raise type(exc)(f"{self.path}: [initial] {exc}") from None
+        return VehicleSimulator(veh, self.inputs, self.options).simulate(placement, self.t_end, self.dt_out)
+
+
+def vehicle_scenario(data: dict, path: Path):
+    src = str(path)
+    planning = any(k in data for k in ("goal", "limits", "planner"))
+    allowed = ("vehicle", "terrain", "inputs", "initial", "simulation")
+    if planning:
+        allowed = ("vehicle", "terrain", "initial", "goal", "limits", "planner", "simulation")
+    _check_sections(data, allowed, src)
+    for req in ("terrain", "initial") + (("inputs",) if not planning else ("goal",)):
+        if req not in data:
+            raise InputError(f"{src}: missing section [{req}]")
+    v = Section(data.get("vehicle", {}), "vehicle", src)
+    v.string("kind", "3dof", allowed=("3dof",))
+    params = VehicleParams(la=v.number("la", 1.0, positive=True), ls=v.number("ls", 1.5, positive=True),
+                           r1=v.number("r1", 0.05, positive=True), r2=v.number("r2", 0.25, positive=True),
+                           p_ahead=v.number("p_ahead", None), gamma=v.number("gamma", 5.0, positive=True))
+    v.done()
+    try:
+        params.validate()
+        if params.r2 <= params.r1:
+            raise InputError(f"torus `r2` must be > r1 = {params.r1!r}, got {params.r2!r}")
+    except WmrError as exc:
+        raise type(exc)(f"{src}: [vehicle] {exc}") from None
+    terrain = build_terrain(Section(data["terrain"], "terrain", src), path.parent)
+    ini = Section(data["initial"], "initial", src)
+    initial = {"x": ini.number("x", required=True), "y": ini.number("y", required=True),
+               "heading": ini.number("heading", math.pi / 2), "delta1": ini.number("delta1", 0.0),
+               "delta2": ini.number("delta2", 0.0)}
+    phi3 = ini.raw("phi3", 0.0)
+    inputs = None
+    if not planning:
+        s = Section(data["inputs"], "inputs", src)
+        inputs = [s.signal(n, required=True) for n in INPUT_NAMES]
+        s.done()
+    if phi3 == "coordinated":
+        # paper eq. 10: the steering that makes constant rear rates slip-free without tilt on flat ground
+        if inputs is None or any(sig.kind != "constant" for sig in inputs[:2]):
+            raise InputError(f"{src}: [initial] `phi3` = \"coordinated\" needs constant theta1_dot and theta2_dot")
+        phi3 = steering_for_rates(inputs[0].value[0], inputs[1].value[0], params.la, params.ls)
+    elif not isinstance(phi3, (int, float)) or isinstance(phi3, bool) or not math.isfinite(phi3):
+        raise InputError(f"{src}: [initial] `phi3` must be a number (rad) or \"coordinated\", got {phi3!r}")
+    initial["phi3"] = float(phi3)
+    ini.done()
+    sim = Section(data.get("simulation", {}), "simulation", src)
+    t_end = sim.number("t_end", 20.0, positive=True)
+    dt_out = sim.number("dt_out", 0.01, positive=True)
+    opts = integrator_options(sim)
+    sim.done()
+    if dt_out > t_end:
+        raise InputError(f"{src}: [simulation] `dt_out` = {dt_out} must not exceed `t_end` = {t_end}")
+    if planning:
+        from .planner import plan_scenario
+        return plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts)
+    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts)
