@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-DEMO_SCENARIO ?= problems/wheel_bumps.toml
+DEMO_SCENARIO ?= problems/vehicle_case3_bumps.toml
 DEMO_OUT ?= demo_output
 
 .PHONY: install test demo bench clean

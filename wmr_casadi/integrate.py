@@ -97,7 +97,7 @@ def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool
 
 
 def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray,
-             opts: IntegratorOptions, p_extra=None) -> GridRun:
+             opts: IntegratorOptions, p_extra=None, cache: dict | None = None) -> GridRun:
     """Integrate ``dae`` over the output grid ``times``.
 
     Parameters
@@ -113,6 +113,9 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     opts : IntegratorOptions
     p_extra : array_like, optional
         The rest of ``p``.
+    cache : dict, optional
+        Integrators built earlier for this ``dae``, keyed by grid and options;
+        a repeated run on the same grid then skips the build (tens of ms).
     """
     times = np.asarray(times, float)
     algebraic = "z" in dae and dae["z"].numel() > 0
@@ -120,7 +123,15 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     p_rest = [] if p_extra is None else list(np.ravel(p_extra))
     x0 = np.asarray(x0, float).ravel()
     z0v = np.zeros(nz) if z0 is None else np.asarray(z0, float).ravel()
-    F = _build(dae, times[1:] - times[0], opts, algebraic)
+    grid = times[1:] - times[0]
+    key = (grid.size, float(grid[0]) if grid.size else 0.0, float(grid[-1]) if grid.size else 0.0,
+           hash(grid.round(12).tobytes()), opts.method, opts.rtol, opts.atol, opts.max_num_steps, opts.expand)
+    if cache is not None and key in cache:
+        F = cache[key]
+    else:
+        F = _build(dae, grid, opts, algebraic)
+        if cache is not None:
+            cache[key] = F
     args = {"x0": x0, "p": [times[0]] + p_rest}
     if algebraic:
         args["z0"] = z0v

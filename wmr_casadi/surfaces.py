@@ -88,12 +88,16 @@ class Surface:
         X = ca.vec(ca.SX(param(u, v)))
         if X.shape != (3, 1):
             raise InputError(f"`param(u, v)` must return 3 components, got shape {X.shape}")
-        g = geometry_expressions(X, q)
+        g = self._geometry(X, q)
         self.name = name
         self.point = ca.Function(f"{name}_point", [q], [X], ["q"], ["X"])
         self.geometry = ca.Function(
             f"{name}_geometry", [q], [g["X"], g["F"], g["J"], g["K"], g["T"]],
             ["q"], ["X", "F", "J", "K", "T"])
+
+    def _geometry(self, X: ca.SX, q: ca.SX) -> dict:
+        """Geometry expressions of ``X(q)``; subclasses may supply the derivatives another way."""
+        return geometry_expressions(X, q)
 
     def evaluate(self, u: float, v: float) -> dict:
         """Numerical geometry at ``(u, v)``: dict of numpy arrays X, F, J, K, T."""

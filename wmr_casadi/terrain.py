@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError, InputTypeError, describe
-from .surfaces import Surface
+from .surfaces import Surface, geometry_expressions
 
 __all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
            "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
@@ -296,6 +296,14 @@ def bspline_basis(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
     return B
 
 
+def _diff_coeffs(C: np.ndarray, t: np.ndarray, k: int, axis: int):
+    """Coefficients, knots and degree of the derivative of a B-spline along ``axis``."""
+    C = np.moveaxis(C, axis, 0)
+    span = (t[k + 1:-1] - t[1:-k - 1]).reshape(-1, *[1] * (C.ndim - 1))
+    D = k * (C[1:] - C[:-1]) / span
+    return np.moveaxis(D, 0, axis), t[1:-1], k - 1
+
+
 def _not_a_knot(x: np.ndarray, k: int) -> np.ndarray:
     h = (k + 1) // 2
     return np.r_[[x[0]] * (k + 1), x[h:len(x) - h], [x[-1]] * (k + 1)]
@@ -308,9 +316,12 @@ class DEMTerrain(Terrain):
     default, "not-a-knot" end conditions) passes through every grid point.
     The coefficients are fitted here with two dense 1-D solves (a 1000x1000
     grid takes well under a second, where CasADi's own lsqr fit takes
-    minutes) and evaluated by ``casadi.Function.bspline``.  The spline is
-    wrapped in a never-inlined MX Function so that SX graphs call it as one
-    node; its derivatives are again B-splines, so K is exact.
+    minutes) and evaluated by ``casadi.Function.bspline``.  The height and its
+    derivatives up to order two come from one never-inlined Function, the
+    *jet* (a B-spline cannot be evaluated inside SX); its Jacobian, and the
+    next one, are explicit derivative B-splines, so that K and the
+    integrator's Jacobians are exact and their cost does not grow with the
+    grid.
 
     Parameters
     ----------
@@ -348,14 +359,71 @@ class DEMTerrain(Terrain):
         kx, ky = _not_a_knot(x, degree), _not_a_knot(y, degree)
         C = np.linalg.solve(bspline_basis(kx, degree, x), z)
         C = np.linalg.solve(bspline_basis(ky, degree, y), C.T).T
-        spline = ca.Function.bspline("dem_spline", [kx.tolist(), ky.tolist()],
-                                     C.ravel(order="F").tolist(), [degree, degree], 1,
-                                     {"lookup_mode": ["binary", "binary"]})
-        qm = ca.MX.sym("q", 2)
-        # never_inline: SX graphs keep one call node (a B-spline cannot be evaluated in SX)
-        self.spline = ca.Function("dem", [qm], [spline(qm)], ["q"], ["z"], {"never_inline": True})
-        super().__init__(lambda u, v: self.spline(ca.vertcat(u, v)),
+        self._coeffs, self._knots = C, (kx, ky)
+        self.jet = self._jet_function()
+        super().__init__(lambda u, v: self.jet(ca.vertcat(u, v))[0],
                          ((x[0], x[-1]), (y[0], y[-1])), name="dem")
+
+    # The spline's derivatives are B-splines again, with differenced coefficients.
+    # CasADi's own derivative of a B-spline node re-reads all coefficients on every
+    # call (its cost grows with the DEM and dominated the integrator), so the
+    # derivatives are made here, explicitly, and chained by custom Jacobians:
+    #   jet(q)  = (h, hx, hy, hxx, hxy, hyy)       d jet / dq  from jet and order 3
+    #   jet3(q) = (hxxx, hxxy, hxyy, hyyy)        d jet3 / dq from order 4
+    #   jet4(q) = order-4 derivatives             d jet4 / dq = 0 (not needed)
+    def _spline(self, a: int, b: int):
+        """B-spline Function of d^(a+b) h / dx^a dy^b, or None where it vanishes."""
+        k = self.degree
+        if a > k or b > k:
+            return None
+        C, (tx, ty) = self._coeffs, self._knots
+        dx = dy = k
+        for _ in range(a):
+            C, tx, dx = _diff_coeffs(C, tx, dx, 0)
+        for _ in range(b):
+            C, ty, dy = _diff_coeffs(C, ty, dy, 1)
+        return ca.Function.bspline(f"dem_d{a}{b}", [tx.tolist(), ty.tolist()], C.ravel(order="F").tolist(),
+                                   [dx, dy], 1, {"lookup_mode": ["binary", "binary"]})
+
+    def _order(self, q, n: int) -> list:
+        """Derivatives of order n at q: entries (n, 0), (n-1, 1), ..., (0, n)."""
+        out = []
+        for a in range(n, -1, -1):
+            f = self._spline(a, n - a)
+            out.append(f(q) if f is not None else ca.MX(1, 1))
+        return out
+
+    def _jet_function(self) -> ca.Function:
+        q = ca.MX.sym("q", 2)
+        q3, o4, o3, o6 = ca.MX.sym("q", 2), ca.MX.sym("o", 5), ca.MX.sym("o", 4), ca.MX.sym("o", 6)
+        jac4 = ca.Function("jac_dem_jet4", [q3, o4], [ca.DM.zeros(5, 2)], ["q", "out_o"], ["jac_o_q"])
+        opts = {"never_inline": True, "jac_penalty": 0}
+        jet4 = ca.Function("dem_jet4", [q], [ca.vertcat(*self._order(q, 4))], ["q"], ["o"],
+                           dict(opts, custom_jacobian=jac4))
+        d4 = jet4(q3)
+        jac3 = ca.Function("jac_dem_jet3", [q3, o3], [ca.horzcat(d4[0:4], d4[1:5])], ["q", "out_o"], ["jac_o_q"])
+        jet3 = ca.Function("dem_jet3", [q], [ca.vertcat(*self._order(q, 3))], ["q"], ["o"],
+                           dict(opts, custom_jacobian=jac3))
+        d3 = jet3(q3)
+        # rows of d jet/dq: (h)->(hx, hy); (hx)->(hxx, hxy); (hy)->(hxy, hyy); order 2 -> order 3
+        J = ca.vertcat(ca.horzcat(o6[1], o6[2]), ca.horzcat(o6[3], o6[4]), ca.horzcat(o6[4], o6[5]),
+                       ca.horzcat(d3[0], d3[1]), ca.horzcat(d3[1], d3[2]), ca.horzcat(d3[2], d3[3]))
+        jac = ca.Function("jac_dem_jet", [q3, o6], [J], ["q", "out_o"], ["jac_o_q"])
+        h = self._order(q, 0) + self._order(q, 1) + self._order(q, 2)  # h, hx, hy, hxx, hxy, hyy
+        return ca.Function("dem_jet", [q], [ca.vertcat(*h)], ["q"], ["jet"], dict(opts, custom_jacobian=jac))
+
+    def _geometry(self, X, q) -> dict:
+        # AD of the local second-order Taylor patch X(q + d) = (u + du, v + dv, h + ...) at d = 0:
+        # exact to second order, which is all that the point, frame, J, K and T need.
+        jet = ca.SX.sym("jet", 6)
+        d = ca.SX.sym("d", 2)
+        hl = (jet[0] + jet[1] * d[0] + jet[2] * d[1]
+              + 0.5 * jet[3] * d[0] ** 2 + jet[4] * d[0] * d[1] + 0.5 * jet[5] * d[1] ** 2)
+        g = geometry_expressions(ca.vertcat(q[0] + d[0], q[1] + d[1], hl), d)
+        keys = ["X", "F", "J", "K", "T"]
+        local = ca.Function("dem_local_geometry", [q, jet, d], [g[k] for k in keys])
+        vals = local(q, self.jet(q), ca.DM.zeros(2))
+        return dict(zip(keys, vals))
 
     @staticmethod
     def _axis(a, key: str, degree: int, source: str) -> np.ndarray:

@@ -404,6 +404,8 @@ class VehicleSimulator:
         t0 = ca.SX.sym("t0")
         u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
         self.dae = {"x": x, "z": z, "p": t0, "t": t, "ode": vehicle.ode(x, z, u), "alg": vehicle.alg(x, z, u)}
+        self._cache: dict = {}
+        self._maps: dict = {}
 
     def u_at(self, t) -> np.ndarray:
         """Input values at times ``t``, shape (len(t), 3)."""
@@ -423,7 +425,7 @@ class VehicleSimulator:
         times = output_grid(t_end, dt_out, t0)
         z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
         tic = time.perf_counter()
-        run = run_grid(self.dae, placement.x0, z0, times, self.options)
+        run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache)
         wall = time.perf_counter() - tic
         traj = self.trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
@@ -446,7 +448,7 @@ class VehicleSimulator:
     def _singular_velocity(self, X, t):
         veh = self.vehicle
         N = len(t)
-        A, _ = veh.velocity_system.map(N)(X.T, self.u_at(t).T)
+        A, _ = self._mapped(veh.velocity_system, N)(X.T, self.u_at(t).T)
         A = np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2)
         s = np.linalg.svd(A, compute_uv=False)
         ratio = s[:, -1] / s[:, 0]
@@ -483,11 +485,18 @@ class VehicleSimulator:
         raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
                               result=part)
 
+    def _mapped(self, f, N: int):
+        # building a mapped Function costs milliseconds; runs on one grid reuse it
+        key = (f.name(), N)
+        if key not in self._maps:
+            self._maps[key] = f.map(N)
+        return self._maps[key]
+
     def trajectory(self, t, X) -> Trajectory:
         """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, 21)."""
         veh = self.vehicle
         N = len(t)
-        o = veh.outputs.map(N)(X.T)
+        o = self._mapped(veh.outputs, N)(X.T)
         R = np.array(o[0]).reshape(3, N, 3, 3).transpose(1, 2, 0, 3)  # (3, N*3*3) -> (N, W, 3, 3)
         c = np.array(o[1]).reshape(3, N, 3).transpose(1, 2, 0)
         p = np.array(o[2]).reshape(3, N, 3).transpose(1, 2, 0)

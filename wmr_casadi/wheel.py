@@ -120,6 +120,7 @@ class WheelSimulator:
         qdot, kmin = self.contact.rates(q, w, ca.DM.zeros(3))
         self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}
         self._diag = ca.Function("wheel_diag", [q], [kmin])
+        self._cache: dict = {}
         self.checks = StopChecks()
 
     def simulate(self, q0: Sequence[float] = PAPER_WHEEL_Q0, t_end: float = 10.0, dt_out: float = 0.01,
@@ -158,7 +159,7 @@ class WheelSimulator:
                              f"domain {self.terrain.describe_domain()}")
         times = output_grid(t_end, dt_out, t0)
         tic = time.perf_counter()
-        run = run_grid(self.dae, q0, None, times, self.options)
+        run = run_grid(self.dae, q0, None, times, self.options, cache=self._cache)
         wall = time.perf_counter() - tic
         traj = self._trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}

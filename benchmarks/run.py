@@ -1,0 +1,73 @@
+"""Benchmarks: wall time, integrator steps and real-time factor of the shipped cases.
+
+Run with ``make bench`` (or ``python benchmarks/run.py``).  Times are the best of
+``REPEAT`` runs on one process; "simulate" includes building the IDAS/CVODES
+integrator for the output grid (a few ms) but not the model graphs.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "problems"))
+
+from make_bumps import bumps  # noqa: E402
+from wmr_casadi.scenario import load_scenario  # noqa: E402
+from wmr_casadi.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.vehicle import Vehicle, VehicleSimulator  # noqa: E402
+
+REPEAT = 3
+
+
+def best(fn, repeat=REPEAT):
+    out, times = None, []
+    for _ in range(repeat):
+        tic = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - tic)
+    return out, min(times)
+
+
+def row(name, traj, wall, extra=""):
+    span = traj.t[-1] - traj.t[0]
+    print(f"{name:34s} {span:6.1f} s {1e3 * wall:9.1f} ms {traj.stats.get('steps', -1):7d} "
+          f"{span / wall:9.0f}  {extra}")
+
+
+def main():
+    print(f"{'case':34s} {'motion':>8s} {'wall':>12s} {'steps':>7s} {'RT factor':>9s}")
+    for name in ("wheel_flat", "wheel_bumps"):
+        scen = load_scenario(ROOT / "problems" / f"{name}.toml")
+        sim = scen.simulator()
+        traj, wall = best(lambda: sim.simulate(scen.q0, scen.t_end, scen.dt_out))
+        row(name, traj, wall, f"slip {traj.audit().max_relative_slip:.1e}")
+    for name in ("vehicle_case1_flat", "vehicle_case2_incline", "vehicle_case3_bumps"):
+        scen = load_scenario(ROOT / "problems" / f"{name}.toml")
+        veh = scen.vehicle()
+        pl, t_place = best(lambda: veh.place(**scen.initial))
+        sim = VehicleSimulator(veh, scen.inputs, scen.options)
+        traj, wall = best(lambda: sim.simulate(pl, scen.t_end, scen.dt_out))
+        row(name, traj, wall, f"placement {1e3 * t_place:.1f} ms")
+    print("\ncase 3 inputs on DEMs of the bumps terrain with n x n points (same domain), 10 s of motion:")
+    scen = load_scenario(ROOT / "problems" / "vehicle_case3_bumps.toml")
+    for n in (100, 400, 1000):
+        x, y = np.linspace(-3, 3, n), np.linspace(-2, 6, n)
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        tic = time.perf_counter()
+        dem = DEMTerrain(x, y, bumps(X, Y))
+        t_fit = time.perf_counter() - tic
+        veh = Vehicle(dem, scen.params)
+        pl, t_place = best(lambda: veh.place(**scen.initial), 1)
+        sim = VehicleSimulator(veh, scen.inputs, scen.options)
+        traj, wall = best(lambda: sim.simulate(pl, scen.t_end, scen.dt_out), 1)
+        row(f"case 3, DEM {n}x{n}", traj, wall, f"fit {t_fit:.2f} s, placement {1e3 * t_place:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
