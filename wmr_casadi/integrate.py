@@ -8,7 +8,10 @@ the time at which it happened.
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import tempfile
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -65,8 +68,38 @@ class GridRun:
     stats: dict = field(default_factory=dict)
 
 
-def clean_message(exc: BaseException) -> str:
-    """The SUNDIALS flag and its text from a CasADi exception, on one line."""
+@contextlib.contextmanager
+def captured_stderr(sink: list):
+    """Collect what C code writes to file descriptor 2 (SUNDIALS prints its errors there).
+
+    The library reports failures itself, as one line; the captured text is
+    appended to ``sink`` so that IDAS's own words can be part of that line.
+    """
+    try:
+        fd = os.dup(2)
+    except OSError:  # no usable stderr (some embedded interpreters)
+        yield
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(fd, 2)
+            os.close(fd)
+            tmp.seek(0)
+            text = tmp.read().decode(errors="replace").strip()
+            if text:
+                sink.append(text)
+
+
+def _call(F, args: dict, sink: list):
+    with captured_stderr(sink):
+        return F(**args)
+
+
+def clean_message(exc: BaseException, printed: list | None = None) -> str:
+    """The SUNDIALS flag and its text from a CasADi exception (and what SUNDIALS printed), on one line."""
     text = str(exc)
     flags = re.findall(r"\b(?:IDA|CV|IDAS|CVODE)_[A-Z_]+\b", text)
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
@@ -75,7 +108,11 @@ def clean_message(exc: BaseException) -> str:
     detail = re.sub(r"\s+", " ", detail)
     if flags and flags[-1] not in detail:
         detail = f"{flags[-1]}: {detail}"
-    return detail[:300]
+    if printed:
+        said = " ".join(" ".join(printed[-1].split()).split(", ,"))
+        said = re.sub(r"^\[[A-Z]+ ERROR\]\s*\w*\s*", "", said)
+        detail = f"{detail} ({said[:200]})"
+    return detail[:400]
 
 
 def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool):
@@ -135,8 +172,9 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     args = {"x0": x0, "p": [times[0]] + p_rest}
     if algebraic:
         args["z0"] = z0v
+    printed: list = []
     try:
-        out = F(**args)
+        out = _call(F, args, printed)
         xs = np.array(out["xf"]).T
         zs = np.array(out["zf"]).T if algebraic else np.zeros((len(times) - 1, 0))
         stats = F.stats()
@@ -146,7 +184,7 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
             return run
         first_message = "the solution became NaN or inf"
     except RuntimeError as exc:
-        first_message = clean_message(exc)
+        first_message = clean_message(exc, printed)
     return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, first_message)
 
 
@@ -176,10 +214,11 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
         args = {"x0": xs[-1], "p": [times[k]] + p_rest}
         if algebraic:
             args["z0"] = zs[-1]
+        printed = []
         try:
-            out = F(**args)
+            out = _call(F, args, printed)
         except RuntimeError as exc:
-            failed = clean_message(exc)
+            failed = clean_message(exc, printed)
             break
         x = np.array(out["xf"]).ravel()
         z = np.array(out["zf"]).ravel() if algebraic else np.zeros(0)

@@ -11,7 +11,7 @@ if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.b
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_wheel", "plot_vehicle", "save_figures", "terrain_surface"]
+__all__ = ["plot_wheel", "plot_vehicle", "plot_plan", "save_figures", "terrain_surface"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
@@ -126,6 +126,76 @@ def plot_vehicle(traj) -> dict:
     ax.set_title("Plan view")
     fig.tight_layout()
     figs["plan_view"] = fig
+    return figs
+
+
+def plot_plan(plan, compare=None) -> dict:
+    """Planner figures: inputs over time, tilts with the limit lines, the path over the terrain.
+
+    ``compare`` is an optional trajectory (for example the straight drive) drawn beside the plan.
+    """
+    figs = {}
+    names = ("theta1_dot", "theta2_dot", "phi3_dot")
+    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
+    lims = (plan.limits.wheel_rate, plan.limits.wheel_rate, plan.limits.steering_rate)
+    for k, ax in enumerate(axes):
+        ax.plot(plan.t, plan.inputs[:, k], marker=".", ms=3)
+        ax.axhline(lims[k], color="r", ls="--", lw=0.8)
+        ax.axhline(-lims[k], color="r", ls="--", lw=0.8)
+        ax.set_ylabel(names[k] + " (rad/s)")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title("Planned inputs (piecewise linear)")
+    fig.tight_layout()
+    figs["plan_inputs"] = fig
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    sim = plan.simulation
+    if sim is not None:
+        ax.plot(sim.t, sim.joints[:, 3], label="delta1 (plan, re-simulated)")
+        ax.plot(sim.t, sim.joints[:, 4], label="delta2 (plan, re-simulated)")
+    ax.plot(plan.t, plan.states[:, 18], "k.", ms=3, label="plan nodes")
+    ax.plot(plan.t, plan.states[:, 19], "k.", ms=3)
+    if compare is not None:
+        ax.plot(compare.t, compare.joints[:, 3], ls=":", label="delta1 (straight drive)")
+        ax.plot(compare.t, compare.joints[:, 4], ls=":", label="delta2 (straight drive)")
+    ax.axhline(plan.limits.tilt, color="r", ls="--", lw=0.8, label="tilt limit")
+    ax.axhline(-plan.limits.tilt, color="r", ls="--", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("tilt (rad)")
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    ax.set_title("Lateral tilts and their limits")
+    fig.tight_layout()
+    figs["plan_tilts"] = fig
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    terr = sim.terrain if sim is not None else None
+    pts = plan.platform_p
+    if terr is not None:
+        allp = np.concatenate([sim.contact_point.reshape(-1, 3), pts])
+        (x0, x1), (y0, y1) = terr.plot_extent(allp, 0.7)
+        X, Y = np.meshgrid(np.linspace(x0, x1, 80), np.linspace(y0, y1, 80), indexing="ij")
+        cs = ax.contourf(X, Y, terr.height(X, Y), levels=20, cmap="terrain", alpha=0.6)
+        fig.colorbar(cs, ax=ax, label="z (m)")
+        for i in range(3):
+            ax.plot(sim.contact_point[:, i, 0], sim.contact_point[:, i, 1], color=WHEEL_COLOURS[i], lw=0.8,
+                    label=f"contact {i + 1}")
+        ax.plot(sim.platform_p[:, 0], sim.platform_p[:, 1], "k", label="P (re-simulated)")
+    ax.plot(pts[:, 0], pts[:, 1], "k.", ms=3, label="P (plan nodes)")
+    if compare is not None:
+        ax.plot(compare.platform_p[:, 0], compare.platform_p[:, 1], "m:", label="P (straight drive)")
+    circ = np.linspace(0, 2 * np.pi, 60)
+    ax.plot(plan.goal.x + plan.goal.tolerance * np.cos(circ), plan.goal.y + plan.goal.tolerance * np.sin(circ),
+            "r", lw=1)
+    ax.plot(plan.goal.x, plan.goal.y, "r+", ms=10, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7)
+    ax.set_title("Planned path")
+    fig.tight_layout()
+    figs["plan_path"] = fig
     return figs
 
 

@@ -412,8 +412,19 @@ class VehicleSimulator:
         return np.stack([s(np.atleast_1d(t)) for s in self.inputs], -1)
 
     def simulate(self, placement: Placement, t_end: float = 20.0, dt_out: float = 0.01,
-                 t0: float = 0.0) -> Trajectory:
+                 t0: float = 0.0, times=None) -> Trajectory:
         """Integrate from a consistent placement (see :meth:`Vehicle.place`).
+
+        Parameters
+        ----------
+        placement : Placement
+        t_end, dt_out : float
+            Duration and output spacing (s).
+        t0 : float
+            Start time (s) at which the inputs are evaluated.
+        times : array_like, shape (N,), optional
+            Explicit output times (strictly increasing, ``times[0]`` the start);
+            overrides ``t_end``, ``dt_out`` and ``t0``.
 
         Raises
         ------
@@ -422,7 +433,13 @@ class VehicleSimulator:
             becomes singular, or IDAS fails; ``err.result`` holds the run up to there.
         """
         veh = self.vehicle
-        times = output_grid(t_end, dt_out, t0)
+        if times is None:
+            times = output_grid(t_end, dt_out, t0)
+        else:
+            times = np.asarray(times, float)
+            if times.ndim != 1 or len(times) < 2 or np.any(np.diff(times) <= 0):
+                raise InputError("`times` must be a strictly increasing 1-D array of at least 2 times")
+            t0 = float(times[0])
         z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
         tic = time.perf_counter()
         run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache)
@@ -465,10 +482,15 @@ class VehicleSimulator:
         if np.any(kmin[-1] < self.vehicle.checks.kmin_drop * kmin[0]):
             i = int(np.argmin(kmin[-1] / kmin[0]))
             return "singular_contact", f"wheel {i + 1}: K1 + K* is becoming singular"
-        A, _ = self.vehicle.velocity_system(run.x[-1], self.u_at(traj.t[-1])[0])
-        s = np.linalg.svd(np.array(A), compute_uv=False)
-        if s[-1] < 1e-6 * s[0]:
-            return "singular_velocity", f"the velocity equations are nearly singular (ratio {s[-1] / s[0]:.1e})"
+        ratios = []
+        for xk, tk in ((run.x[0], traj.t[0]), (run.x[-1], traj.t[-1])):
+            A, _ = self.vehicle.velocity_system(xk, self.u_at(tk)[0])
+            s = np.linalg.svd(np.array(A), compute_uv=False)
+            ratios.append(s[-1] / s[0])
+        # the conditioning fell by orders of magnitude on the way to the failure
+        if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
+            return "singular_velocity", (f"the velocity equations are becoming singular (singular value ratio "
+                                         f"{ratios[1]:.1e}, {ratios[0]:.1e} at the start)")
         if k + 1 < len(times):
             dt = times[k + 1] - times[k]
             xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1] if run.z.shape[1] else np.zeros(9),

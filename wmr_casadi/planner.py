@@ -1,0 +1,602 @@
+"""Slip-free motion planning under tilt-joint limits: direct collocation on the vehicle DAE.
+
+The transcription collocates the *same* CasADi expressions that IDAS
+integrates (:meth:`wmr_casadi.vehicle.Vehicle.kinematics`, through the
+``vehicle_ode`` and ``vehicle_alg`` Functions).  On ``N`` intervals of
+Radau collocation of degree ``d``:
+
+* states at the nodes and at the collocation points, algebraic variables
+  (platform twist, passive rates) at the collocation points, where the
+  no-slip equations hold;
+* inputs ``theta1', theta2', phi3'`` **piecewise linear**: one value per node,
+  linear in between (continuous, so IDAS re-simulates them without restarts,
+  as a table signal with the same knots);
+* position-level closure at every node, by a projection: the state at node
+  ``k+1`` is the end of the collocation polynomial plus ``G^T mu_k``, with
+  ``G`` the Jacobian of the 12 closure residuals, and the residuals vanish
+  there (a discrete form of the Gear-Gupta-Leimkuhler stabilisation; adding
+  the residuals alone would over-constrain the NLP, see casadi-notes);
+* limits: tilts and the steering angle at nodes, collocation points and
+  extra points in between (the collocation polynomial), with a small
+  back-off so that the re-simulation stays inside; rates at the nodes (hence
+  everywhere); every contact inside the terrain's domain;
+* goal: P's horizontal position within the tolerance (and the heading, if given).
+
+Every plan is re-simulated with IDAS and audited; a plan whose
+re-simulation misses the goal or breaks a limit is reported as a failure.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError, PlanningError, SimulationError, WmrError
+from .integrate import IntegratorOptions
+from .results import Trajectory
+from .signals import Signal
+from .vehicle import INPUT_NAMES, JOINT_NAMES, Placement, Vehicle, VehicleSimulator
+
+__all__ = ["Goal", "Limits", "PlannerSettings", "Plan", "Planner", "plan_motion", "PlanScenario",
+           "plan_scenario", "run_plan_scenario", "STATE_NAMES"]
+
+STATE_NAMES = tuple(f"{c}{i}" for i in (1, 2, 3) for c in ("u", "v", "ug", "vg", "psi")) + JOINT_NAMES
+
+
+@dataclass
+class Goal:
+    """Where P must end."""
+
+    x: float
+    """Goal x of P (m)."""
+    y: float
+    """Goal y of P (m)."""
+    tolerance: float = 0.02
+    """Largest horizontal distance of P from (x, y) at the end (m)."""
+    heading: Optional[float] = None
+    """Final heading (rad), or None for any."""
+    heading_tolerance: float = 0.02
+    """Largest heading error (rad) when a heading is given."""
+
+
+@dataclass
+class Limits:
+    """Joint and actuator limits (all symmetric about zero)."""
+
+    tilt: float = 0.05
+    """|delta1|, |delta2| <= tilt (rad)."""
+    steering: float = 0.7
+    """|phi3| <= steering (rad)."""
+    wheel_rate: float = 2.0
+    """|theta1'|, |theta2'| <= wheel_rate (rad/s)."""
+    steering_rate: float = 0.5
+    """|phi3'| <= steering_rate (rad/s)."""
+
+
+@dataclass
+class PlannerSettings:
+    """Transcription and solver settings."""
+
+    intervals: int = 40
+    """Number of collocation intervals N."""
+    degree: int = 3
+    """Collocation degree d (Radau points)."""
+    objective: str = "time"
+    """'time' (free final time up to t_max) or 'effort' (fixed final time)."""
+    t_max: float = 60.0
+    """Largest final time (s); the fixed final time for 'effort'."""
+    backoff: float = 0.1
+    """Fraction by which the plan tightens the tilt limit and the goal tolerance, so that the
+    re-simulation (which differs from the plan by the collocation error) stays inside."""
+    smoothing: float = 1e-3
+    """Weight of the squared input changes (normalised by the limits) added to the objective."""
+    check_points: int = 4
+    """Extra points per interval where the tilt limit is imposed on the collocation polynomial."""
+    max_iter: int = 500
+    """IPOPT iteration limit."""
+    tol: float = 1e-8
+    """IPOPT tolerance."""
+    hessian: str = "exact"
+    """'exact' or 'limited-memory' (IPOPT's hessian_approximation)."""
+    print_level: int = 0
+    """IPOPT print level (0 = silent)."""
+    symbolics: str = "SX"
+    """'SX' (the NLP as one expression graph: fastest derivatives) or 'MX' (mapped intervals: faster build)."""
+
+    def validate(self) -> None:
+        if not isinstance(self.intervals, int) or self.intervals < 2:
+            raise InputError(f"planner `intervals` must be an integer >= 2, got {self.intervals!r}")
+        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
+            raise InputError(f"planner `degree` must be an integer in 1..9, got {self.degree!r}")
+        if self.objective not in ("time", "effort"):
+            raise InputError(f"planner `objective` must be 'time' or 'effort', got {self.objective!r}")
+        if not (isinstance(self.t_max, (int, float)) and self.t_max > 0 and math.isfinite(self.t_max)):
+            raise InputError(f"planner `t_max` must be a positive number, got {self.t_max!r}")
+        if not 0 <= self.backoff < 1:
+            raise InputError(f"planner `backoff` must be in [0, 1), got {self.backoff!r}")
+        if self.hessian not in ("exact", "limited-memory"):
+            raise InputError(f"planner `hessian` must be 'exact' or 'limited-memory', got {self.hessian!r}")
+
+
+@dataclass
+class Plan:
+    """A planned input profile, its states, and its validation by re-simulation.
+
+    Attributes
+    ----------
+    success : bool
+        Solver converged *and* the re-simulation reaches the goal within every limit.
+    status : str
+        IPOPT's return status.
+    message : str
+    t : ndarray, shape (N+1,)
+        Node times (s).
+    inputs : ndarray, shape (N+1, 3)
+        Input values at the nodes, linear in between (``input_names``).
+    states : ndarray, shape (N+1, 21)
+        Planned states at the nodes (``state_names``).
+    platform_p : ndarray, shape (N+1, 3)
+        Planned P at the nodes.
+    final_time, objective, iterations, solve_time
+    goal_error_plan, goal_error_sim : float
+        Distance of P from the goal at the end (m), plan and re-simulation.
+    max_tilt_sim : float
+        Largest |delta| along the re-simulation (rad), between nodes too.
+    deviation : float
+        Largest distance between planned and re-simulated P at the nodes (m).
+    simulation : Trajectory or None
+    violations : dict
+        Largest violation of each constraint group at the returned iterate.
+    """
+
+    success: bool
+    status: str
+    message: str
+    t: np.ndarray
+    inputs: np.ndarray
+    states: np.ndarray
+    platform_p: np.ndarray
+    final_time: float
+    objective: float
+    iterations: int
+    solve_time: float
+    goal: Goal
+    limits: Limits
+    goal_error_plan: float = float("nan")
+    goal_error_sim: float = float("nan")
+    max_tilt_sim: float = float("nan")
+    deviation: float = float("nan")
+    simulation: Optional[Trajectory] = None
+    violations: dict = field(default_factory=dict)
+    solver_converged: bool = False
+    _warm: dict = field(default_factory=dict, repr=False)
+
+    def input_signals(self) -> list:
+        """The inputs as table Signals (piecewise linear with the plan's knots)."""
+        return [Signal("table", tuple(self.inputs[:, k]), tuple(self.t)) for k in range(3)]
+
+    def summary_dict(self) -> dict:
+        return {"success": bool(self.success), "message": self.message, "solver_status": self.status,
+                "solver_converged": bool(self.solver_converged), "iterations": int(self.iterations),
+                "solve_time": float(self.solve_time), "final_time": float(self.final_time),
+                "objective": float(self.objective), "goal_error_plan": float(self.goal_error_plan),
+                "goal_error_simulation": float(self.goal_error_sim), "goal_tolerance": self.goal.tolerance,
+                "max_tilt_simulation": float(self.max_tilt_sim), "tilt_limit": self.limits.tilt,
+                "plan_simulation_deviation": float(self.deviation),
+                "constraint_violations": {k: float(v) for k, v in self.violations.items()}}
+
+    def to_npz(self, path) -> Path:
+        """Write ``t``, ``inputs`` (M, 3), ``input_names``, ``states`` (M, 21), ``state_names``, ``platform_p``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, t=self.t, inputs=self.inputs, input_names=np.array(INPUT_NAMES), states=self.states,
+                 state_names=np.array(STATE_NAMES), platform_p=self.platform_p,
+                 final_time=self.final_time)
+        return path
+
+    def plot(self, out_dir=None, compare: Optional[Trajectory] = None) -> dict:
+        """Inputs over time, tilts with the limit lines, the path over the terrain."""
+        from . import plots
+        figs = plots.plot_plan(self, compare)
+        if out_dir is not None:
+            plots.save_figures(figs, out_dir)
+        return figs
+
+
+class Planner:
+    """Direct-collocation planner for one vehicle, goal and set of limits (build once, solve often).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    goal : Goal
+    limits : Limits
+    settings : PlannerSettings, optional
+    sim_options : IntegratorOptions, optional
+        Used for the initial guess and the re-simulation.
+    dt_out : float
+        Output spacing of the re-simulation (s).
+    """
+
+    def __init__(self, vehicle: Vehicle, goal: Goal, limits: Limits, settings: PlannerSettings | None = None,
+                 sim_options: IntegratorOptions | None = None, dt_out: float = 0.01):
+        self.vehicle, self.goal, self.limits = vehicle, goal, limits
+        self.settings = settings or PlannerSettings()
+        self.settings.validate()
+        self.sim_options = sim_options or IntegratorOptions()
+        self.dt_out = dt_out
+        self._check_inputs()
+        self._build()
+
+    def _check_inputs(self) -> None:
+        for name in ("tilt", "steering", "wheel_rate", "steering_rate"):
+            val = getattr(self.limits, name)
+            if not (isinstance(val, (int, float)) and val > 0 and math.isfinite(val)):
+                raise InputError(f"limits `{name}` must be a positive number, got {val!r}")
+        if not (self.goal.tolerance > 0):
+            raise InputError(f"goal `tolerance` must be > 0, got {self.goal.tolerance!r}")
+        terr = self.vehicle.terrain
+        if not terr.contains(self.goal.x, self.goal.y):
+            raise InputError(f"goal ({self.goal.x:g}, {self.goal.y:g}) is outside the terrain "
+                             f"({terr.describe_domain()})")
+
+    # transcription ---------------------------------------------------------
+    def _build(self) -> None:
+        veh, s, lim = self.vehicle, self.settings, self.limits
+        N, d = s.intervals, s.degree
+        nx, nz, nu = veh.nx, veh.nz, veh.nu
+        roots = ca.collocation_points(d, "radau")
+        tau = np.r_[0.0, roots]
+        C, D, _ = ca.collocation_coeff(roots)  # (d+1, d) derivative and (d+1,) end-point weights
+        C, D = np.array(C), np.array(D).ravel()
+        extra = (np.arange(s.check_points) + 0.5) / s.check_points
+        L = np.array([[np.prod([(te - tau[m]) / (tau[r] - tau[m]) for m in range(d + 1) if m != r])
+                       for te in extra] for r in range(d + 1)])  # Lagrange weights (d+1, ne)
+        self._tau = tau
+
+        # one interval, as an SX Function of its own variables
+        Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
+        Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
+        Uk, Uk1, h = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu), ca.SX.sym("h")
+        mu = ca.SX.sym("mu", 12)
+        Zall = ca.horzcat(Xk, Xc)
+        coll, alg = [], []
+        for j in range(d):
+            uj = Uk + (Uk1 - Uk) * tau[j + 1]
+            coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * veh.ode(Xc[:, j], Zc[:, j], uj))
+            alg.append(veh.alg(Xc[:, j], Zc[:, j], uj))
+        clos = veh.closure_residual(Xk1)[3:]
+        G = ca.jacobian(clos, Xk1)
+        cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
+        tilt_extra = ca.mtimes(Zall[18:20, :], ca.DM(L))
+        self._interval = ca.Function("collocation_interval", [Xk, Xc, Zc, Uk, Uk1, h, Xk1, mu],
+                                     [ca.vertcat(*coll), ca.vertcat(*alg), cont, clos, ca.vec(tilt_extra)])
+        F = self._interval.map(N)
+
+        S = ca.SX if s.symbolics == "SX" else ca.MX
+        T = S.sym("T")
+        X = S.sym("X", nx, N + 1)
+        XC = S.sym("XC", nx, N * d)
+        ZC = S.sym("ZC", nz, N * d)
+        U = S.sym("U", nu, N + 1)
+        MU = S.sym("MU", 12, N)
+        hh = T / N
+        # map(N) stacks the per-interval inputs horizontally: XC, ZC are (n, d N) blocks already
+        coll, algs, cont, clos, tilt = F(X[:, :N], XC, ZC, U[:, :N], U[:, 1:], ca.repmat(hh, 1, N), X[:, 1:], MU)
+        P_end = veh.outputs(X[:, N])[5]
+        Rp_end = veh.outputs(X[:, N])[4]
+        goal_d2 = (P_end[0] - self.goal.x) ** 2 + (P_end[1] - self.goal.y) ** 2
+        g_blocks = [("dynamics", ca.vec(coll), 0.0, 0.0), ("no-slip", ca.vec(algs), 0.0, 0.0),
+                    ("continuity", ca.vec(cont), 0.0, 0.0), ("closure", ca.vec(clos), 0.0, 0.0)]
+        t_eff = lim.tilt * (1 - s.backoff)
+        g_blocks.append(("tilt", ca.vec(tilt), -t_eff, t_eff))
+        tol_eff = self.goal.tolerance * (1 - s.backoff)
+        g_blocks.append(("goal", goal_d2, -ca.inf, tol_eff ** 2))
+        if self.goal.heading is not None:
+            fwd = Rp_end[:, 1]
+            c, sn = math.cos(self.goal.heading), math.sin(self.goal.heading)
+            # sin of the heading error and cos > 0
+            g_blocks.append(("heading", ca.vertcat(c * fwd[1] - sn * fwd[0], c * fwd[0] + sn * fwd[1]),
+                             ca.DM([-math.sin(self.goal.heading_tolerance), 0.0]), ca.DM([math.sin(
+                                 self.goal.heading_tolerance), ca.inf])))
+        dU = (U[:, 1:] - U[:, :-1]) / ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
+        reg = s.smoothing * ca.sumsqr(dU)
+        if s.objective == "time":
+            J = T + reg
+        else:
+            Un = U / ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
+            w = np.r_[0.5, np.ones(N - 1), 0.5] / N
+            J = s.t_max * ca.sum2(ca.sum1(Un ** 2) * ca.DM(w).T) + reg
+        self._parts = [("T", T), ("X", X), ("XC", XC), ("ZC", ZC), ("U", U), ("MU", MU)]
+        V = ca.vertcat(*[ca.vec(p) for _, p in self._parts])
+        self._sizes = [int(p.numel()) for _, p in self._parts]
+        g = ca.vertcat(*[b[1] for b in g_blocks])
+        self._g_groups = []
+        lbg, ubg, off = [], [], 0
+        for name, expr, lo, hi in g_blocks:
+            n = int(expr.numel())
+            self._g_groups.append((name, off, off + n))
+            lbg.append(np.broadcast_to(np.array(lo, float).ravel(), (n,)) if np.size(lo) in (1, n) else lo)
+            ubg.append(np.broadcast_to(np.array(hi, float).ravel(), (n,)) if np.size(hi) in (1, n) else hi)
+            off += n
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+        opts = {"ipopt.print_level": s.print_level, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
+                "error_on_fail": False}
+        self._nlp_opts = opts
+        self._nlp = {"x": V, "f": J, "g": g}
+        self._solver = ca.nlpsol("planner", "ipopt", self._nlp, opts)
+        self._warm_solver = None
+        self._N, self._d = N, d
+        self._P_nodes = veh.outputs.map(N + 1)
+        self._tilt_eff = t_eff
+
+    def _bounds(self, placement: Placement):
+        veh, lim, s = self.vehicle, self.limits, self.settings
+        N, d = self._N, self._d
+        nx = veh.nx
+        lbx_state = -np.inf * np.ones(nx)
+        ubx_state = np.inf * np.ones(nx)
+        (x0, x1), (y0, y1) = veh.terrain.domain
+        for i in range(3):
+            lbx_state[5 * i + 2], ubx_state[5 * i + 2] = x0, x1
+            lbx_state[5 * i + 3], ubx_state[5 * i + 3] = y0, y1
+            lbx_state[5 * i] , ubx_state[5 * i] = 0.05, math.pi - 0.05  # outer side of the torus
+        lbx_state[18:20], ubx_state[18:20] = -self._tilt_eff, self._tilt_eff
+        lbx_state[20], ubx_state[20] = -lim.steering, lim.steering
+        T_lo = 1e-2 if s.objective == "time" else s.t_max
+        lb = {"T": [T_lo], "X": np.tile(lbx_state[:, None], (1, N + 1)),
+              "XC": np.tile(lbx_state[:, None], (1, N * d)), "ZC": -np.inf * np.ones((veh.nz, N * d)),
+              "U": np.tile(-np.array([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])[:, None], (1, N + 1)),
+              "MU": -np.inf * np.ones((12, N))}
+        ub = {"T": [s.t_max], "X": np.tile(ubx_state[:, None], (1, N + 1)),
+              "XC": np.tile(ubx_state[:, None], (1, N * d)), "ZC": np.inf * np.ones((veh.nz, N * d)),
+              "U": -lb["U"], "MU": np.inf * np.ones((12, N))}
+        lb["X"][:, 0] = placement.x0
+        ub["X"][:, 0] = placement.x0
+        pack = lambda dct: np.concatenate([np.ravel(np.asarray(dct[k], float), order="F") for k, _ in self._parts])
+        return pack(lb), pack(ub)
+
+    def _unpack(self, v: np.ndarray) -> dict:
+        out, off = {}, 0
+        for (name, sym), n in zip(self._parts, self._sizes):
+            out[name] = np.asarray(v[off:off + n]).reshape(sym.shape, order="F")
+            off += n
+        return out
+
+    def _pack(self, parts: dict) -> np.ndarray:
+        return np.concatenate([np.ravel(np.asarray(parts[k], float), order="F") for k, _ in self._parts])
+
+    # initial guess -------------------------------------------------------------
+    def initial_guess(self, placement: Placement) -> np.ndarray:
+        """A simulated straight drive (equal rear rates, steering held) toward the goal's distance."""
+        veh, lim, s = self.vehicle, self.limits, self.settings
+        N, d = self._N, self._d
+        rho = veh.params.r1 + veh.params.r2
+        dist = math.hypot(self.goal.x - placement.platform_p[0], self.goal.y - placement.platform_p[1])
+        w = 0.5 * lim.wheel_rate
+        T = s.t_max if s.objective == "effort" else min(max(dist / (rho * w), 0.1), s.t_max)
+        if s.objective == "effort":
+            w = min(lim.wheel_rate, dist / (rho * T))
+        times = np.unique(np.concatenate([np.linspace(0, T, N + 1)[:, None] + T / N * self._tau[None, :]]).ravel())
+        times = times[times <= T + 1e-12]
+        sim = VehicleSimulator(veh, [w, w, 0.0], self.sim_options)
+        try:
+            traj = sim.simulate(placement, times=times)
+            xs = np.c_[traj.contact_coords.reshape(len(traj.t), 15), traj.joints]
+        except SimulationError as exc:
+            part = exc.result
+            xs = np.c_[part.contact_coords.reshape(len(part.t), 15), part.joints] if part is not None and len(part.t) \
+                else placement.x0[None, :]
+        def at(tq):
+            k = min(int(np.searchsorted(times, tq - 1e-12)), len(xs) - 1)
+            return xs[k]
+        X = np.stack([at(T * k / N) for k in range(N + 1)], 1)
+        XC = np.stack([at(T * (k + self._tau[j]) / N) for k in range(N) for j in range(1, d + 1)], 1)
+        ZC = np.stack([veh.solve_velocities(XC[:, i], [w, w, 0.0]) for i in range(N * d)], 1)
+        U = np.tile(np.array([w, w, 0.0])[:, None], (1, N + 1))
+        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((12, N))})
+
+    # solve ------------------------------------------------------------------
+    def solve(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
+        """Plan from a consistent placement; ``warm`` re-uses an earlier plan (same N and d)."""
+        lbx, ubx = self._bounds(placement)
+        solver = self._solver
+        args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
+        if warm is not None and warm._warm.get("x") is not None and len(warm._warm["x"]) == len(lbx):
+            if self._warm_solver is None:
+                o = dict(self._nlp_opts)
+                o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                          "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+                self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, o)
+            solver = self._warm_solver
+            args.update(x0=warm._warm["x"], lam_g0=warm._warm["lam_g"], lam_x0=warm._warm["lam_x"])
+        else:
+            args["x0"] = np.clip(self.initial_guess(placement), lbx, ubx)
+        tic = time.perf_counter()
+        sol = solver(**args)
+        solve_time = time.perf_counter() - tic
+        st = solver.stats()
+        v = np.array(sol["x"]).ravel()
+        parts = self._unpack(v)
+        status = st.get("return_status", "unknown")
+        converged = bool(st.get("success", False))
+        gval = np.array(sol["g"]).ravel()
+        viol = {}
+        for name, a, b in self._g_groups:
+            viol[name] = float(np.max(np.maximum(np.maximum(self._lbg[a:b] - gval[a:b], gval[a:b] - self._ubg[a:b]),
+                                                 0.0), initial=0.0))
+        bviol = np.maximum(np.maximum(lbx - v, v - ubx), 0.0)
+        viol["bounds"] = float(np.max(bviol, initial=0.0))
+        N = self._N
+        T = float(np.ravel(parts["T"])[0])
+        tk = np.linspace(0, T, N + 1)
+        o = self._P_nodes(parts["X"])
+        P = np.array(o[5]).T
+        goal_err = float(math.hypot(P[-1, 0] - self.goal.x, P[-1, 1] - self.goal.y))
+        plan = Plan(success=False, status=status, message="", t=tk, inputs=parts["U"].T, states=parts["X"].T,
+                    platform_p=P, final_time=T, objective=float(sol["f"]), iterations=int(st.get("iter_count", -1)),
+                    solve_time=solve_time, goal=self.goal, limits=self.limits, goal_error_plan=goal_err,
+                    violations=viol, solver_converged=converged,
+                    _warm={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
+        if not converged:
+            worst = max(viol, key=viol.get)
+            kind = "not converged" if "Maximum" in status or "Time" in status else "infeasible"
+            plan.message = (f"planner {kind}: IPOPT status {status} after {plan.iterations} iterations; most "
+                            f"violated constraint group: {worst} ({viol[worst]:.2e})")
+            return plan
+        self.validate(plan, placement)
+        return plan
+
+    def validate(self, plan: Plan, placement: Placement) -> Plan:
+        """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success."""
+        times = np.unique(np.r_[np.arange(0.0, plan.final_time, self.dt_out), plan.t])
+        sim = VehicleSimulator(self.vehicle, plan.input_signals(), self.sim_options)
+        try:
+            traj = sim.simulate(placement, times=times)
+            stopped = None
+        except SimulationError as exc:
+            traj, stopped = exc.result, str(exc)
+        plan.simulation = traj
+        idx = np.searchsorted(traj.t, plan.t[plan.t <= traj.t[-1] + 1e-12] - 1e-12)
+        idx = np.minimum(idx, len(traj.t) - 1)
+        plan.deviation = float(np.max(np.linalg.norm(traj.platform_p[idx] - plan.platform_p[:len(idx)], axis=1)))
+        Pf = traj.platform_p[-1]
+        plan.goal_error_sim = float(math.hypot(Pf[0] - self.goal.x, Pf[1] - self.goal.y))
+        plan.max_tilt_sim = float(np.max(np.abs(traj.joints[:, 3:5])))
+        slack = 1e-6
+        problems = []
+        if stopped:
+            problems.append(f"the re-simulation stopped: {stopped}")
+        if plan.goal_error_sim > self.goal.tolerance + slack:
+            problems.append(f"the re-simulation misses the goal by {plan.goal_error_sim:.4g} m "
+                            f"(tolerance {self.goal.tolerance:g} m)")
+        if plan.max_tilt_sim > self.limits.tilt + slack:
+            problems.append(f"the re-simulated tilt reaches {plan.max_tilt_sim:.4g} rad "
+                            f"(limit {self.limits.tilt:g} rad)")
+        phi = np.max(np.abs(traj.joints[:, 5]))
+        if phi > self.limits.steering + slack:
+            problems.append(f"the re-simulated steering reaches {phi:.4g} rad (limit {self.limits.steering:g})")
+        plan.success = not problems
+        plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
+                        else "plan rejected: " + "; ".join(problems))
+        return plan
+
+
+def plan_motion(vehicle: Vehicle, placement: Placement, goal: Goal, limits: Limits,
+                settings: PlannerSettings | None = None, **kw) -> Plan:
+    """One-shot planning (see :class:`Planner`)."""
+    return Planner(vehicle, goal, limits, settings, **kw).solve(placement)
+
+
+# scenario files -----------------------------------------------------------------
+@dataclass
+class PlanScenario:
+    """A planning problem read from a file (``[goal]``, ``[limits]``, ``[planner]`` sections)."""
+
+    path: Path
+    params: object
+    terrain: object
+    initial: dict
+    goal: Goal
+    limits: Limits
+    settings: PlannerSettings
+    dt_out: float
+    options: IntegratorOptions
+    compare_inputs: Optional[list] = None
+    kind: str = "plan"
+
+    def vehicle(self) -> Vehicle:
+        return Vehicle(self.terrain, self.params)
+
+    def planner(self, vehicle: Vehicle | None = None) -> Planner:
+        return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out)
+
+
+def plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts) -> PlanScenario:
+    from .scenario import Section
+    src = str(path)
+    g = Section(data["goal"], "goal", src)
+    heading = g.number("heading", None)
+    goal = Goal(x=g.number("x", required=True), y=g.number("y", required=True),
+                tolerance=g.number("tolerance", 0.02, positive=True), heading=heading,
+                heading_tolerance=g.number("heading_tolerance", 0.02, positive=True))
+    g.done()
+    lsec = Section(data.get("limits", {}), "limits", src)
+    limits = Limits(**{k: lsec.number(k, getattr(Limits, k), positive=True)
+                       for k in ("tilt", "steering", "wheel_rate", "steering_rate")})
+    lsec.done()
+    p = Section(data.get("planner", {}), "planner", src)
+    d = PlannerSettings()
+    settings = PlannerSettings(intervals=p.integer("intervals", d.intervals), degree=p.integer("degree", d.degree),
+                               objective=p.string("objective", d.objective, allowed=("time", "effort")),
+                               t_max=p.number("t_max", d.t_max, positive=True),
+                               backoff=p.number("backoff", d.backoff, minimum=0.0),
+                               max_iter=p.integer("max_iter", d.max_iter),
+                               hessian=p.string("hessian", d.hessian, allowed=("exact", "limited-memory")))
+    compare = None
+    if p.has("compare_inputs"):
+        raw = p.raw("compare_inputs")
+        if not isinstance(raw, list) or len(raw) != 3:
+            raise InputError(f"{src}: [planner] `compare_inputs` must be 3 signals "
+                             f"(theta1_dot, theta2_dot, phi3_dot), got {raw!r}")
+        from .signals import as_signal
+        compare = [as_signal(x, f"{src}: [planner] compare_inputs[{k}]") for k, x in enumerate(raw)]
+    p.done()
+    try:
+        settings.validate()
+    except InputError as exc:
+        raise InputError(f"{src}: [planner] {exc}") from None
+    if not terrain.contains(goal.x, goal.y):
+        raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
+                         f"({terrain.describe_domain()})")
+    return PlanScenario(path, params, terrain, initial, goal, limits, settings, dt_out, opts, compare)
+
+
+def run_plan_scenario(scen: PlanScenario, out: Path) -> int:
+    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures."""
+    out.mkdir(parents=True, exist_ok=True)
+    veh = scen.vehicle()
+    try:
+        placement = veh.place(**scen.initial)
+    except WmrError as exc:
+        raise type(exc)(f"{scen.path}: [initial] {exc}") from None
+    planner = scen.planner(veh)
+    plan = planner.solve(placement)
+    compare = None
+    if scen.compare_inputs is not None:
+        try:
+            compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
+                placement, max(plan.final_time, 1e-3), scen.dt_out)
+        except SimulationError as exc:
+            compare = exc.result
+    plan.to_npz(out / "plan.npz")
+    if plan.simulation is not None:
+        plan.simulation.to_npz(out / "trajectory.npz")
+    summary = plan.summary_dict()
+    if compare is not None:
+        summary["compare_max_tilt"] = float(np.max(np.abs(compare.joints[:, 3:5])))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    plan.plot(out, compare)
+    print(f"scenario {scen.path}")
+    print(f"{plan.message}")
+    print(f"solver: {plan.status}, {plan.iterations} iterations, {plan.solve_time:.2f} s; final time "
+          f"{plan.final_time:.4g} s; objective {plan.objective:.6g}")
+    if plan.simulation is not None:
+        print(f"goal error: plan {plan.goal_error_plan:.2e} m, re-simulation {plan.goal_error_sim:.2e} m "
+              f"(tolerance {plan.goal.tolerance:g}); largest tilt {plan.max_tilt_sim:.4g} rad "
+              f"(limit {plan.limits.tilt:g}); plan/simulation deviation {plan.deviation:.2e} m")
+    if compare is not None:
+        print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
+    print(f"wrote plan.npz, trajectory.npz, summary.json and figures in {out}/")
+    if not plan.success:
+        from .cli import _say_error
+        _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
+        return 1
+    return 0
