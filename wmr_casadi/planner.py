@@ -258,13 +258,15 @@ class Planner:
         extra = (np.arange(s.check_points) + 0.5) / s.check_points
         L = np.array([[np.prod([(te - tau[m]) / (tau[r] - tau[m]) for m in range(d + 1) if m != r])
                        for te in extra] for r in range(d + 1)])  # Lagrange weights (d+1, ne)
-        self._tau = tau
+        self._tau, self._N, self._d = tau, N, d
 
-        # one interval, as an SX Function of its own variables
+        # --- one interval, on its local variables w = (T, Xk, Xc, Zc, Uk, Uk1, Xk1, mu) -------------
+        T_s = ca.SX.sym("T")
         Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
         Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
-        Uk, Uk1, h = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu), ca.SX.sym("h")
+        Uk, Uk1 = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu)
         mu = ca.SX.sym("mu", 12)
+        h = T_s / N
         Zall = ca.horzcat(Xk, Xc)
         coll, alg = [], []
         for j in range(d):
@@ -274,68 +276,142 @@ class Planner:
         clos = veh.closure_residual(Xk1)[3:]
         G = ca.jacobian(clos, Xk1)
         cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
-        tilt_extra = ca.mtimes(Zall[18:20, :], ca.DM(L))
-        self._interval = ca.Function("collocation_interval", [Xk, Xc, Zc, Uk, Uk1, h, Xk1, mu],
-                                     [ca.vertcat(*coll), ca.vertcat(*alg), cont, clos, ca.vec(tilt_extra)])
-        F = self._interval.map(N)
-
-        S = ca.SX if s.symbolics == "SX" else ca.MX
-        T = S.sym("T")
-        X = S.sym("X", nx, N + 1)
-        XC = S.sym("XC", nx, N * d)
-        ZC = S.sym("ZC", nz, N * d)
-        U = S.sym("U", nu, N + 1)
-        MU = S.sym("MU", 12, N)
-        hh = T / N
-        # map(N) stacks the per-interval inputs horizontally: XC, ZC are (n, d N) blocks already
-        coll, algs, cont, clos, tilt = F(X[:, :N], XC, ZC, U[:, :N], U[:, 1:], ca.repmat(hh, 1, N), X[:, 1:], MU)
-        P_end = veh.outputs(X[:, N])[5]
-        Rp_end = veh.outputs(X[:, N])[4]
-        goal_d2 = (P_end[0] - self.goal.x) ** 2 + (P_end[1] - self.goal.y) ** 2
-        g_blocks = [("dynamics", ca.vec(coll), 0.0, 0.0), ("no-slip", ca.vec(algs), 0.0, 0.0),
-                    ("continuity", ca.vec(cont), 0.0, 0.0), ("closure", ca.vec(clos), 0.0, 0.0)]
+        tilt_extra = ca.vec(ca.mtimes(Zall[18:20, :], ca.DM(L)))
+        steer_extra = ca.vec(ca.mtimes(Zall[20:21, :], ca.DM(L)))
+        w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
+        blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
+                  ("closure", clos), ("tilt", tilt_extra), ("steering", steer_extra)]
+        c = ca.vertcat(*[e for _, e in blocks])
+        nc, nw = int(c.numel()), int(w.numel())
         t_eff = lim.tilt * (1 - s.backoff)
-        g_blocks.append(("tilt", ca.vec(tilt), -t_eff, t_eff))
+        # phi3 is quadratic between nodes (phi3' is linear): a smaller back-off suffices
+        s_eff = lim.steering * (1 - 0.1 * s.backoff)
+        bound = {"tilt": t_eff, "steering": s_eff}
+        lo_k, hi_k, groups_k, off = [], [], [], 0
+        for name, e in blocks:
+            n = int(e.numel())
+            lo_k.append(np.full(n, -bound.get(name, 0.0)))
+            hi_k.append(np.full(n, bound.get(name, 0.0)))
+            groups_k.append((name, off, off + n))
+            off += n
+        # derivatives of one interval, built once (the NLP's are block copies of these)
+        Jc = ca.jacobian(c, w)
+        lam = ca.SX.sym("lam", nc)
+        Hc = ca.triu(ca.hessian(ca.dot(lam, c), w)[0])
+        jr, jc = Jc.sparsity().get_triplet()
+        hr, hc = Hc.sparsity().get_triplet()
+        f_c = ca.Function("interval_residual", [w], [c])
+        f_J = ca.Function("interval_jacobian", [w], [ca.vertcat(*Jc.nonzeros())])
+        f_H = ca.Function("interval_hessian", [w, lam], [ca.vertcat(*Hc.nonzeros())])
+
+        # --- the global variable vector V = (T, X, XC, ZC, U, MU), column-major blocks ----------------
+        shapes = [("T", (1, 1)), ("X", (nx, N + 1)), ("XC", (nx, N * d)), ("ZC", (nz, N * d)),
+                  ("U", (nu, N + 1)), ("MU", (12, N))]
+        offs, o = {}, 0
+        for name, shp in shapes:
+            offs[name] = o
+            o += shp[0] * shp[1]
+        nV = o
+        col = lambda name, rows, k: offs[name] + k * rows + np.arange(rows)
+        idx = np.stack([np.concatenate([[0], col("X", nx, k),
+                                        np.concatenate([col("XC", nx, k * d + j) for j in range(d)]),
+                                        np.concatenate([col("ZC", nz, k * d + j) for j in range(d)]),
+                                        col("U", nu, k), col("U", nu, k + 1), col("X", nx, k + 1),
+                                        col("MU", 12, k)]) for k in range(N)], 1)  # (nw, N)
+        V = ca.MX.sym("V", nV)
+        W = ca.reshape(V[idx.ravel(order="F").tolist()], nw, N)
+
+        # goal (and heading) on the last node
+        xN = ca.SX.sym("xN", nx)
+        outN = veh.outputs(xN)
+        P_end, Rp_end = outN[5], outN[4]
+        goal_terms = [(P_end[0] - self.goal.x) ** 2 + (P_end[1] - self.goal.y) ** 2]
         tol_eff = self.goal.tolerance * (1 - s.backoff)
-        g_blocks.append(("goal", goal_d2, -ca.inf, tol_eff ** 2))
+        glo, ghi, gnames = [-np.inf], [tol_eff ** 2], ["goal"]
         if self.goal.heading is not None:
             fwd = Rp_end[:, 1]
-            c, sn = math.cos(self.goal.heading), math.sin(self.goal.heading)
-            # sin of the heading error and cos > 0
-            g_blocks.append(("heading", ca.vertcat(c * fwd[1] - sn * fwd[0], c * fwd[0] + sn * fwd[1]),
-                             ca.DM([-math.sin(self.goal.heading_tolerance), 0.0]), ca.DM([math.sin(
-                                 self.goal.heading_tolerance), ca.inf])))
-        dU = (U[:, 1:] - U[:, :-1]) / ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
-        reg = s.smoothing * ca.sumsqr(dU)
+            cg, sg = math.cos(self.goal.heading), math.sin(self.goal.heading)
+            st = math.sin(self.goal.heading_tolerance)
+            goal_terms += [cg * fwd[1] - sg * fwd[0], cg * fwd[0] + sg * fwd[1]]
+            glo += [-st, 0.0]
+            ghi += [st, np.inf]
+            gnames += ["heading", "heading"]
+        gg = ca.vertcat(*goal_terms)
+        ng = int(gg.numel())
+        lam_goal = ca.SX.sym("lam_goal", ng)
+        Jg = ca.jacobian(gg, xN)
+        Hg = ca.triu(ca.hessian(ca.dot(lam_goal, gg), xN)[0])
+        gjr, gjc = Jg.sparsity().get_triplet()
+        ghr, ghc = Hg.sparsity().get_triplet()
+        f_goal = ca.Function("goal", [xN], [gg, ca.vertcat(*Jg.nonzeros())])
+        f_goal_H = ca.Function("goal_hessian", [xN, lam_goal], [ca.vertcat(*Hg.nonzeros())])
+        idxN = col("X", nx, N)
+
+        # objective: T (or effort) plus input smoothing, on V directly (it is quadratic)
+        Vs = ca.SX.sym("V", nV)
+        Ts = Vs[0]
+        Us = ca.reshape(Vs[offs["U"]:offs["U"] + nu * (N + 1)], nu, N + 1)
+        scale = ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
+        reg = s.smoothing * ca.sumsqr((Us[:, 1:] - Us[:, :-1]) / ca.repmat(scale, 1, N))
         if s.objective == "time":
-            J = T + reg
+            fs = Ts + reg
         else:
-            Un = U / ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
-            w = np.r_[0.5, np.ones(N - 1), 0.5] / N
-            J = s.t_max * ca.sum2(ca.sum1(Un ** 2) * ca.DM(w).T) + reg
-        self._parts = [("T", T), ("X", X), ("XC", XC), ("ZC", ZC), ("U", U), ("MU", MU)]
-        V = ca.vertcat(*[ca.vec(p) for _, p in self._parts])
-        self._sizes = [int(p.numel()) for _, p in self._parts]
-        g = ca.vertcat(*[b[1] for b in g_blocks])
-        self._g_groups = []
-        lbg, ubg, off = [], [], 0
-        for name, expr, lo, hi in g_blocks:
-            n = int(expr.numel())
-            self._g_groups.append((name, off, off + n))
-            lbg.append(np.broadcast_to(np.array(lo, float).ravel(), (n,)) if np.size(lo) in (1, n) else lo)
-            ubg.append(np.broadcast_to(np.array(hi, float).ravel(), (n,)) if np.size(hi) in (1, n) else hi)
-            off += n
-        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+            wq = np.r_[0.5, np.ones(N - 1), 0.5] / N
+            fs = s.t_max * ca.dot(ca.sum1((Us / ca.repmat(scale, 1, N + 1)) ** 2).T, ca.DM(wq)) + reg
+        Hf = ca.triu(ca.hessian(fs, Vs)[0])
+        fhr, fhc = Hf.sparsity().get_triplet()
+        f_obj = ca.Function("objective", [Vs], [fs])
+        f_obj_H = ca.Function("objective_hessian", [Vs], [ca.vertcat(*Hf.nonzeros())])
+
+        # --- assemble the NLP and its exact derivatives from the blocks ----------------------------------
+        Cm = f_c.map(N)(W)
+        gvec = ca.vertcat(ca.vec(Cm), f_goal(V[idxN.tolist()])[0])
+        self._lbg = np.concatenate([np.tile(np.concatenate(lo_k), N), glo])
+        self._ubg = np.concatenate([np.tile(np.concatenate(hi_k), N), ghi])
+        self._g_groups = [(name, [(k * nc + a, k * nc + b) for k in range(N)]) for name, a, b in groups_k]
+        self._g_groups.append(("goal", [(N * nc, N * nc + 1)]))
+        if ng > 1:
+            self._g_groups.append(("heading", [(N * nc + 1, N * nc + ng)]))
+        nG = N * nc + ng
+        # Jacobian: every nonzero belongs to exactly one block
+        rows = np.concatenate([k * nc + np.asarray(jr) for k in range(N)] + [N * nc + np.asarray(gjr, int)])
+        cols = np.concatenate([idx[np.asarray(jc), k] for k in range(N)] + [idxN[np.asarray(gjc, int)]])
+        Jvals = ca.vertcat(ca.vec(f_J.map(N)(W)), f_goal(V[idxN.tolist()])[1])
+        order = np.lexsort((rows, cols))
+        spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
+        Jmat = ca.MX(spJ, Jvals[order.tolist()])
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nG)
+        # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
+        Lk = ca.reshape(lam_g[:N * nc], nc, N)
+        hv = ca.vertcat(ca.vec(f_H.map(N)(W, Lk)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
+                        lam_f * f_obj_H(V))
+        hrow = np.concatenate([idx[np.asarray(hr), k] for k in range(N)] + [idxN[np.asarray(ghr, int)],
+                                                                           np.asarray(fhr, int)])
+        hcol = np.concatenate([idx[np.asarray(hc), k] for k in range(N)] + [idxN[np.asarray(ghc, int)],
+                                                                           np.asarray(fhc, int)])
+        r_, c_ = np.minimum(hrow, hcol), np.maximum(hrow, hcol)  # upper triangle
+        key = c_ * nV + r_
+        uniq, where = np.unique(key, return_inverse=True)         # sorted by column, then row: CCS order
+        spH = ca.Sparsity.triplet(nV, nV, (uniq % nV).tolist(), (uniq // nV).tolist())
+        S = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), where.tolist(), list(range(len(key)))), 1.0)
+        Hmat = ca.MX(spH, ca.mtimes(S, hv))
+        p = ca.MX.sym("p", 0)
+        jac_g = ca.Function("nlp_jac_g", [V, p], [gvec, Jmat], ["x", "p"], ["g", "jac_g_x"])
+        hess_lag = ca.Function("nlp_hess_l", [V, p, lam_f, lam_g], [Hmat],
+                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         opts = {"ipopt.print_level": s.print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
-                "error_on_fail": False}
+                "error_on_fail": False, "jac_g": jac_g}
+        if s.hessian == "exact":
+            opts["hess_lag"] = hess_lag
         self._nlp_opts = opts
-        self._nlp = {"x": V, "f": J, "g": g}
+        self._nlp = {"x": V, "f": f_obj(V), "g": gvec}
         self._solver = ca.nlpsol("planner", "ipopt", self._nlp, opts)
         self._warm_solver = None
-        self._N, self._d = N, d
+        self._parts = [(name, ca.MX.sym(name, *shp)) for name, shp in shapes]
+        self._sizes = [shp[0] * shp[1] for _, shp in shapes]
         self._P_nodes = veh.outputs.map(N + 1)
-        self._tilt_eff = t_eff
+        self._tilt_eff, self._steer_eff = t_eff, s_eff
 
     def _bounds(self, placement: Placement):
         veh, lim, s = self.vehicle, self.limits, self.settings
@@ -349,7 +425,7 @@ class Planner:
             lbx_state[5 * i + 3], ubx_state[5 * i + 3] = y0, y1
             lbx_state[5 * i] , ubx_state[5 * i] = 0.05, math.pi - 0.05  # outer side of the torus
         lbx_state[18:20], ubx_state[18:20] = -self._tilt_eff, self._tilt_eff
-        lbx_state[20], ubx_state[20] = -lim.steering, lim.steering
+        lbx_state[20], ubx_state[20] = -self._steer_eff, self._steer_eff
         T_lo = 1e-2 if s.objective == "time" else s.t_max
         lb = {"T": [T_lo], "X": np.tile(lbx_state[:, None], (1, N + 1)),
               "XC": np.tile(lbx_state[:, None], (1, N * d)), "ZC": -np.inf * np.ones((veh.nz, N * d)),
@@ -429,9 +505,9 @@ class Planner:
         converged = bool(st.get("success", False))
         gval = np.array(sol["g"]).ravel()
         viol = {}
-        for name, a, b in self._g_groups:
-            viol[name] = float(np.max(np.maximum(np.maximum(self._lbg[a:b] - gval[a:b], gval[a:b] - self._ubg[a:b]),
-                                                 0.0), initial=0.0))
+        excess = np.maximum(np.maximum(self._lbg - gval, gval - self._ubg), 0.0)
+        for name, spans in self._g_groups:
+            viol[name] = float(max((np.max(excess[a:b], initial=0.0) for a, b in spans), default=0.0))
         bviol = np.maximum(np.maximum(lbx - v, v - ubx), 0.0)
         viol["bounds"] = float(np.max(bviol, initial=0.0))
         N = self._N
