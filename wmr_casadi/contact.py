@@ -78,19 +78,34 @@ class ContactModel:
                                 [expr["R"], expr["centre"], expr["contact"], expr["normal"], expr["Fc"]],
                                 ["q"], ["R", "centre", "contact", "normal", "Fc"])
 
-    def expressions(self, q, w, vel=None) -> dict:
-        """Contact rates and pose as expressions of the symbols ``q`` (5,), ``w`` (3,), ``vel`` (3,).
+    def pose_expressions(self, q, ground_jet=None) -> dict:
+        """Geometry of both surfaces at the contact and the wheel pose, as expressions of ``q`` (5,).
 
-        This is the one place where the contact model is written; the single
-        wheel, the vehicle DAE and the planner all embed these expressions.
+        ``ground_jet`` (6,) replaces the terrain's own evaluation by given
+        values of ``h, hx, hy, hxx, hxy, hyy`` at ``(ug, vg)`` (spline terrains;
+        the planner supplies their derivatives itself, see
+        :meth:`wmr_casadi.terrain.DEMTerrain.local_geometry`).
         """
         X1, F1, J1, K1, T1 = self.wheel.geometry(q[0:2])
-        X2, F2, J2, K2, T2 = self.ground.geometry(q[2:4])
+        if ground_jet is None:
+            X2, F2, J2, K2, T2 = self.ground.geometry(q[2:4])
+        else:
+            g2 = self.ground.local_geometry(q[2:4], ground_jet)
+            X2, F2, J2, K2, T2 = (g2[k] for k in ("X", "F", "J", "K", "T"))
         psi = q[4]
-        c, s = ca.cos(psi), ca.sin(psi)
+        R = ca.mtimes([F2, R12(psi), F1.T])
+        centre = X2 - ca.mtimes(R, X1)
+        return {"X1": X1, "F1": F1, "J1": J1, "K1": K1, "T1": T1, "X2": X2, "F2": F2, "J2": J2, "K2": K2,
+                "T2": T2, "psi": psi, "R": R, "centre": centre, "contact": X2, "normal": F2[:, 2],
+                "Fc": ca.mtimes(R, F1)}
+
+    @staticmethod
+    def rate_expressions(g: dict, w, vel=None) -> dict:
+        """Montana's contact rates from the geometry ``g`` of :meth:`pose_expressions`."""
+        c, s = ca.cos(g["psi"]), ca.sin(g["psi"])
         Rpsi = ca.vertcat(ca.horzcat(c, -s), ca.horzcat(-s, -c))
-        Kstar = ca.mtimes([Rpsi, K2, Rpsi])
-        Ksum = K1 + Kstar
+        Kstar = ca.mtimes([Rpsi, g["K2"], Rpsi])
+        Ksum = g["K1"] + Kstar
         wt = ca.vertcat(-w[1], w[0])
         if vel is None:
             a = ca.solve(Ksum, wt)
@@ -98,13 +113,19 @@ class ContactModel:
         else:
             vt = vel[0:2]
             a = ca.solve(Ksum, wt - ca.mtimes(Kstar, vt))
-            b = ca.solve(Ksum, wt + ca.mtimes(K1, vt))
+            b = ca.solve(Ksum, wt + ca.mtimes(g["K1"], vt))
         b = ca.mtimes(Rpsi, b)                 # J2 q2'
-        q1dot = ca.solve(J1, a)
-        q2dot = ca.solve(J2, b)
-        psidot = w[2] + ca.mtimes(T1, a) + ca.mtimes(T2, b)
-        R = ca.mtimes([F2, R12(psi), F1.T])
-        centre = X2 - ca.mtimes(R, X1)
-        return {"qdot": ca.vertcat(q1dot, q2dot, psidot), "kmin": _sym_min_eig(Ksum),
-                "R": R, "centre": centre, "contact": X2, "normal": F2[:, 2],
-                "Fc": ca.mtimes(R, F1), "K1": K1, "Kstar": Kstar}
+        q1dot = ca.solve(g["J1"], a)
+        q2dot = ca.solve(g["J2"], b)
+        psidot = w[2] + ca.mtimes(g["T1"], a) + ca.mtimes(g["T2"], b)
+        return {"qdot": ca.vertcat(q1dot, q2dot, psidot), "kmin": _sym_min_eig(Ksum), "Kstar": Kstar}
+
+    def expressions(self, q, w, vel=None, ground_jet=None) -> dict:
+        """Contact rates and pose as expressions of the symbols ``q`` (5,), ``w`` (3,), ``vel`` (3,).
+
+        This is the one place where the contact model is written; the single
+        wheel, the vehicle DAE and the planner all embed these expressions.
+        """
+        g = self.pose_expressions(q, ground_jet)
+        g.update(self.rate_expressions(g, w, vel))
+        return g

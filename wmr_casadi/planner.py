@@ -268,21 +268,35 @@ class Planner:
         mu = ca.SX.sym("mu", 12)
         h = T_s / N
         Zall = ca.horzcat(Xk, Xc)
+        # Spline terrains: the height jets at the 3 (d + 1) contact sites of an interval (the
+        # collocation points and the next node) enter as inputs, with their derivatives from one
+        # B-spline call per site; the chain rule through them is written out below.  Letting
+        # CasADi differentiate through the spline's call nodes cost 50x more per interval.
+        use_jets = hasattr(veh.terrain, "jet_derivatives")
+        w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
+        nw = int(w.numel())
+        off_xc, off_xk1 = 1 + nx, 1 + nx + nx * d + nz * d + 2 * nu
+        sites = [off_xc + j * nx + 5 * i + 2 for j in range(d) for i in range(3)] + \
+                [off_xk1 + 5 * i + 2 for i in range(3)]  # local index of ug; vg follows
+        ns = len(sites) if use_jets else 0
+        Js = ca.SX.sym("jets", 6, ns)
+        jet_at = (lambda k: [Js[:, k * 3 + i] for i in range(3)]) if use_jets else (lambda k: None)
         coll, alg = [], []
+        zero_z, zero_u = ca.SX.zeros(nz), ca.SX.zeros(nu)
         for j in range(d):
             uj = Uk + (Uk1 - Uk) * tau[j + 1]
-            coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * veh.ode(Xc[:, j], Zc[:, j], uj))
-            alg.append(veh.alg(Xc[:, j], Zc[:, j], uj))
-        clos = veh.closure_residual(Xk1)[3:]
+            kin = veh.kinematics(Xc[:, j], Zc[:, j], uj, jet_at(j))
+            coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * kin["xdot"])
+            alg.append(kin["alg"])
+        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][3:]
         G = ca.jacobian(clos, Xk1)
         cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
         tilt_extra = ca.vec(ca.mtimes(Zall[18:20, :], ca.DM(L)))
         steer_extra = ca.vec(ca.mtimes(Zall[20:21, :], ca.DM(L)))
-        w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
         blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
                   ("closure", clos), ("tilt", tilt_extra), ("steering", steer_extra)]
         c = ca.vertcat(*[e for _, e in blocks])
-        nc, nw = int(c.numel()), int(w.numel())
+        nc = int(c.numel())
         t_eff = lim.tilt * (1 - s.backoff)
         # phi3 is quadratic between nodes (phi3' is linear): a smaller back-off suffices
         s_eff = lim.steering * (1 - 0.1 * s.backoff)
@@ -295,14 +309,41 @@ class Planner:
             groups_k.append((name, off, off + n))
             off += n
         # derivatives of one interval, built once (the NLP's are block copies of these)
-        Jc = ca.jacobian(c, w)
         lam = ca.SX.sym("lam", nc)
-        Hc = ca.triu(ca.hessian(ca.dot(lam, c), w)[0])
+        Ds, Es = ca.SX.sym("D", 12, ns), ca.SX.sym("E", 18, ns)
+        if use_jets:
+            jv = ca.vec(Js)
+            # B = d jets / d w: jet entry i of site s depends on (ug, vg) of that site
+            B = ca.SX(6 * ns, nw)
+            for si, li in enumerate(sites):
+                for i in range(6):
+                    B[6 * si + i, li] = Ds[2 * i, si]
+                    B[6 * si + i, li + 1] = Ds[2 * i + 1, si]
+            Jc = ca.jacobian(c, w) + ca.mtimes(ca.jacobian(c, jv), B)
+            Lg = ca.dot(lam, c)
+            y = ca.vertcat(w, jv)
+            Hy = ca.hessian(Lg, y)[0]
+            gJ = ca.gradient(Lg, jv)
+            HwJB = ca.mtimes(Hy[:nw, nw:], B)
+            Hfull = Hy[:nw, :nw] + HwJB + HwJB.T + ca.mtimes([B.T, Hy[nw:, nw:], B])
+            Msite = ca.SX(nw, nw)
+            for si, li in enumerate(sites):
+                for i in range(6):
+                    g_i = gJ[6 * si + i]
+                    exx, exy, eyy = Es[3 * i, si], Es[3 * i + 1, si], Es[3 * i + 2, si]
+                    Msite[li, li] += g_i * exx
+                    Msite[li, li + 1] += g_i * exy
+                    Msite[li + 1, li] += g_i * exy
+                    Msite[li + 1, li + 1] += g_i * eyy
+            Hc = ca.triu(Hfull + Msite)
+        else:
+            Jc = ca.jacobian(c, w)
+            Hc = ca.triu(ca.hessian(ca.dot(lam, c), w)[0])
         jr, jc = Jc.sparsity().get_triplet()
         hr, hc = Hc.sparsity().get_triplet()
-        f_c = ca.Function("interval_residual", [w], [c])
-        f_J = ca.Function("interval_jacobian", [w], [ca.vertcat(*Jc.nonzeros())])
-        f_H = ca.Function("interval_hessian", [w, lam], [ca.vertcat(*Hc.nonzeros())])
+        f_c = ca.Function("interval_residual", [w, Js], [c])
+        f_J = ca.Function("interval_jacobian", [w, Js, Ds], [ca.vertcat(*Jc.nonzeros())])
+        f_H = ca.Function("interval_hessian", [w, lam, Js, Ds, Es], [ca.vertcat(*Hc.nonzeros())])
 
         # --- the global variable vector V = (T, X, XC, ZC, U, MU), column-major blocks ----------------
         shapes = [("T", (1, 1)), ("X", (nx, N + 1)), ("XC", (nx, N * d)), ("ZC", (nz, N * d)),
@@ -320,6 +361,13 @@ class Planner:
                                         col("MU", 12, k)]) for k in range(N)], 1)  # (nw, N)
         V = ca.MX.sym("V", nV)
         W = ca.reshape(V[idx.ravel(order="F").tolist()], nw, N)
+        if use_jets:
+            site_idx = np.stack([np.stack([idx[li, k], idx[li + 1, k]]) for k in range(N) for li in sites], 1)
+            jet_out = veh.terrain.jet_derivatives().map(N * ns)(ca.reshape(V[site_idx.ravel(order="F").tolist()],
+                                                                           2, N * ns))
+            JETS, DJ, EJ = jet_out
+        else:
+            JETS, DJ, EJ = ca.MX(6, 0), ca.MX(12, 0), ca.MX(18, 0)
 
         # goal (and heading) on the last node
         xN = ca.SX.sym("xN", nx)
@@ -364,7 +412,7 @@ class Planner:
         f_obj_H = ca.Function("objective_hessian", [Vs], [ca.vertcat(*Hf.nonzeros())])
 
         # --- assemble the NLP and its exact derivatives from the blocks ----------------------------------
-        Cm = f_c.map(N)(W)
+        Cm = f_c.map(N)(W, JETS)
         gvec = ca.vertcat(ca.vec(Cm), f_goal(V[idxN.tolist()])[0])
         self._lbg = np.concatenate([np.tile(np.concatenate(lo_k), N), glo])
         self._ubg = np.concatenate([np.tile(np.concatenate(hi_k), N), ghi])
@@ -376,14 +424,14 @@ class Planner:
         # Jacobian: every nonzero belongs to exactly one block
         rows = np.concatenate([k * nc + np.asarray(jr) for k in range(N)] + [N * nc + np.asarray(gjr, int)])
         cols = np.concatenate([idx[np.asarray(jc), k] for k in range(N)] + [idxN[np.asarray(gjc, int)]])
-        Jvals = ca.vertcat(ca.vec(f_J.map(N)(W)), f_goal(V[idxN.tolist()])[1])
+        Jvals = ca.vertcat(ca.vec(f_J.map(N)(W, JETS, DJ)), f_goal(V[idxN.tolist()])[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
         Jmat = ca.MX(spJ, Jvals[order.tolist()])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nG)
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
         Lk = ca.reshape(lam_g[:N * nc], nc, N)
-        hv = ca.vertcat(ca.vec(f_H.map(N)(W, Lk)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
+        hv = ca.vertcat(ca.vec(f_H.map(N)(W, Lk, JETS, DJ, EJ)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
                         lam_f * f_obj_H(V))
         hrow = np.concatenate([idx[np.asarray(hr), k] for k in range(N)] + [idxN[np.asarray(ghr, int)],
                                                                            np.asarray(fhr, int)])

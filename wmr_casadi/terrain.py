@@ -413,17 +413,43 @@ class DEMTerrain(Terrain):
         return ca.Function("dem_jet", [q], [ca.vertcat(*h)], ["q"], ["jet"], dict(opts, custom_jacobian=jac))
 
     def _geometry(self, X, q) -> dict:
-        # AD of the local second-order Taylor patch X(q + d) = (u + du, v + dv, h + ...) at d = 0:
-        # exact to second order, which is all that the point, frame, J, K and T need.
-        jet = ca.SX.sym("jet", 6)
-        d = ca.SX.sym("d", 2)
-        hl = (jet[0] + jet[1] * d[0] + jet[2] * d[1]
-              + 0.5 * jet[3] * d[0] ** 2 + jet[4] * d[0] * d[1] + 0.5 * jet[5] * d[1] ** 2)
-        g = geometry_expressions(ca.vertcat(q[0] + d[0], q[1] + d[1], hl), d)
-        keys = ["X", "F", "J", "K", "T"]
-        local = ca.Function("dem_local_geometry", [q, jet, d], [g[k] for k in keys])
-        vals = local(q, self.jet(q), ca.DM.zeros(2))
-        return dict(zip(keys, vals))
+        return self.local_geometry(q, self.jet(q))
+
+    def local_geometry(self, q, jet) -> dict:
+        """Point, frame, J, K, T at ``q`` from the height jet ``(h, hx, hy, hxx, hxy, hyy)`` there.
+
+        Automatic differentiation of the local second-order Taylor patch
+        ``X(q + d) = (u + du, v + dv, h + hx du + ...)`` at ``d = 0``: exact to
+        second order, which is all that the point, frame, J, K and T need.
+        """
+        if not hasattr(self, "_local"):
+            qs, js, d = ca.SX.sym("q", 2), ca.SX.sym("jet", 6), ca.SX.sym("d", 2)
+            hl = (js[0] + js[1] * d[0] + js[2] * d[1]
+                  + 0.5 * js[3] * d[0] ** 2 + js[4] * d[0] * d[1] + 0.5 * js[5] * d[1] ** 2)
+            g = geometry_expressions(ca.vertcat(qs[0] + d[0], qs[1] + d[1], hl), d)
+            out = [ca.substitute(g[k], d, ca.DM.zeros(2)) for k in ("X", "F", "J", "K", "T")]
+            self._local = ca.Function("dem_local_geometry", [qs, js], out)
+        return dict(zip(("X", "F", "J", "K", "T"), self._local(q, jet)))
+
+    def jet_derivatives(self) -> ca.Function:
+        """``jet_all(q) -> (jet (6,), D (12,), E (18,))``: the jet, its first and second derivatives.
+
+        ``D[2 i + a]`` is d jet_i / dq_a; ``E[3 i : 3 i + 3]`` is (d2/dx2, d2/dxdy, d2/dy2) of jet_i,
+        for jet = (h, hx, hy, hxx, hxy, hyy).  One call gives everything a second-order
+        method needs at one contact (the planner's exact Hessian).
+        """
+        if not hasattr(self, "_jet_all"):
+            q = ca.MX.sym("q", 2)
+            o = {n: self._order(q, n) for n in range(5)}
+            def dv(a, b):  # d^(a+b) h / dx^a dy^b
+                return o[a + b][b]
+            jet = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
+            D = [dv(a + 1, b) if k == 0 else dv(a, b + 1) for (a, b) in jet for k in (0, 1)]
+            E = [dv(a + i, b + j) for (a, b) in jet for (i, j) in ((2, 0), (1, 1), (0, 2))]
+            self._jet_all = ca.Function("dem_jet_all", [q], [ca.vertcat(*[dv(a, b) for a, b in jet]),
+                                                               ca.vertcat(*D), ca.vertcat(*E)],
+                                        ["q"], ["jet", "D", "E"])
+        return self._jet_all
 
     @staticmethod
     def _axis(a, key: str, degree: int, source: str) -> np.ndarray:

@@ -222,10 +222,12 @@ class Vehicle:
         self.closure_residual = ca.Function("vehicle_closure", [x], [e["closure"]], ["x"], ["closure"])
         self.closure_names = CLOSURE_NAMES
 
-    def kinematics(self, x, z, u) -> dict:
+    def kinematics(self, x, z, u, jets=None) -> dict:
         """The vehicle's kinematic relations as expressions of ``x`` (21,), ``z`` (9,), ``u`` (3,).
 
         This one graph is what IDAS integrates and what the planner collocates.
+        ``jets`` (3 vectors of 6) optionally supplies the terrain's height jet
+        at each wheel's contact (spline terrains in the planner).
         """
         prm = self.params
         q = [x[5 * i:5 * i + 5] for i in range(3)]
@@ -238,7 +240,7 @@ class Vehicle:
         theta, delta, phi = [th1, th2, th3], [d1, d2, 0], [0, 0, ph3]
         M = ca.DM(MOUNT)
         cp = prm.centres()
-        e = [self.contact.expressions(q[i], ca.SX.zeros(3)) for i in range(3)]
+        e = [self.contact.pose_expressions(q[i], None if jets is None else jets[i]) for i in range(3)]
         R = [ei["R"] for ei in e]
         c = [ei["centre"] for ei in e]
         # platform from wheel 1
@@ -260,8 +262,8 @@ class Vehicle:
             slip = cdot + ca.cross(omega, e[i]["contact"] - c[i])
             alg.append(slip)
             w_contact = ca.mtimes(e[i]["Fc"].T, omega)
-            qd, _ = self.contact.rates(q[i], w_contact, ca.DM.zeros(3))
-            qdot.append(qd)
+            e[i].update(self.contact.rate_expressions(e[i], w_contact))
+            qdot.append(e[i]["qdot"])
             if i > 0:
                 closure_pos.append(err_c)
                 closure_rot.append(err_R)
@@ -270,7 +272,7 @@ class Vehicle:
             dist.append(ca.norm_2(c[i] - c[j]) - float(np.linalg.norm(cp[i] - cp[j])))
         closure = ca.vertcat(*dist, *closure_pos, *closure_rot)
         xdot = ca.vertcat(*qdot, u[0], u[1], dth3, dd1, dd2, u[2])
-        kmin = [self.contact.rates(q[i], ca.DM([0, 1, 0]), ca.DM.zeros(3))[1] for i in range(3)]
+        kmin = [ei["kmin"] for ei in e]  # depends on the geometry only, not on the angular velocity
         return {"xdot": xdot, "alg": ca.vertcat(*alg), "R": R, "c": c, "p": [ei["contact"] for ei in e],
                 "n": [ei["normal"] for ei in e], "Rp": Rp, "P": P, "closure": closure, "kmin": kmin}
 
