@@ -25,6 +25,7 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/planner.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,8 +107,8 @@ class PlannerSettings:
     """'exact' or 'limited-memory' (IPOPT's hessian_approximation)."""
     print_level: int = 0
     """IPOPT print level (0 = silent)."""
-    symbolics: str = "SX"
-    """'SX' (the NLP as one expression graph: fastest derivatives) or 'MX' (mapped intervals: faster build)."""
+    threads: int = min(2, os.cpu_count() or 1)
+    """Threads that evaluate the interval blocks (residuals and their derivatives) in parallel."""
 
     def validate(self) -> None:
         if not isinstance(self.intervals, int) or self.intervals < 2:
@@ -342,8 +343,11 @@ class Planner:
         jr, jc = Jc.sparsity().get_triplet()
         hr, hc = Hc.sparsity().get_triplet()
         f_c = ca.Function("interval_residual", [w, Js], [c])
-        f_J = ca.Function("interval_jacobian", [w, Js, Ds], [ca.vertcat(*Jc.nonzeros())])
-        f_H = ca.Function("interval_hessian", [w, lam, Js, Ds, Es], [ca.vertcat(*Hc.nonzeros())])
+        # common-subexpression elimination makes the big derivative blocks ~25% cheaper
+        f_J = ca.Function("interval_jacobian", [w, Js, Ds], [ca.vertcat(*Jc.nonzeros())], {"cse": True})
+        f_H = ca.Function("interval_hessian", [w, lam, Js, Ds, Es], [ca.vertcat(*Hc.nonzeros())], {"cse": True})
+        par = ("thread", s.threads) if s.threads > 1 else ("serial",)
+        mapN = lambda f: f.map(N, *par)
 
         # --- the global variable vector V = (T, X, XC, ZC, U, MU), column-major blocks ----------------
         shapes = [("T", (1, 1)), ("X", (nx, N + 1)), ("XC", (nx, N * d)), ("ZC", (nz, N * d)),
@@ -412,7 +416,7 @@ class Planner:
         f_obj_H = ca.Function("objective_hessian", [Vs], [ca.vertcat(*Hf.nonzeros())])
 
         # --- assemble the NLP and its exact derivatives from the blocks ----------------------------------
-        Cm = f_c.map(N)(W, JETS)
+        Cm = mapN(f_c)(W, JETS)
         gvec = ca.vertcat(ca.vec(Cm), f_goal(V[idxN.tolist()])[0])
         self._lbg = np.concatenate([np.tile(np.concatenate(lo_k), N), glo])
         self._ubg = np.concatenate([np.tile(np.concatenate(hi_k), N), ghi])
@@ -424,14 +428,14 @@ class Planner:
         # Jacobian: every nonzero belongs to exactly one block
         rows = np.concatenate([k * nc + np.asarray(jr) for k in range(N)] + [N * nc + np.asarray(gjr, int)])
         cols = np.concatenate([idx[np.asarray(jc), k] for k in range(N)] + [idxN[np.asarray(gjc, int)]])
-        Jvals = ca.vertcat(ca.vec(f_J.map(N)(W, JETS, DJ)), f_goal(V[idxN.tolist()])[1])
+        Jvals = ca.vertcat(ca.vec(mapN(f_J)(W, JETS, DJ)), f_goal(V[idxN.tolist()])[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
         Jmat = ca.MX(spJ, Jvals[order.tolist()])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nG)
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
         Lk = ca.reshape(lam_g[:N * nc], nc, N)
-        hv = ca.vertcat(ca.vec(f_H.map(N)(W, Lk, JETS, DJ, EJ)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
+        hv = ca.vertcat(ca.vec(mapN(f_H)(W, Lk, JETS, DJ, EJ)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
                         lam_f * f_obj_H(V))
         hrow = np.concatenate([idx[np.asarray(hr), k] for k in range(N)] + [idxN[np.asarray(ghr, int)],
                                                                            np.asarray(fhr, int)])
@@ -504,7 +508,7 @@ class Planner:
         N, d = self._N, self._d
         rho = veh.params.r1 + veh.params.r2
         dist = math.hypot(self.goal.x - placement.platform_p[0], self.goal.y - placement.platform_p[1])
-        w = 0.5 * lim.wheel_rate
+        w = lim.wheel_rate
         T = s.t_max if s.objective == "effort" else min(max(dist / (rho * w), 0.1), s.t_max)
         if s.objective == "effort":
             w = min(lim.wheel_rate, dist / (rho * T))
@@ -523,7 +527,9 @@ class Planner:
             return xs[k]
         X = np.stack([at(T * k / N) for k in range(N + 1)], 1)
         XC = np.stack([at(T * (k + self._tau[j]) / N) for k in range(N) for j in range(1, d + 1)], 1)
-        ZC = np.stack([veh.solve_velocities(XC[:, i], [w, w, 0.0]) for i in range(N * d)], 1)
+        A, b = veh.velocity_system.map(N * d)(XC, np.tile([[w], [w], [0.0]], (1, N * d)))
+        A = np.array(A).reshape(veh.nz, N * d, veh.nz).transpose(1, 0, 2)
+        ZC = np.linalg.solve(A, np.array(b).T[..., None])[..., 0].T
         U = np.tile(np.array([w, w, 0.0])[:, None], (1, N + 1))
         return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((12, N))})
 
