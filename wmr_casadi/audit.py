@@ -45,11 +45,13 @@ def _fornberg(x0: float, x: np.ndarray) -> np.ndarray:
     return c[:, 1]
 
 
-def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray:
+def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5, breakpoints=()) -> np.ndarray:
     """Time derivative of samples ``y`` (N, ...) on the grid ``t`` (N,) by finite differences.
 
     Each derivative uses the ``points`` nearest samples (centred inside,
-    one-sided at the ends); for 5 points the error is O(dt^4).
+    one-sided at the ends); for 5 points the error is O(dt^4).  A stencil
+    never straddles a time in ``breakpoints`` (where an input has a kink and
+    the motion is only once differentiable), unless the piece is too short.
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)
@@ -60,9 +62,17 @@ def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray:
     h = points // 2
     dt = np.diff(t)
     uniform = np.allclose(dt, dt[0], rtol=1e-9, atol=0)
+    # smooth pieces [start, end] (sample indices) between breakpoints
+    cuts = sorted({int(np.argmin(np.abs(t - b))) for b in breakpoints if t[0] < b < t[-1]})
+    starts = np.array([0] + cuts)
+    ends = np.array(cuts + [n - 1])
     cache = {}
     for i in range(n):
-        lo = min(max(i - h, 0), n - points)
+        seg = int(np.searchsorted(ends, i))  # first piece whose end is >= i (a cut sample opens the left one)
+        a, b = starts[seg], ends[seg]
+        if b - a + 1 < points:
+            a, b = 0, n - 1
+        lo = min(max(i - h, a), b - points + 1)
         idx = slice(lo, lo + points)
         if uniform:
             key = i - lo
@@ -151,7 +161,7 @@ def _vee_skew(A: np.ndarray) -> np.ndarray:
 
 
 def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, terrain=None,
-                ground_normal=None, fd_step: float = 1e-5) -> SlipAudit:
+                ground_normal=None, fd_step: float = 1e-5, breakpoints=()) -> SlipAudit:
     """Audit exported poses for slip and contact, by finite differences.
 
     Parameters
@@ -172,14 +182,16 @@ def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, t
         Used for the normal check when no terrain is given.
     fd_step : float
         Step (m) of the central differences of the terrain height.
+    breakpoints : sequence of float
+        Times where the inputs have kinks (table knots): no stencil straddles them.
     """
     t = np.asarray(t, float)
     R = np.asarray(wheel_R, float)
     c = np.asarray(wheel_center, float)
     p = np.asarray(contact_point, float)
-    Rdot = fd_derivative(t, R)
+    Rdot = fd_derivative(t, R, breakpoints=breakpoints)
     omega = _vee_skew(np.einsum("nwij,nwkj->nwik", Rdot, R))
-    cdot = fd_derivative(t, c)
+    cdot = fd_derivative(t, c, breakpoints=breakpoints)
     slip = cdot + np.cross(omega, p - c)
     slip_speed = np.linalg.norm(slip, axis=-1)
     centre_speed = np.linalg.norm(cdot, axis=-1)

@@ -586,7 +586,9 @@ class Planner:
 
     def validate(self, plan: Plan, placement: Placement) -> Plan:
         """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success."""
-        times = np.unique(np.r_[np.arange(0.0, plan.final_time, self.dt_out), plan.t])
+        # a uniform grid through every node: the audit's finite differences need even spacing
+        per = max(1, int(math.ceil(plan.final_time / self._N / self.dt_out)))
+        times = np.linspace(0.0, plan.final_time, self._N * per + 1)
         sim = VehicleSimulator(self.vehicle, plan.input_signals(), self.sim_options)
         try:
             traj = sim.simulate(placement, times=times)

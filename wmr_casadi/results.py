@@ -14,7 +14,7 @@ __all__ = ["Trajectory"]
 #: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
             "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
-            "inputs", "input_names", "kmin")
+            "inputs", "input_names", "kmin", "breakpoints")
 
 
 @dataclass
@@ -47,6 +47,9 @@ class Trajectory:
         constraint residuals (N, k) and the actuated rates (N, 3).
     terrain : Terrain
         The terrain (not saved).
+    breakpoints : tuple of float
+        Times where an input has a kink (table knots); the audit's finite
+        differences do not straddle them.
     stats : dict
         Wall times (s) and integrator steps.
     """
@@ -71,6 +74,7 @@ class Trajectory:
     closure_names: tuple = ()
     inputs: Optional[np.ndarray] = None
     input_names: tuple = ()
+    breakpoints: tuple = ()
     stats: dict = field(default_factory=dict)
     _audit: Optional[SlipAudit] = field(default=None, repr=False)
 
@@ -119,7 +123,7 @@ class Trajectory:
         if self._audit is None:
             self._audit = audit_poses(self.t, self.wheel_R, self.wheel_center, self.contact_point,
                                       self.r1, self.r2, terrain=self.terrain,
-                                      ground_normal=self.ground_normal)
+                                      ground_normal=self.ground_normal, breakpoints=self.breakpoints)
         return self._audit
 
     def max_closure_residual(self) -> float:

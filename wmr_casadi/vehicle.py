@@ -501,6 +501,7 @@ class VehicleSimulator:
         traj = self.trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
+        traj.breakpoints = tuple(sorted({b for sig in self.inputs for b in sig.breakpoints()}))
         labels = ["wheel 1", "wheel 2", "wheel 3"]
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, veh.checks, labels)
         sing = self._singular_velocity(run.x, traj.t)

@@ -163,6 +163,7 @@ class WheelSimulator:
         wall = time.perf_counter() - tic
         traj = self._trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
+        traj.breakpoints = tuple(sorted({b for sig in self.omega for b in sig.breakpoints()}))
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"])
         if stop is not None:
             k, cause, msg = stop
