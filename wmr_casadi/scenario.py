@@ -183,6 +183,18 @@ def build_terrain(sec: Section, base: Path) -> Terrain:
     return t
 
 
+def simulation_section(data: dict, src: str, t_end_default: float):
+    """Read ``[simulation]``: ``t_end``, ``dt_out`` and the integrator settings."""
+    sim = Section(data.get("simulation", {}), "simulation", src)
+    t_end = sim.number("t_end", t_end_default, positive=True)
+    dt_out = sim.number("dt_out", 0.01, positive=True)
+    opts = integrator_options(sim)
+    sim.done()
+    if dt_out > t_end:
+        raise InputError(f"{src}: [simulation] `dt_out` = {dt_out} must not exceed `t_end` = {t_end}")
+    return t_end, dt_out, opts
+
+
 def integrator_options(sec: Section) -> IntegratorOptions:
     opts = IntegratorOptions()
     opts.method = sec.string("method", opts.method, allowed=("auto", "idas", "cvodes"))
@@ -292,13 +304,7 @@ def _wheel_scenario(data: dict, path: Path) -> WheelScenario:
     q0 = np.array([ini.number("u", math.pi / 2), ini.number("v", 3 * math.pi / 2), ini.number("ug", 0.0),
                    ini.number("vg", 0.0), ini.number("psi", -math.pi)])
     ini.done()
-    sim = Section(data.get("simulation", {}), "simulation", src)
-    t_end = sim.number("t_end", 10.0, positive=True)
-    dt_out = sim.number("dt_out", 0.01, positive=True)
-    opts = integrator_options(sim)
-    sim.done()
-    if dt_out > t_end:
-        raise InputError(f"{src}: [simulation] `dt_out` = {dt_out} must not exceed `t_end` = {t_end}")
+    t_end, dt_out, opts = simulation_section(data, src, 10.0)
     if not terrain.contains(q0[2], q0[3]):
         raise InputError(f"{src}: [initial] contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain "
                          f"({terrain.describe_domain()})")

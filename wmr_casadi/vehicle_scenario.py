@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .errors import InputError, WmrError
 from .integrate import IntegratorOptions
-from .scenario import Section, _check_sections, build_terrain, integrator_options
+from .scenario import Section, _check_sections, build_terrain, simulation_section
 from .terrain import Terrain
 from .vehicle import INPUT_NAMES, Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
 
@@ -83,13 +83,7 @@ def vehicle_scenario(data: dict, path: Path):
         raise InputError(f"{src}: [initial] `phi3` must be a number (rad) or \"coordinated\", got {phi3!r}")
     initial["phi3"] = float(phi3)
     ini.done()
-    sim = Section(data.get("simulation", {}), "simulation", src)
-    t_end = sim.number("t_end", 20.0, positive=True)
-    dt_out = sim.number("dt_out", 0.01, positive=True)
-    opts = integrator_options(sim)
-    sim.done()
-    if dt_out > t_end:
-        raise InputError(f"{src}: [simulation] `dt_out` = {dt_out} must not exceed `t_end` = {t_end}")
+    t_end, dt_out, opts = simulation_section(data, src, 20.0)
     if planning:
         from .planner import plan_scenario
         return plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts)
