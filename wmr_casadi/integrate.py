@@ -19,7 +19,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["IntegratorOptions", "METHODS", "GridRun", "run_grid"]
+__all__ = ["IntegratorOptions", "METHODS", "GridRun", "run_grid", "spline_dae"]
 
 #: Integrator methods: name -> (CasADi plugin, handles algebraic states).
 METHODS = {"idas": ("idas", True), "cvodes": ("cvodes", False)}
@@ -231,3 +231,63 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
         failed = None
     n = len(xs)
     return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": -1})
+
+
+def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites) -> dict:
+    """A DAE on a spline terrain whose Jacobian is handed to the integrator explicitly.
+
+    ``ode`` and ``alg`` are SX expressions of ``x``, ``z``, ``t``, ``p`` and of
+    the terrain's height jets ``jets`` (6, ns) at ``ns`` contact sites; site
+    ``k`` sits at ``(x[sites[k]], x[sites[k] + 1])``.  The Jacobian is
+    ``d/dy + d/djets * djets/dy``, the second factor from one B-spline call
+    per site.  Letting CasADi differentiate through the spline's call nodes
+    instead made the Jacobian 3-5x dearer, and the Jacobian dominates the
+    integrator's cost.
+
+    Returns
+    -------
+    dict
+        An MX DAE (``x``, ``z``, ``p``, ``t``, ``ode``, ``alg``) for
+        :func:`casadi.integrator` (with ``expand`` False).
+    """
+    nx, nz, ns = x.numel(), z.numel(), len(sites)
+    D = ca.SX.sym("D", 12, ns)
+    f = ca.vertcat(ode, alg)
+    y = ca.vertcat(x, z)
+    B = ca.SX(6 * ns, nx + nz)  # d jets / d y
+    for k, i in enumerate(sites):
+        for e in range(6):
+            B[6 * k + e, i] = D[2 * e, k]
+            B[6 * k + e, i + 1] = D[2 * e + 1, k]
+    Jy = ca.jacobian(f, y) + ca.mtimes(ca.jacobian(f, ca.vec(jets)), B)
+    f_res = ca.Function("dae_jets", [x, z, p, t, jets], [ode, ca.vertcat(alg)])
+    f_jac = ca.Function("dae_jets_jac", [x, z, p, t, jets, D], [Jy, ca.jacobian(f, t), ca.jacobian(f, p)],
+                        {"cse": True})
+    tm, xm, zm, pm, um = (ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel()),
+                          ca.MX.sym("u", 0))
+    jall = terrain.jet_derivatives()
+    jd = [jall(xm[i:i + 2]) for i in sites]
+    Jv, Dv = ca.horzcat(*[j[0] for j in jd]), ca.horzcat(*[j[1] for j in jd])
+    o_ode, o_alg = f_res(xm, zm, pm, tm, ca.horzcat(*[terrain.jet(xm[i:i + 2]) for i in sites]))
+    Jym, Jtm, Jpm = f_jac(xm, zm, pm, tm, Jv, Dv)
+    blocks = {("ode", "t"): Jtm[:nx], ("ode", "x"): Jym[:nx, :nx], ("ode", "z"): Jym[:nx, nx:],
+              ("ode", "p"): Jpm[:nx], ("alg", "t"): Jtm[nx:], ("alg", "x"): Jym[nx:, :nx],
+              ("alg", "z"): Jym[nx:, nx:], ("alg", "p"): Jpm[nx:]}
+    ins, size = ["t", "x", "z", "p", "u"], {"t": 1, "x": nx, "z": nz, "p": p.numel(), "u": 0}
+    rows = {"ode": nx, "alg": nz, "quad": 0, "zero": 0}
+    outs, names = [], []
+    for o in ("ode", "alg", "quad", "zero"):
+        for i in ins:
+            outs.append(blocks.get((o, i), ca.MX(rows[o], size[i])))
+            names.append(f"jac_{o}_{i}")
+    seeds = [ca.MX.sym("o_ode", nx), ca.MX.sym("o_alg", nz), ca.MX.sym("o_quad", 0), ca.MX.sym("o_zero", 0)]
+    jac = ca.Function("jac_dae", [tm, xm, zm, pm, um] + seeds, outs,
+                      ins + ["out_ode", "out_alg", "out_quad", "out_zero"], names)
+    inner = ca.Function("dae", [tm, xm, zm, pm, um], [o_ode, o_alg, ca.MX(0, 1), ca.MX(0, 1)], ins,
+                        ["ode", "alg", "quad", "zero"],
+                        {"never_inline": True, "custom_jacobian": jac, "jac_penalty": 0})
+    res = inner(tm, xm, zm, pm, um)
+    out = {"x": xm, "p": pm, "t": tm, "ode": res[0]}
+    if nz:
+        out.update(z=zm, alg=res[1])
+    return out

@@ -60,7 +60,7 @@ import numpy as np
 
 from .contact import ContactModel
 from .errors import InputError, PlacementError, SimulationError
-from .integrate import IntegratorOptions, run_grid
+from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
 from .signals import as_signal
 from .surfaces import Torus
@@ -415,51 +415,12 @@ class VehicleSimulator:
         self._maps: dict = {}
 
     def _spline_dae(self, x, z, t, t0, u) -> dict:
-        """The same DAE for a spline terrain, with its Jacobian given to IDAS explicitly.
-
-        The terrain's height jets at the three contacts enter the kinematics as
-        inputs; the Jacobian is d/dy + d/djets * (djets/dy), the second factor
-        from one B-spline call per wheel.  CasADi's own AD through the spline's
-        call nodes made the Jacobian 5x dearer (and it dominates IDAS's cost).
-        """
+        """The same DAE for a spline terrain, with its Jacobian given to IDAS explicitly (see
+        :func:`wmr_casadi.integrate.spline_dae`); the jets are those at the three contacts."""
         veh = self.vehicle
-        Js, Ds = ca.SX.sym("jets", 6, 3), ca.SX.sym("D", 12, 3)
+        Js = ca.SX.sym("jets", 6, 3)
         kin = veh.kinematics(x, z, u, [Js[:, i] for i in range(3)])
-        f = ca.vertcat(kin["xdot"], kin["alg"])
-        B = ca.SX(18, veh.nx + veh.nz)
-        for i in range(3):
-            for k in range(6):
-                B[6 * i + k, 5 * i + 2] = Ds[2 * k, i]
-                B[6 * i + k, 5 * i + 3] = Ds[2 * k + 1, i]
-        Jy = ca.jacobian(f, ca.vertcat(x, z)) + ca.mtimes(ca.jacobian(f, ca.vec(Js)), B)
-        f_res = ca.Function("vehicle_dae_jets", [x, z, t0, t, Js], [kin["xdot"], kin["alg"]])
-        f_jac = ca.Function("vehicle_dae_jets_jac", [x, z, t0, t, Js, Ds],
-                            [Jy, ca.jacobian(f, t), ca.jacobian(f, t0)], {"cse": True})
-        nx, nz = veh.nx, veh.nz
-        tm, xm, zm, pm, um = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p"), ca.MX.sym("u", 0)
-        jall = veh.terrain.jet_derivatives()
-        jd = [jall(xm[5 * i + 2:5 * i + 4]) for i in range(3)]
-        Jv, Dv = ca.horzcat(*[j[0] for j in jd]), ca.horzcat(*[j[1] for j in jd])
-        ode, alg = f_res(xm, zm, pm, tm, ca.horzcat(*[veh.terrain.jet(xm[5 * i + 2:5 * i + 4]) for i in range(3)]))
-        Jym, Jtm, Jpm = f_jac(xm, zm, pm, tm, Jv, Dv)
-        blocks = {("ode", "t"): Jtm[:nx], ("ode", "x"): Jym[:nx, :nx], ("ode", "z"): Jym[:nx, nx:],
-                  ("ode", "p"): Jpm[:nx], ("alg", "t"): Jtm[nx:], ("alg", "x"): Jym[nx:, :nx],
-                  ("alg", "z"): Jym[nx:, nx:], ("alg", "p"): Jpm[nx:]}
-        ins, size = ["t", "x", "z", "p", "u"], {"t": 1, "x": nx, "z": nz, "p": 1, "u": 0}
-        rows = {"ode": nx, "alg": nz, "quad": 0, "zero": 0}
-        outs, names = [], []
-        for o in ("ode", "alg", "quad", "zero"):
-            for i in ins:
-                outs.append(blocks.get((o, i), ca.MX(rows[o], size[i])))
-                names.append(f"jac_{o}_{i}")
-        seeds = [ca.MX.sym("o_ode", nx), ca.MX.sym("o_alg", nz), ca.MX.sym("o_quad", 0), ca.MX.sym("o_zero", 0)]
-        jac = ca.Function("jac_vehicle_dae", [tm, xm, zm, pm, um] + seeds, outs,
-                          ins + ["out_ode", "out_alg", "out_quad", "out_zero"], names)
-        inner = ca.Function("vehicle_dae", [tm, xm, zm, pm, um], [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ins,
-                            ["ode", "alg", "quad", "zero"],
-                            {"never_inline": True, "custom_jacobian": jac, "jac_penalty": 0})
-        res = inner(tm, xm, zm, pm, um)
-        return {"x": xm, "z": zm, "p": pm, "t": tm, "ode": res[0], "alg": res[1]}
+        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, [5 * i + 2 for i in range(3)])
 
     def u_at(self, t) -> np.ndarray:
         """Input values at times ``t``, shape (len(t), 3)."""

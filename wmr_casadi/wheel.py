@@ -8,6 +8,7 @@ equations with zero slip (an ODE, integrated by CVODES by default).
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -17,7 +18,7 @@ import numpy as np
 
 from .contact import ContactModel
 from .errors import InputError, SimulationError
-from .integrate import IntegratorOptions, run_grid
+from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
 from .signals import Signal, as_signal
 from .surfaces import Torus
@@ -118,8 +119,16 @@ class WheelSimulator:
         t0 = ca.SX.sym("t0")
         w = ca.vertcat(*[s.expr(t + t0) for s in self.omega])
         qdot, kmin = self.contact.rates(q, w, ca.DM.zeros(3))
-        self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}
         self._diag = ca.Function("wheel_diag", [q], [kmin])
+        self._rhs = ca.Function("wheel_rhs", [q, t0, t], [qdot])
+        if hasattr(terrain, "jet_derivatives"):
+            # spline terrain: same equations, Jacobian through the height jet given explicitly
+            jet = ca.SX.sym("jet", 6, 1)
+            qdot_j = self.contact.expressions(q, w, None, jet)["qdot"]
+            self.dae = spline_dae(terrain, q, ca.SX(0, 1), t, t0, qdot_j, ca.SX(0, 1), jet, [2])
+            self.options = dataclasses.replace(self.options, expand=False)
+        else:
+            self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}
         self._cache: dict = {}
         self.checks = StopChecks()
 
@@ -183,8 +192,7 @@ class WheelSimulator:
             return "singular_contact", f"K1 + K* is becoming singular: smallest eigenvalue {kmin[-1]:.3g} 1/m"
         if k + 1 < len(times):
             dt = times[k + 1] - times[k]
-            qdot = np.array(ca.Function("f", [self.dae["x"], self.dae["p"], self.dae["t"]],
-                                        [self.dae["ode"]])(x_last, 0.0, times[k])).ravel()
+            qdot = np.array(self._rhs(x_last, 0.0, times[k])).ravel()
             nxt = x_last[2:4] + 2 * dt * qdot[2:4]
             if not self.terrain.contains(nxt[0], nxt[1]):
                 return "domain", f"the wheel is about to leave the terrain {self.terrain.describe_domain()}"
@@ -213,7 +221,6 @@ class WheelSimulator:
 
 def _truncate(traj: Trajectory, k: int) -> Trajectory:
     """The trajectory's first ``k`` samples (all arrays cut along time)."""
-    import dataclasses
     kw = {}
     for f in dataclasses.fields(traj):
         val = getattr(traj, f.name)
