@@ -107,7 +107,7 @@ class PlannerSettings:
     """'exact' or 'limited-memory' (IPOPT's hessian_approximation)."""
     print_level: int = 0
     """IPOPT print level (0 = silent)."""
-    threads: int = min(2, os.cpu_count() or 1)
+    threads: int = 1
     """Threads that evaluate the interval blocks (residuals and their derivatives) in parallel."""
 
     def validate(self) -> None:
