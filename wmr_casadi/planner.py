@@ -101,6 +101,8 @@ class PlannerSettings:
     """Extra points per interval where the tilt limit is imposed on the collocation polynomial."""
     max_iter: int = 500
     """IPOPT iteration limit."""
+    refinements: int = 2
+    """Re-solves with tightened bounds when the re-simulation overshoots a limit between check points."""
     tol: float = 1e-8
     """IPOPT tolerance."""
     hessian: str = "exact"
@@ -121,6 +123,16 @@ class PlannerSettings:
             raise InputError(f"planner `t_max` must be a positive number, got {self.t_max!r}")
         if not 0 <= self.backoff < 1:
             raise InputError(f"planner `backoff` must be in [0, 1), got {self.backoff!r}")
+        for key, low in (("max_iter", 1), ("check_points", 1), ("threads", 1), ("refinements", 0)):
+            val = getattr(self, key)
+            if not isinstance(val, int) or isinstance(val, bool) or val < low:
+                raise InputError(f"planner `{key}` must be an integer >= {low}, got {val!r}")
+        for key in ("tol", "smoothing"):
+            val = getattr(self, key)
+            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val < 0 \
+                    or (key == "tol" and val == 0):
+                raise InputError(f"planner `{key}` must be a {'positive' if key == 'tol' else 'non-negative'} "
+                                 f"number, got {val!r}")
         if self.hessian not in ("exact", "limited-memory"):
             raise InputError(f"planner `hessian` must be 'exact' or 'limited-memory', got {self.hessian!r}")
 
@@ -238,7 +250,7 @@ class Planner:
     def _check_inputs(self) -> None:
         for name in ("tilt", "steering", "wheel_rate", "steering_rate"):
             val = getattr(self.limits, name)
-            if not (isinstance(val, (int, float)) and val > 0 and math.isfinite(val)):
+            if not (isinstance(val, (int, float)) and not isinstance(val, bool) and val > 0 and math.isfinite(val)):
                 raise InputError(f"limits `{name}` must be a positive number, got {val!r}")
         if not (self.goal.tolerance > 0):
             raise InputError(f"goal `tolerance` must be > 0, got {self.goal.tolerance!r}")
@@ -535,7 +547,46 @@ class Planner:
 
     # solve ------------------------------------------------------------------
     def solve(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
-        """Plan from a consistent placement; ``warm`` re-uses an earlier plan (same N and d)."""
+        """Plan from a consistent placement; ``warm`` re-uses an earlier plan (same N and d).
+
+        If the re-simulation overshoots the tilt or steering limit between the
+        points where the plan checks it, the plan's bound is tightened by the
+        overshoot and the problem solved again from the plan (at most
+        ``settings.refinements`` times); iterations and solve time add up.
+        """
+        self._set_limits(self.limits.tilt * (1 - self.settings.backoff),
+                         self.limits.steering * (1 - 0.1 * self.settings.backoff))
+        plan = self._solve_once(placement, warm)
+        for _ in range(self.settings.refinements):
+            if plan.success or not plan.solver_converged or plan.simulation is None:
+                break
+            tilt_ratio = self.limits.tilt / max(plan.max_tilt_sim, 1e-300)
+            steer = float(np.max(np.abs(plan.simulation.joints[:, 5])))
+            steer_ratio = self.limits.steering / max(steer, 1e-300)
+            if min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or \
+                    plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9):
+                break  # the failure is not an overshoot between check points
+            self._set_limits(self._tilt_eff * min(1.0, 0.98 * tilt_ratio),
+                             self._steer_eff * min(1.0, 0.98 * steer_ratio))
+            # a cold start: warm starts with a tighter bound stalled on near-degenerate problems
+            again = self._solve_once(placement, warm)
+            again.iterations += plan.iterations
+            again.solve_time += plan.solve_time
+            if not again.solver_converged:
+                plan.message += f"; re-solving with tightened limits did not converge ({again.status})"
+                plan.iterations, plan.solve_time = again.iterations, again.solve_time
+                break
+            plan = again
+        return plan
+
+    def _set_limits(self, tilt: float, steering: float) -> None:
+        """Bounds the plan imposes on the tilts and the steering (in g and on the states)."""
+        self._tilt_eff, self._steer_eff = tilt, steering
+        for name, value in (("tilt", tilt), ("steering", steering)):
+            for a, b in dict(self._g_groups)[name]:
+                self._lbg[a:b], self._ubg[a:b] = -value, value
+
+    def _solve_once(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
         lbx, ubx = self._bounds(placement)
         solver = self._solver
         args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
@@ -602,18 +653,19 @@ class Planner:
         Pf = traj.platform_p[-1]
         plan.goal_error_sim = float(math.hypot(Pf[0] - self.goal.x, Pf[1] - self.goal.y))
         plan.max_tilt_sim = float(np.max(np.abs(traj.joints[:, 3:5])))
-        slack = 1e-6
+        # the re-simulation may exceed a limit only by round-off, never by a fraction of it
+        slack = lambda limit: 1e-9 * max(1.0, limit)
         problems = []
         if stopped:
             problems.append(f"the re-simulation stopped: {stopped}")
-        if plan.goal_error_sim > self.goal.tolerance + slack:
+        if plan.goal_error_sim > self.goal.tolerance + slack(self.goal.tolerance):
             problems.append(f"the re-simulation misses the goal by {plan.goal_error_sim:.4g} m "
                             f"(tolerance {self.goal.tolerance:g} m)")
-        if plan.max_tilt_sim > self.limits.tilt + slack:
+        if plan.max_tilt_sim > self.limits.tilt + slack(self.limits.tilt):
             problems.append(f"the re-simulated tilt reaches {plan.max_tilt_sim:.4g} rad "
                             f"(limit {self.limits.tilt:g} rad)")
         phi = np.max(np.abs(traj.joints[:, 5]))
-        if phi > self.limits.steering + slack:
+        if phi > self.limits.steering + slack(self.limits.steering):
             problems.append(f"the re-simulated steering reaches {phi:.4g} rad (limit {self.limits.steering:g})")
         plan.success = not problems
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
@@ -726,7 +778,8 @@ def run_plan_scenario(scen: PlanScenario, out: Path) -> int:
               f"(limit {plan.limits.tilt:g}); plan/simulation deviation {plan.deviation:.2e} m")
     if compare is not None:
         print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
-    print(f"wrote plan.npz, trajectory.npz, summary.json and figures in {out}/")
+    written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
+    print(f"wrote {', '.join(written)} and figures in {out}/")
     if not plan.success:
         from .cli import _say_error
         _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
