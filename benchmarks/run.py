@@ -36,12 +36,14 @@ def best(fn, repeat=REPEAT):
 
 def row(name, traj, wall, extra=""):
     span = traj.t[-1] - traj.t[0]
-    print(f"{name:34s} {span:6.1f} s {1e3 * wall:9.1f} ms {traj.stats.get('steps', -1):7d} "
-          f"{span / wall:9.0f}  {extra}")
+    integ = traj.stats.get("wall_time", float("nan"))
+    print(f"{name:30s} {span:6.1f} s {1e3 * integ:9.1f} ms {1e3 * wall:9.1f} ms {traj.stats.get('steps', -1):7d} "
+          f"{span / integ:9.0f}  {extra}")
 
 
 def main():
-    print(f"{'case':34s} {'motion':>8s} {'wall':>12s} {'steps':>7s} {'RT factor':>9s}")
+    print(f"{'case':30s} {'motion':>8s} {'integrate':>12s} {'total':>12s} {'steps':>7s} {'RT factor':>9s}")
+    print("(integrate: the integrator call; total: with the checks and outputs; RT factor from integrate)")
     for name in ("wheel_flat", "wheel_bumps"):
         scen = load_scenario(ROOT / "problems" / f"{name}.toml")
         sim = scen.simulator()
@@ -54,6 +56,9 @@ def main():
         sim = VehicleSimulator(veh, scen.inputs, scen.options)
         traj, wall = best(lambda: sim.simulate(pl, scen.t_end, scen.dt_out))
         row(name, traj, wall, f"placement {1e3 * t_place:.1f} ms")
+        if name == "vehicle_case3_bumps":
+            traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out))
+            row(name + " (20 s)", traj, wall)
     print("\ncase 3 inputs on DEMs of the bumps terrain with n x n points (same domain), 10 s of motion:")
     scen = load_scenario(ROOT / "problems" / "vehicle_case3_bumps.toml")
     for n in (100, 400, 1000):

@@ -214,6 +214,16 @@ class Vehicle:
         b = -self.alg(x, zero, u)
         self.velocity_system = ca.Function("vehicle_velocity_system", [x, u], [G[:, :self.nz], b],
                                            ["x", "u"], ["A", "b"])
+        if hasattr(self.terrain, "jet_derivatives"):
+            # same equations with the terrain jets as inputs: no AD through the spline's call nodes
+            Js = ca.SX.sym("jets", 6, 3)
+            alg_j = self.kinematics(x, z, u, [Js[:, i] for i in range(3)])["alg"]
+            f_j = ca.Function("vehicle_velocity_system_jets", [x, u, Js],
+                              [ca.jacobian(alg_j, z), -ca.substitute(alg_j, z, ca.DM.zeros(self.nz))])
+            xm, um = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu)
+            jets = ca.horzcat(*[self.terrain.jet(xm[5 * i + 2:5 * i + 4]) for i in range(3)])
+            self.velocity_system = ca.Function("vehicle_velocity_system", [xm, um], f_j(xm, um, jets),
+                                               ["x", "u"], ["A", "b"])
         self.constraint_jacobian = ca.Function("vehicle_constraint_jacobian", [x, u], [G], ["x", "u"], ["G"])
         outs = [ca.horzcat(*e["R"]), ca.horzcat(*e["c"]), ca.horzcat(*e["p"]), ca.horzcat(*e["n"]),
                 e["Rp"], e["P"], e["closure"], ca.vertcat(*e["kmin"])]
