@@ -109,8 +109,11 @@ class PlannerSettings:
     """'exact' or 'limited-memory' (IPOPT's hessian_approximation)."""
     print_level: int = 0
     """IPOPT print level (0 = silent)."""
-    threads: int = 1
+    threads: int = min(2, os.cpu_count() or 1)
     """Threads that evaluate the interval blocks (residuals and their derivatives) in parallel."""
+    mu_init: float = 1e-3
+    """IPOPT's initial barrier parameter; the initial guess is a simulated, consistent motion, so a
+    small value (IPOPT's default is 0.1) saves a third of the iterations."""
 
     def validate(self) -> None:
         if not isinstance(self.intervals, int) or self.intervals < 2:
@@ -127,11 +130,11 @@ class PlannerSettings:
             val = getattr(self, key)
             if not isinstance(val, int) or isinstance(val, bool) or val < low:
                 raise InputError(f"planner `{key}` must be an integer >= {low}, got {val!r}")
-        for key in ("tol", "smoothing"):
+        for key in ("tol", "smoothing", "mu_init"):
             val = getattr(self, key)
             if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val < 0 \
-                    or (key == "tol" and val == 0):
-                raise InputError(f"planner `{key}` must be a {'positive' if key == 'tol' else 'non-negative'} "
+                    or (key != "smoothing" and val == 0):
+                raise InputError(f"planner `{key}` must be a {'non-negative' if key == 'smoothing' else 'positive'} "
                                  f"number, got {val!r}")
         if self.hessian not in ("exact", "limited-memory"):
             raise InputError(f"planner `hessian` must be 'exact' or 'limited-memory', got {self.hessian!r}")
@@ -465,7 +468,9 @@ class Planner:
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         opts = {"ipopt.print_level": s.print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
-                "error_on_fail": False, "jac_g": jac_g}
+                "error_on_fail": False, "jac_g": jac_g, "ipopt.mu_init": s.mu_init,
+                # QAMD ordering copes with the dense column of the final time (2x faster factorisations)
+                "ipopt.mumps_pivot_order": 6}
         if s.hessian == "exact":
             opts["hess_lag"] = hess_lag
         self._nlp_opts = opts
@@ -566,10 +571,14 @@ class Planner:
             if min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or \
                     plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9):
                 break  # the failure is not an overshoot between check points
-            self._set_limits(self._tilt_eff * min(1.0, 0.98 * tilt_ratio),
-                             self._steer_eff * min(1.0, 0.98 * steer_ratio))
-            # a cold start: warm starts with a tighter bound stalled on near-degenerate problems
-            again = self._solve_once(placement, warm)
+            if min(tilt_ratio, steer_ratio) > 0.5:
+                # slightly over between check points: tighten by the overshoot
+                self._set_limits(self._tilt_eff * min(1.0, 0.98 * tilt_ratio),
+                                 self._steer_eff * min(1.0, 0.98 * steer_ratio))
+            # else the plan is far off in re-simulation (an ill-conditioned local optimum):
+            # solve again, same limits, from IPOPT's default barrier start.
+            # Cold starts: warm starts with a tighter bound stalled on near-degenerate problems.
+            again = self._solve_once(placement, warm, robust=True)
             again.iterations += plan.iterations
             again.solve_time += plan.solve_time
             if not again.solver_converged:
@@ -586,9 +595,15 @@ class Planner:
             for a, b in dict(self._g_groups)[name]:
                 self._lbg[a:b], self._ubg[a:b] = -value, value
 
-    def _solve_once(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
+    def _solve_once(self, placement: Placement, warm: Optional[Plan] = None, robust: bool = False) -> Plan:
         lbx, ubx = self._bounds(placement)
         solver = self._solver
+        if robust:
+            if getattr(self, "_robust_solver", None) is None:
+                o = dict(self._nlp_opts)
+                o["ipopt.mu_init"] = 0.1
+                self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, o)
+            solver = self._robust_solver
         args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
         if warm is not None and warm._warm.get("x") is not None and len(warm._warm["x"]) == len(lbx):
             if self._warm_solver is None:
