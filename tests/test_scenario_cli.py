@@ -233,3 +233,17 @@ def test_cli_integrator_failure_prints_one_error_line(tmp_path):
     proc = run_cli("simulate", f, "--out", tmp_path / "out")
     line = assert_one_error_line(proc)
     assert "integration failed" in line
+
+
+def test_cli_refuses_the_wrong_command_for_a_file(tmp_path):
+    # a planning file given to `simulate`, and a simulation file given to `plan`: usage errors (2),
+    # one line naming the file and the right command, nothing written
+    for cmd, name, hint in (("simulate", "plan_flat_side.toml", "wmr plan"),
+                            ("plan", "wheel_flat.toml", "not a planning problem")):
+        out = tmp_path / cmd
+        proc = run_cli(cmd, PROBLEMS / name, "--out", out)
+        assert proc.returncode == 2
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("wmr: error:") and hint in lines[0]
+        assert name in lines[0]
+        assert not (out / "trajectory.npz").exists()

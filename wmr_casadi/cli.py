@@ -23,6 +23,9 @@ def cmd_simulate(args) -> int:
     from .scenario import load_scenario
     out = Path(args.out)
     scen = load_scenario(args.file)
+    if getattr(scen, "kind", "") == "plan":
+        _say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
+        return 2
     tic = time.perf_counter()
     try:
         traj = scen.run()
