@@ -125,9 +125,9 @@ class Section:
         return ((arr[0, 0], arr[0, 1]), (arr[1, 0], arr[1, 1]))
 
     def signal(self, key: str, default: Any = None, *, required: bool = False):
-        val, given = self._get(key, default, required)
-        return as_signal(val, self.where(key).split(": ", 1)[1].replace("`", "")) if given else (
-            None if val is None else as_signal(val, key))
+        """An input signal (number, ``{poly = [...]}`` or ``{t = [...], value = [...]}``)."""
+        val, _ = self._get(key, default, required)
+        return None if val is None else as_signal(val, f"{self.source}: [{self.name}] {key}")
 
     def raw(self, key: str, default: Any = None):
         val, _ = self._get(key, default, False)

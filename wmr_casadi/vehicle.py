@@ -199,7 +199,6 @@ class Vehicle:
 
     # model ---------------------------------------------------------------
     def _build(self) -> None:
-        prm = self.params
         x = ca.SX.sym("x", self.nx)
         z = ca.SX.sym("z", self.nz)
         u = ca.SX.sym("u", self.nu)

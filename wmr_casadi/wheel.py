@@ -206,11 +206,9 @@ class WheelSimulator:
 
     def _trajectory(self, t, Q) -> Trajectory:
         N = len(t)
-        pose = self.contact.pose.map(N)
-        R, c, p, n, _ = pose(Q.T)
-        R = np.array(R).reshape(3, N, 3).transpose(1, 0, 2) if N else np.zeros((0, 3, 3))
+        R, c, p, n, _ = self.contact.pose.map(N)(Q.T)
         # CasADi's map stacks matrix outputs horizontally: (3, 3N) -> (N, 3, 3)
-        R = np.array(pose(Q.T)[0]).reshape(3, N, 3).transpose(1, 0, 2)
+        R = np.array(R).reshape(3, N, 3).transpose(1, 0, 2)
         kmin = np.array(self._diag.map(N)(Q.T)).reshape(N, 1)
         return Trajectory(
             t=np.asarray(t), r1=self.wheel.r1, r2=self.wheel.r2,
