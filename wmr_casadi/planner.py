@@ -746,7 +746,10 @@ def plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts) -> 
             raise InputError(f"{src}: [planner] `compare_inputs` must be 3 signals "
                              f"(theta1_dot, theta2_dot, phi3_dot), got {raw!r}")
         from .signals import as_signal
-        compare = [as_signal(x, f"{src}: [planner] compare_inputs[{k}]") for k, x in enumerate(raw)]
+        try:
+            compare = [as_signal(x, f"compare_inputs[{k}]") for k, x in enumerate(raw)]
+        except WmrError as exc:
+            raise type(exc)(f"{src}: [planner] {exc}") from None
     p.done()
     try:
         settings.validate()

@@ -127,7 +127,12 @@ class Section:
     def signal(self, key: str, default: Any = None, *, required: bool = False):
         """An input signal (number, ``{poly = [...]}`` or ``{t = [...], value = [...]}``)."""
         val, _ = self._get(key, default, required)
-        return None if val is None else as_signal(val, f"{self.source}: [{self.name}] {key}")
+        if val is None:
+            return None
+        try:
+            return as_signal(val, key)
+        except WmrError as exc:
+            raise type(exc)(f"{self.source}: [{self.name}] {exc}") from None
 
     def raw(self, key: str, default: Any = None):
         val, _ = self._get(key, default, False)
@@ -299,7 +304,10 @@ def _wheel_scenario(data: dict, path: Path) -> WheelScenario:
     if not isinstance(omega, list) or len(omega) != 3:
         raise InputError(f"{src}: [motion] `omega` must be a list of 3 entries (wx, wy, wz), "
                          f"got {describe(omega)}")
-    omega = [as_signal(s, f"{src}: [motion] omega[{k}]") for k, s in enumerate(omega)]
+    try:
+        omega = [as_signal(s, f"omega[{k}]") for k, s in enumerate(omega)]
+    except WmrError as exc:
+        raise type(exc)(f"{src}: [motion] {exc}") from None
     ini = Section(data.get("initial", {}), "initial", src)
     q0 = np.array([ini.number("u", math.pi / 2), ini.number("v", 3 * math.pi / 2), ini.number("ug", 0.0),
                    ini.number("vg", 0.0), ini.number("psi", -math.pi)])
