@@ -6,7 +6,6 @@ integrator for the output grid (a few ms) but not the model graphs.
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path

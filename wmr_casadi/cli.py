@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import PlanningError, SimulationError, WmrError
+from .errors import SimulationError, WmrError
 
 __all__ = ["main"]
 

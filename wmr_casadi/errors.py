@@ -47,14 +47,6 @@ class PlacementError(WmrError, ValueError):
     """No consistent initial placement exists for the requested pose."""
 
 
-class PlanningError(WmrError, RuntimeError):
-    """The planner failed; ``plan`` holds the best iterate when there is one."""
-
-    def __init__(self, message: str, *, plan: Any = None):
-        super().__init__(message)
-        self.plan = plan
-
-
 def describe(value: Any) -> str:
     """Short echo of a bad value for an error message: ``'abc' (str)``."""
     text = repr(value)

@@ -38,7 +38,7 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, PlanningError, SimulationError, WmrError
+from .errors import InputError, SimulationError, WmrError
 from .integrate import IntegratorOptions
 from .results import Trajectory
 from .signals import Signal

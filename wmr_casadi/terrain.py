@@ -16,7 +16,7 @@ from __future__ import annotations
 import ast
 import math
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable
 
 import casadi as ca
 import numpy as np

@@ -20,7 +20,7 @@ from .contact import ContactModel
 from .errors import InputError, SimulationError
 from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
-from .signals import Signal, as_signal
+from .signals import as_signal
 from .surfaces import Torus
 from .terrain import Terrain
 
