@@ -338,7 +338,12 @@ class Planner:
             Jc = ca.jacobian(c, w) + ca.mtimes(ca.jacobian(c, jv), B)
             Lg = ca.dot(lam, c)
             y = ca.vertcat(w, jv)
-            Hy = ca.hessian(Lg, y)[0]
+            # L is linear in each of T (through h), the algebraic states, the inputs and mu, and
+            # has no products among the last three: the columns of T, of the states at the
+            # collocation points and the next node, and of the jets give the whole Hessian
+            nonlin = [0] + list(range(off_xc, off_xc + nx * d)) + list(range(off_xk1, off_xk1 + nx)) + \
+                list(range(nw, nw + 6 * ns))
+            Hy = _hessian_from_columns(Lg, y, nonlin)
             gJ = ca.gradient(Lg, jv)
             HwJB = ca.mtimes(Hy[:nw, nw:], B)
             Hfull = Hy[:nw, :nw] + HwJB + HwJB.T + ca.mtimes([B.T, Hy[nw:, nw:], B])
@@ -354,7 +359,8 @@ class Planner:
             Hc = ca.triu(Hfull + Msite)
         else:
             Jc = ca.jacobian(c, w)
-            Hc = ca.triu(ca.hessian(ca.dot(lam, c), w)[0])
+            nonlin = [0] + list(range(off_xc, off_xc + nx * d)) + list(range(off_xk1, off_xk1 + nx))
+            Hc = ca.triu(_hessian_from_columns(ca.dot(lam, c), w, nonlin))
         jr, jc = Jc.sparsity().get_triplet()
         hr, hc = Hc.sparsity().get_triplet()
         f_c = ca.Function("interval_residual", [w, Js], [c])
@@ -382,9 +388,11 @@ class Planner:
         W = ca.reshape(V[idx.ravel(order="F").tolist()], nw, N)
         if use_jets:
             site_idx = np.stack([np.stack([idx[li, k], idx[li + 1, k]]) for k in range(N) for li in sites], 1)
-            jet_out = veh.terrain.jet_derivatives().map(N * ns)(ca.reshape(V[site_idx.ravel(order="F").tolist()],
-                                                                           2, N * ns))
-            JETS, DJ, EJ = jet_out
+            Qs = ca.reshape(V[site_idx.ravel(order="F").tolist()], 2, N * ns)
+            _, DJ, EJ = veh.terrain.jet_derivatives().map(N * ns)(Qs)
+            # the residual takes the jets from the jet Function itself, whose custom Jacobians
+            # keep g differentiable by CasADi too (the derivative blocks use DJ and EJ)
+            JETS = veh.terrain.jet.map(N * ns)(Qs)
         else:
             JETS, DJ, EJ = ca.MX(6, 0), ca.MX(12, 0), ca.MX(18, 0)
 
@@ -686,6 +694,21 @@ class Planner:
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                         else "plan rejected: " + "; ".join(problems))
         return plan
+
+
+def _hessian_from_columns(L, y, cols: list):
+    """Hessian of the scalar ``L`` in ``y`` when every second derivative involves ``y[cols]``.
+
+    The other variables enter ``L`` linearly, so their block of the Hessian is zero and the
+    full Hessian follows by symmetry from its columns ``cols`` (fewer AD directions).
+    """
+    n = y.numel()
+    g = ca.gradient(L, y)
+    Hc = ca.jacobian(g, y[cols])            # (n, len(cols))
+    E = ca.DM(ca.Sparsity.triplet(n, len(cols), cols, list(range(len(cols)))), 1.0)  # embeds columns
+    A = ca.mtimes(Hc, E.T)                  # columns cols of H, zero elsewhere
+    S = ca.mtimes([E, Hc[cols, :], E.T])    # the (cols, cols) block, counted twice below
+    return A + A.T - S
 
 
 def plan_motion(vehicle: Vehicle, placement: Placement, goal: Goal, limits: Limits,
