@@ -1,0 +1,23 @@
+"""The Python examples in README.md run as written (output folders redirected to a temporary one)."""
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_readme_python_blocks_run(tmp_path, monkeypatch):
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2
+    monkeypatch.chdir(ROOT)  # the examples name files in problems/
+    namespace: dict = {}
+    for code in blocks:
+        exec(compile(code.replace('"out/', f'"{tmp_path}/'), "README.md", "exec"), namespace)
+    # the examples' own results: a slip-free case 3 and a successful plan
+    assert namespace["traj"].audit().max_relative_slip < 1e-6
+    assert namespace["plan"].success
+    assert (tmp_path / "case3" / "trajectory.npz").is_file()
