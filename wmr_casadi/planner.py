@@ -1,9 +1,10 @@
 """Slip-free motion planning under tilt-joint limits: direct collocation on the vehicle DAE.
 
 The transcription collocates the *same* CasADi expressions that IDAS
-integrates (:meth:`wmr_casadi.vehicle.Vehicle.kinematics`, through the
-``vehicle_ode`` and ``vehicle_alg`` Functions).  On ``N`` intervals of
-Radau collocation of degree ``d``:
+integrates (:meth:`wmr_casadi.vehicle.Vehicle.kinematics`, the graph behind
+``vehicle_ode`` and ``vehicle_alg``; on a spline terrain with the height jets
+as inputs, as in :func:`wmr_casadi.integrate.spline_dae`).  On ``N`` intervals
+of Radau collocation of degree ``d``:
 
 * states at the nodes and at the collocation points, algebraic variables
   (platform twist, passive rates) at the collocation points, where the
@@ -21,6 +22,10 @@ Radau collocation of degree ``d``:
   back-off so that the re-simulation stays inside; rates at the nodes (hence
   everywhere); every contact inside the terrain's domain;
 * goal: P's horizontal position within the tolerance (and the heading, if given).
+
+The NLP's Jacobian and the exact Hessian of its Lagrangian are assembled
+from the derivative blocks of one interval, built once, so that an IPOPT
+iteration costs time linear in ``N``.
 
 Every plan is re-simulated with IDAS and audited; a plan whose
 re-simulation misses the goal or breaks a limit is reported as a failure.
