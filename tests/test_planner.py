@@ -21,7 +21,6 @@ distance may exceed tol_eff by up to ~1e-8 / (2 tol_eff) = 2.8e-7 m.  That is th
 """
 from __future__ import annotations
 
-import json
 import math
 import re
 import tomllib
@@ -34,6 +33,7 @@ from wmr_casadi.planner import Goal, Limits, Planner, PlannerSettings
 from wmr_casadi.scenario import load_scenario
 from wmr_casadi.terrain import FlatTerrain
 from wmr_casadi.vehicle import Vehicle, VehicleSimulator
+from toml_files import dump_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -448,25 +448,6 @@ def test_iteration_limit_is_reported_not_converged(flat_vehicle, start, tmp_path
 
 
 # --- scenario files ---------------------------------------------------------------------------
-
-def _fmt(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return repr(v)
-
-
-def dump_toml(data: dict) -> str:
-    out = []
-    for section, table in data.items():
-        out.append(f"[{section}]")
-        out += [f"{k} = {_fmt(v)}" for k, v in table.items()]
-        out.append("")
-    return "\n".join(out)
-
 
 def _flat_side_data() -> dict:
     with open(FLAT_SIDE, "rb") as fh:

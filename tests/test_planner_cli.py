@@ -21,6 +21,7 @@ import pytest
 
 from wmr_casadi.audit import audit_poses
 from wmr_casadi.terrain import FlatTerrain
+from toml_files import write_toml
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FLAT_SIDE = PROBLEMS / "plan_flat_side.toml"
@@ -46,26 +47,6 @@ def assert_one_error_line(proc, code=1):
     assert lines[0].startswith("wmr: error: "), proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
     return lines[0]
-
-
-def _fmt(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return repr(v)
-
-
-def write_toml(path: Path, data: dict) -> Path:
-    text = []
-    for section, table in data.items():
-        text.append(f"[{section}]")
-        text += [f"{k} = {_fmt(v)}" for k, v in table.items()]
-        text.append("")
-    path.write_text("\n".join(text))
-    return path
 
 
 def flat_side_data() -> dict:

@@ -20,3 +20,7 @@ from .vehicle import Vehicle, VehicleParams, VehicleSimulator, simulate_vehicle 
 from .wheel import WheelSimulator, simulate_wheel  # noqa: E402,F401
 from .planner import Goal, Limits, Planner, PlannerSettings, plan_motion  # noqa: E402,F401
 from .scenario import load_scenario  # noqa: E402,F401
+
+__all__ = ["Surface", "Torus", "BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain", "InclinedPlane",
+           "RampTerrain", "Vehicle", "VehicleParams", "VehicleSimulator", "simulate_vehicle", "WheelSimulator",
+           "simulate_wheel", "Goal", "Limits", "Planner", "PlannerSettings", "plan_motion", "load_scenario"]

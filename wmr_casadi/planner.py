@@ -767,17 +767,7 @@ def plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts) -> 
                                backoff=p.number("backoff", d.backoff, minimum=0.0),
                                max_iter=p.integer("max_iter", d.max_iter),
                                hessian=p.string("hessian", d.hessian, allowed=("exact", "limited-memory")))
-    compare = None
-    if p.has("compare_inputs"):
-        raw = p.raw("compare_inputs")
-        if not isinstance(raw, list) or len(raw) != 3:
-            raise InputError(f"{src}: [planner] `compare_inputs` must be 3 signals "
-                             f"(theta1_dot, theta2_dot, phi3_dot), got {raw!r}")
-        from .signals import as_signal
-        try:
-            compare = [as_signal(x, f"compare_inputs[{k}]") for k, x in enumerate(raw)]
-        except WmrError as exc:
-            raise type(exc)(f"{src}: [planner] {exc}") from None
+    compare = p.signals("compare_inputs", INPUT_NAMES)
     p.done()
     try:
         settings.validate()

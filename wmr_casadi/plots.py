@@ -11,7 +11,7 @@ if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.b
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_wheel", "plot_vehicle", "plot_plan", "save_figures", "terrain_surface"]
+__all__ = ["plot_wheel", "plot_vehicle", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
@@ -28,12 +28,12 @@ def terrain_surface(ax, terrain, points=None, n: int = 60, pad: float = 0.5, alp
     return ax
 
 
-def _equal_xy(ax, pts):
-    p = np.asarray(pts).reshape(-1, 3)
-    c = 0.5 * (p.min(0) + p.max(0))
-    r = 0.5 * max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), 1e-3) * 1.1
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
+def terrain_contours(fig, ax, terrain, points, pad: float):
+    """Height contours of the terrain around ``points`` (..., 3), with a colour bar: a plan view's background."""
+    (x0, x1), (y0, y1) = terrain.plot_extent(points, pad)
+    X, Y = np.meshgrid(np.linspace(x0, x1, 80), np.linspace(y0, y1, 80), indexing="ij")
+    cs = ax.contourf(X, Y, terrain.height(X, Y), levels=20, cmap="terrain", alpha=0.6)
+    fig.colorbar(cs, ax=ax, label="z (m)")
 
 
 def plot_wheel(traj) -> dict:
@@ -109,10 +109,7 @@ def plot_vehicle(traj) -> dict:
     figs["loci_3d"] = fig
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    (x0, x1), (y0, y1) = traj.terrain.plot_extent(pts, 0.5)
-    X, Y = np.meshgrid(np.linspace(x0, x1, 80), np.linspace(y0, y1, 80), indexing="ij")
-    cs = ax.contourf(X, Y, traj.terrain.height(X, Y), levels=20, cmap="terrain", alpha=0.6)
-    fig.colorbar(cs, ax=ax, label="z (m)")
+    terrain_contours(fig, ax, traj.terrain, pts, 0.5)
     for i in range(traj.n_wheels):
         c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
         ax.plot(c[:, 0], c[:, 1], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
@@ -173,11 +170,7 @@ def plot_plan(plan, compare=None) -> dict:
     terr = sim.terrain if sim is not None else None
     pts = plan.platform_p
     if terr is not None:
-        allp = np.concatenate([sim.contact_point.reshape(-1, 3), pts])
-        (x0, x1), (y0, y1) = terr.plot_extent(allp, 0.7)
-        X, Y = np.meshgrid(np.linspace(x0, x1, 80), np.linspace(y0, y1, 80), indexing="ij")
-        cs = ax.contourf(X, Y, terr.height(X, Y), levels=20, cmap="terrain", alpha=0.6)
-        fig.colorbar(cs, ax=ax, label="z (m)")
+        terrain_contours(fig, ax, terr, np.concatenate([sim.contact_point.reshape(-1, 3), pts]), 0.7)
         for i in range(3):
             ax.plot(sim.contact_point[:, i, 0], sim.contact_point[:, i, 1], color=WHEEL_COLOURS[i], lw=0.8,
                     label=f"contact {i + 1}")

@@ -134,6 +134,19 @@ class Section:
         except WmrError as exc:
             raise type(exc)(f"{self.source}: [{self.name}] {exc}") from None
 
+    def signals(self, key: str, names: tuple, *, required: bool = False):
+        """A list of ``len(names)`` input signals, such as ``omega = [wx, wy, wz]``; None if absent."""
+        val, given = self._get(key, None, required)
+        if not given:
+            return None
+        if not isinstance(val, list) or len(val) != len(names):
+            raise InputError(f"{self.where(key)} must be a list of {len(names)} signals ({', '.join(names)}), "
+                             f"got {describe(val)}")
+        try:
+            return [as_signal(v, f"{key}[{k}]") for k, v in enumerate(val)]
+        except WmrError as exc:
+            raise type(exc)(f"{self.source}: [{self.name}] {exc}") from None
+
     def raw(self, key: str, default: Any = None):
         val, _ = self._get(key, default, False)
         return val
@@ -299,15 +312,8 @@ def _wheel_scenario(data: dict, path: Path) -> WheelScenario:
         raise type(exc)(f"{src}: [wheel] {exc}") from None
     terrain = build_terrain(Section(data["terrain"], "terrain", src), path.parent)
     m = Section(data["motion"], "motion", src)
-    omega = m.raw("omega")
+    omega = m.signals("omega", ("wx", "wy", "wz"), required=True)
     m.done()
-    if not isinstance(omega, list) or len(omega) != 3:
-        raise InputError(f"{src}: [motion] `omega` must be a list of 3 entries (wx, wy, wz), "
-                         f"got {describe(omega)}")
-    try:
-        omega = [as_signal(s, f"omega[{k}]") for k, s in enumerate(omega)]
-    except WmrError as exc:
-        raise type(exc)(f"{src}: [motion] {exc}") from None
     ini = Section(data.get("initial", {}), "initial", src)
     q0 = np.array([ini.number("u", math.pi / 2), ini.number("v", 3 * math.pi / 2), ini.number("ug", 0.0),
                    ini.number("vg", 0.0), ini.number("psi", -math.pi)])

@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import InputError, InputTypeError, describe
 
-__all__ = ["Signal", "as_signal"]
+__all__ = ["Signal", "as_signal", "breakpoints"]
 
 
 def _is_number(x: Any) -> bool:
@@ -124,6 +124,11 @@ def as_signal(spec: Any, name: str = "signal") -> Signal:
             raise InputError(f"`{name}.t` must be strictly increasing, got {list(tt)}")
         return Signal("table", tuple(vv), tuple(tt))
     raise InputError(f"`{name}` has keys {sorted(keys)}; it must be {allowed}")
+
+
+def breakpoints(signals: Sequence[Signal]) -> tuple:
+    """All kink times of several signals, sorted (see :meth:`Signal.breakpoints`)."""
+    return tuple(sorted({b for sig in signals for b in sig.breakpoints()}))
 
 
 def _numbers(seq: Any, name: str) -> list:

@@ -62,10 +62,10 @@ from .contact import ContactModel
 from .errors import InputError, PlacementError, SimulationError
 from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
-from .signals import as_signal
+from .signals import as_signal, breakpoints
 from .surfaces import Torus
 from .terrain import Terrain
-from .wheel import StopChecks, _truncate, first_stop, output_grid
+from .wheel import StopChecks, first_stop, output_grid, stop_run
 
 __all__ = ["VehicleParams", "Vehicle", "VehicleSimulator", "Placement", "simulate_vehicle", "JOINT_NAMES", "INPUT_NAMES",
            "steering_for_rates"]
@@ -471,7 +471,7 @@ class VehicleSimulator:
         traj = self.trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
-        traj.breakpoints = tuple(sorted({b for sig in self.inputs for b in sig.breakpoints()}))
+        traj.breakpoints = breakpoints(self.inputs)
         labels = ["wheel 1", "wheel 2", "wheel 3"]
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, veh.checks, labels)
         sing = self._singular_velocity(run.x, traj.t)
@@ -479,11 +479,11 @@ class VehicleSimulator:
             stop = sing
         if stop is not None:
             k, cause, msg = stop
-            self._fail(traj, k, cause, msg)
+            stop_run(traj, k, cause, msg)
         if run.failed is not None:
             k = len(traj.t)
             cause, why = self._explain(traj, run, times)
-            self._fail(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
+            stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
                                        f"IDAS: {run.failed}")
         return traj
 
@@ -525,12 +525,6 @@ class VehicleSimulator:
                 if not self.vehicle.terrain.contains(nxt[0], nxt[1]):
                     return "domain", f"wheel {i + 1} is about to leave the terrain"
         return "integrator", "cause not identified"
-
-    def _fail(self, traj, k, cause, message):
-        part = _truncate(traj, k)
-        part.success, part.message = False, message
-        raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
-                              result=part)
 
     def _mapped(self, f, N: int):
         # building a mapped Function costs milliseconds; runs on one grid reuse it

@@ -20,7 +20,7 @@ from .contact import ContactModel
 from .errors import InputError, SimulationError
 from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
-from .signals import as_signal
+from .signals import as_signal, breakpoints
 from .surfaces import Torus
 from .terrain import Terrain
 
@@ -172,17 +172,17 @@ class WheelSimulator:
         wall = time.perf_counter() - tic
         traj = self._trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
-        traj.breakpoints = tuple(sorted({b for sig in self.omega for b in sig.breakpoints()}))
+        traj.breakpoints = breakpoints(self.omega)
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"])
         if stop is not None:
             k, cause, msg = stop
-            self._fail(traj, k, cause, msg)
+            stop_run(traj, k, cause, msg)
         if run.failed is not None:
             k = len(traj.t) - 1
             cause, why = self._explain(traj, run.x[-1], times, k)
             msg = (f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
                    f"integrator: {run.failed}")
-            self._fail(traj, k + 1, cause, msg)
+            stop_run(traj, k + 1, cause, msg)
         return traj
 
     def _explain(self, traj, x_last, times, k):
@@ -198,12 +198,6 @@ class WheelSimulator:
                 return "domain", f"the wheel is about to leave the terrain {self.terrain.describe_domain()}"
         return "integrator", "cause not identified"
 
-    def _fail(self, traj: Trajectory, k: int, cause: str, message: str):
-        part = _truncate(traj, k)
-        part.success, part.message = False, message
-        raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"),
-                              cause=cause, result=part)
-
     def _trajectory(self, t, Q) -> Trajectory:
         N = len(t)
         R, c, p, n, _ = self.contact.pose.map(N)(Q.T)
@@ -215,6 +209,14 @@ class WheelSimulator:
             wheel_R=R[:, None], wheel_center=np.array(c).T[:, None], contact_point=np.array(p).T[:, None],
             ground_normal=np.array(n).T[:, None], contact_coords=Q[:, None, :], kmin=kmin,
             terrain=self.terrain)
+
+
+def stop_run(traj: Trajectory, k: int, cause: str, message: str):
+    """Raise :class:`SimulationError` carrying the first ``k`` samples of ``traj``."""
+    part = _truncate(traj, k)
+    part.success, part.message = False, message
+    raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
+                          result=part)
 
 
 def _truncate(traj: Trajectory, k: int) -> Trajectory:
