@@ -178,7 +178,7 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
         xs = np.array(out["xf"]).T
         zs = np.array(out["zf"]).T if algebraic else np.zeros((len(times) - 1, 0))
         stats = F.stats()
-        run = GridRun(times, np.vstack([x0, xs]), np.vstack([_z_at_start(F, stats, z0v, zs), zs]),
+        run = GridRun(times, np.vstack([x0, xs]), np.vstack([z0v, zs]),
                       None, {"steps": _steps(stats)})
         if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
             return run
@@ -186,12 +186,6 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     except RuntimeError as exc:
         first_message = clean_message(exc, printed)
     return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, first_message)
-
-
-def _z_at_start(F, stats, z0, zs):
-    # IDAS corrects z0 (calc_ic); the first output's z is the best estimate we have
-    # without a second solve, but the caller recomputes z at t0 exactly where it can.
-    return z0
 
 
 def _steps(stats: dict) -> int:

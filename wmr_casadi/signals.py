@@ -73,14 +73,6 @@ class Signal:
         """Times where the signal has a kink (table knots)."""
         return self.t if self.kind == "table" else ()
 
-    def to_spec(self) -> Any:
-        """The scenario-file form of the signal."""
-        if self.kind == "constant":
-            return self.value[0]
-        if self.kind == "poly":
-            return {"poly": list(self.value)}
-        return {"t": list(self.t), "value": list(self.value)}
-
 
 def as_signal(spec: Any, name: str = "signal") -> Signal:
     """Make a :class:`Signal` from a number, ``{'poly': [...]}`` or ``{'t': [...], 'value': [...]}``.
@@ -143,7 +135,3 @@ def _numbers(seq: Any, name: str) -> list:
         out.append(float(x))
     return out
 
-
-def signals_from(specs: Sequence[Any], names: Sequence[str]) -> list:
-    """Convert several signal descriptions, naming each in errors."""
-    return [as_signal(s, n) for s, n in zip(specs, names)]

@@ -210,10 +210,10 @@ class Vehicle:
         zero = ca.DM.zeros(self.nz)
         jac = ca.Function("j", [x, z, u], [ca.jacobian(e["alg"], ca.vertcat(z, u))])
         G = jac(x, zero, u)
-        b = -self.alg(x, zero, u)
-        self.velocity_system = ca.Function("vehicle_velocity_system", [x, u], [G[:, :self.nz], b],
-                                           ["x", "u"], ["A", "b"])
-        if hasattr(self.terrain, "jet_derivatives"):
+        if not hasattr(self.terrain, "jet_derivatives"):
+            self.velocity_system = ca.Function("vehicle_velocity_system", [x, u],
+                                               [G[:, :self.nz], -self.alg(x, zero, u)], ["x", "u"], ["A", "b"])
+        else:
             # same equations with the terrain jets as inputs: no AD through the spline's call nodes
             Js = ca.SX.sym("jets", 6, 3)
             alg_j = self.kinematics(x, z, u, [Js[:, i] for i in range(3)])["alg"]

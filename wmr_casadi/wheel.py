@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import casadi as ca
@@ -61,7 +61,6 @@ class StopChecks:
     """Smallest eigenvalue of K1 + K* (1/m) below which a contact counts as singular."""
     kmin_drop: float = 0.02
     """On an integrator failure, a fall of kmin below this fraction of its start value names the cause."""
-    extra: dict = field(default_factory=dict)
 
 
 def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels):
