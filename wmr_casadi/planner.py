@@ -490,8 +490,7 @@ class Planner:
         self._nlp = {"x": V, "f": f_obj(V), "g": gvec}
         self._solver = ca.nlpsol("planner", "ipopt", self._nlp, opts)
         self._warm_solver = None
-        self._parts = [(name, ca.MX.sym(name, *shp)) for name, shp in shapes]
-        self._sizes = [shp[0] * shp[1] for _, shp in shapes]
+        self._shapes = shapes  # layout of the variable vector: (name, (rows, cols)), column-major blocks
         self._P_nodes = veh.outputs.map(N + 1)
         self._tilt_eff, self._steer_eff = t_eff, s_eff
 
@@ -518,18 +517,18 @@ class Planner:
               "U": -lb["U"], "MU": np.inf * np.ones((12, N))}
         lb["X"][:, 0] = placement.x0
         ub["X"][:, 0] = placement.x0
-        pack = lambda dct: np.concatenate([np.ravel(np.asarray(dct[k], float), order="F") for k, _ in self._parts])
-        return pack(lb), pack(ub)
+        return self._pack(lb), self._pack(ub)
 
     def _unpack(self, v: np.ndarray) -> dict:
         out, off = {}, 0
-        for (name, sym), n in zip(self._parts, self._sizes):
-            out[name] = np.asarray(v[off:off + n]).reshape(sym.shape, order="F")
+        for name, shape in self._shapes:
+            n = shape[0] * shape[1]
+            out[name] = np.asarray(v[off:off + n]).reshape(shape, order="F")
             off += n
         return out
 
     def _pack(self, parts: dict) -> np.ndarray:
-        return np.concatenate([np.ravel(np.asarray(parts[k], float), order="F") for k, _ in self._parts])
+        return np.concatenate([np.ravel(np.asarray(parts[k], float), order="F") for k, _ in self._shapes])
 
     # initial guess -------------------------------------------------------------
     def initial_guess(self, placement: Placement) -> np.ndarray:
