@@ -167,8 +167,8 @@ class Plan:
     final_time, objective, iterations, solve_time
     goal_error_plan, goal_error_sim : float
         Distance of P from the goal at the end (m), plan and re-simulation.
-    max_tilt_sim : float
-        Largest |delta| along the re-simulation (rad), between nodes too.
+    max_tilt_sim, max_steering_sim : float
+        Largest |delta| and |phi3| along the re-simulation (rad), between nodes too.
     deviation : float
         Largest distance between planned and re-simulated P at the nodes (m).
     simulation : Trajectory or None
@@ -192,6 +192,7 @@ class Plan:
     goal_error_plan: float = float("nan")
     goal_error_sim: float = float("nan")
     max_tilt_sim: float = float("nan")
+    max_steering_sim: float = float("nan")
     deviation: float = float("nan")
     simulation: Optional[Trajectory] = None
     violations: dict = field(default_factory=dict)
@@ -578,8 +579,7 @@ class Planner:
             if plan.success or not plan.solver_converged or plan.simulation is None:
                 break
             tilt_ratio = self.limits.tilt / max(plan.max_tilt_sim, 1e-300)
-            steer = float(np.max(np.abs(plan.simulation.joints[:, 5])))
-            steer_ratio = self.limits.steering / max(steer, 1e-300)
+            steer_ratio = self.limits.steering / max(plan.max_steering_sim, 1e-300)
             if min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or \
                     plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9):
                 break  # the failure is not an overshoot between check points
@@ -691,7 +691,7 @@ class Planner:
         if plan.max_tilt_sim > self.limits.tilt + slack(self.limits.tilt):
             problems.append(f"the re-simulated tilt reaches {plan.max_tilt_sim:.4g} rad "
                             f"(limit {self.limits.tilt:g} rad)")
-        phi = np.max(np.abs(traj.joints[:, 5]))
+        plan.max_steering_sim = phi = float(np.max(np.abs(traj.joints[:, 5])))
         if phi > self.limits.steering + slack(self.limits.steering):
             problems.append(f"the re-simulated steering reaches {phi:.4g} rad (limit {self.limits.steering:g})")
         plan.success = not problems
