@@ -36,6 +36,16 @@ def terrain_contours(fig, ax, terrain, points, pad: float):
     fig.colorbar(cs, ax=ax, label="z (m)")
 
 
+def _finish_plan_view(fig, ax, title: str) -> None:
+    """Equal axes, labels, legend and title of a plan view (x, y in metres)."""
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7)
+    ax.set_title(title)
+    fig.tight_layout()
+
+
 def plot_wheel(traj) -> dict:
     """Single-wheel figures: terrain (paper fig. 5), u, v, psi over time (fig. 6), traces (fig. 7)."""
     figs = {}
@@ -116,12 +126,7 @@ def plot_vehicle(traj) -> dict:
         ax.plot(p[:, 0], p[:, 1], color=WHEEL_COLOURS[i], ls=":")
     ax.plot(P[:, 0], P[:, 1], color="k", label="P")
     ax.plot(P[0, 0], P[0, 1], "ko", ms=4)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=7)
-    ax.set_title("Plan view")
-    fig.tight_layout()
+    _finish_plan_view(fig, ax, "Plan view")
     figs["plan_view"] = fig
     return figs
 
@@ -182,12 +187,7 @@ def plot_plan(plan, compare=None) -> dict:
     ax.plot(plan.goal.x + plan.goal.tolerance * np.cos(circ), plan.goal.y + plan.goal.tolerance * np.sin(circ),
             "r", lw=1)
     ax.plot(plan.goal.x, plan.goal.y, "r+", ms=10, label="goal")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=7)
-    ax.set_title("Planned path")
-    fig.tight_layout()
+    _finish_plan_view(fig, ax, "Planned path")
     figs["plan_path"] = fig
     return figs
 
