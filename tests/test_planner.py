@@ -246,12 +246,12 @@ def test_coordinated_steering_keeps_tilts_zero_and_obeys_eq10(coordinated_plan):
     traj = plan.simulation
     assert_slip_free(traj)
     assert goal_distance(traj.platform_p[-1], COORD_GOAL) <= planner.goal.tolerance
-    # tilts stay at zero to ~1e-6 rad.  The NLP bounds them by 0.9e-6 at the nodes, the collocation
-    # points and 4 check points per interval; between those the IDAS solution departs from the
-    # collocation polynomial by the collocation error (measured 1.06e-6).  Here 1.25e-6 (the strict
-    # limit is the xfail test below).  An uncoordinated plan tilts by ~0.045 rad.
-    assert np.max(np.abs(traj.joints[:, 3:5])) <= 1.25 * COORD_TILT
-    assert_limits_hold(traj, planner.limits, tilt_slack=0.25 * COORD_TILT)
+    # tilts stay at zero within 1e-6 rad: the plan bounds them at the nodes, the collocation points
+    # and 4 check points per interval, and re-solves with a tighter bound when the re-simulation
+    # overshoots between them; IDAS's own error on a tilt is < 1e-9 rad.  An uncoordinated plan
+    # tilts by ~0.045 rad.
+    assert np.max(np.abs(traj.joints[:, 3:5])) <= COORD_TILT + 1e-9
+    assert_limits_hold(traj, planner.limits, tilt_slack=1e-9)
 
     # Eq. 10 at the nodes.  It is an instantaneous velocity relation: the front wheel's centre
     # moves with the platform, v3 = (-Omega ls + v_lat, v) in platform axes, with v = rho (a + b)/2,
