@@ -145,7 +145,7 @@ def test_straight_goal_minimum_time_is_full_speed(flat_vehicle, start, wheel_rat
     assert plan.objective == pytest.approx(plan.final_time, rel=1e-9)
     # P ends on the axis at the edge of the backed-off goal disc, at height rho (flat ground)
     np.testing.assert_allclose(plan.platform_p[-1], [0.0, goal[1] - tol_eff, RHO], rtol=0, atol=1e-6)
-    # the re-simulation (IDAS, rtol 1e-10) reproduces it: nodes agree to ~1e-9 m
+    # the re-simulation (IDAS, rtol 1e-11) reproduces it: nodes agree to ~1e-9 m
     traj = plan.simulation
     assert plan.deviation <= 1e-7
     assert goal_distance(traj.platform_p[-1], goal) == pytest.approx(tol_eff, abs=1e-6)
@@ -289,7 +289,7 @@ def test_coordinated_steering_keeps_tilts_zero_and_obeys_eq10(coordinated_plan):
 def test_success_means_resimulated_tilt_within_the_limit(coordinated_plan):
     planner, plan = coordinated_plan
     assert plan.success
-    # IDAS runs at rtol 1e-10, atol 1e-12: its own error on a tilt is < 1e-9 rad
+    # IDAS runs at rtol 1e-11, atol 1e-12: its own error on a tilt is < 1e-9 rad
     assert plan.max_tilt_sim <= planner.limits.tilt + 1e-9
 
 

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 BUMPS = PROBLEMS / "bumps.npz"
 SKEW = "0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y"   # f_x f_y != 0: non-orthogonal Monge patch
-DEFAULT = IntegratorOptions()                          # rtol 1e-10, atol 1e-12
+DEFAULT = IntegratorOptions()                          # rtol 1e-11, atol 1e-12
 M = np.diag([-1.0, -1.0, 1.0])                         # Rz(pi), the documented wheel mounting
 JOINTS = ["theta1", "theta2", "theta3", "delta1", "delta2", "phi3"]
 CLOSURE = ["d12", "d13", "d23", "c2_x", "c2_y", "c2_z", "c3_x", "c3_y", "c3_z",
@@ -317,13 +317,13 @@ def test_uneven_terrain_no_slip_and_rigid_closure(name):
     np.testing.assert_allclose(np.einsum("nji,njk->nik", Rp, Rp), np.broadcast_to(np.eye(3), Rp.shape),
                                rtol=0, atol=1e-12)
 
-    # Closure bound.  The closure residuals are relations between states that IDAS does not
-    # integrate: each state carries about one tolerance unit of local error, and the model's
-    # first-order stabilisation (gamma = 5/s) makes position drift decay rather than accumulate,
-    # so the residuals stay at a few units and do not grow with the number of steps (measured:
-    # 0.04-0.2 units on the analytic terrains, 2.2 units = 1.04e-9 m on the DEM, falling to 1.1e-10
-    # at rtol 1e-11).  5 units is ~2.5e-9 (DEM) .. 7e-9 (skew, whose joints reach 14 rad).
-    bound = 5 * tol_unit(traj)
+    # Closure bound: the issue's 1e-9 (m for centres, and for rotation-matrix entries).  The
+    # closure residuals are relations between states that IDAS does not integrate; the model's
+    # first-order stabilisation makes position drift decay rather than accumulate, so what is
+    # left is the states' local error, about one tolerance unit (rtol |theta| for the spin
+    # angles, which reach 5-14 rad here): measured 1.05e-9 at rtol 1e-10 on the DEM, hence the
+    # default rtol 1e-11.
+    bound = 1e-9
 
     # wheel centres fixed in the platform (for wheel 1 this holds by construction, since the model
     # defines P from wheel 1; wheels 2 and 3 are the real closure)

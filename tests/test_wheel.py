@@ -31,7 +31,7 @@ BUMPS = Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 
 R1, R2 = 0.05, 0.25                               # the paper's wheel (m)
 Q0 = (np.pi / 2, 3 * np.pi / 2, 0.0, 0.0, -np.pi)  # the paper's initial contact coordinates
-DEFAULT = IntegratorOptions()                      # rtol 1e-10, atol 1e-12
+DEFAULT = IntegratorOptions()                      # rtol 1e-11, atol 1e-12
 SKEW = "0.08*sin(1.1*x+0.3)*cos(0.9*y) + 0.03*x*y"  # f_x f_y != 0: non-orthogonal Monge patch
 
 

@@ -31,8 +31,11 @@ class IntegratorOptions:
 
     method: str = "auto"
     """'idas', 'cvodes', or 'auto' (CVODES for an ODE, IDAS for a DAE)."""
-    rtol: float = 1e-10
-    """Relative tolerance; tight by default so that slip-free shows in exported poses."""
+    rtol: float = 1e-11
+    """Relative tolerance.  Tight by default so that slip-free shows in exported poses, and because
+    the wheel spin angles grow without bound (10 rad in 20 s): their error ``rtol * |theta|`` is a
+    closure residual, and 1e-11 keeps it below 1e-9 over the paper's 20 s runs (1e-10 gave 2.8e-9
+    for about 20 % fewer steps)."""
     atol: float = 1e-12
     """Absolute tolerance."""
     max_num_steps: int = 200000
