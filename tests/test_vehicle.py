@@ -398,7 +398,7 @@ def numpy_contact_slip(traj0, z, u):
     the platform twist / joint rates (z, u), with the wheel's angular velocity taken by central
     differences of R_i(s) = exp([Omega] s) R_p M Rz(phi_i(s)) Ry(delta_i(s)) Rx(theta_i(s))."""
     Om, V = z[0:3], z[3:6]
-    rates = np.array([u[0], u[1], z[8], z[6], z[7], u[2]])   # theta1..3, delta1, delta2, phi3
+    rates = np.array([u[0], u[1], z[6], z[7], z[8], u[2]])   # theta1..3, delta1, delta2, phi3 (z: theta3', delta1', delta2')
     Rp, P = traj0.platform_R[0], traj0.platform_p[0]
     q0 = traj0.joints[0]
     h = 1e-5

@@ -55,6 +55,11 @@ __all__ = ["Goal", "Limits", "PlannerSettings", "Plan", "Planner", "plan_motion"
 STATE_NAMES = tuple(f"{c}{i}" for i in (1, 2, 3) for c in ("u", "v", "ug", "vg", "psi")) + JOINT_NAMES
 
 
+def _state_names(vehicle: Vehicle) -> tuple:
+    return tuple(f"{c}{i + 1}" for i in range(vehicle.nw) for c in ("u", "v", "ug", "vg", "psi")) + \
+        tuple(vehicle.joint_names)
+
+
 @dataclass
 class Goal:
     """Where P must end."""
@@ -158,9 +163,9 @@ class Plan:
     message : str
     t : ndarray, shape (N+1,)
         Node times (s).
-    inputs : ndarray, shape (N+1, 3)
+    inputs : ndarray, shape (N+1, nu)
         Input values at the nodes, linear in between (``input_names``).
-    states : ndarray, shape (N+1, 21)
+    states : ndarray, shape (N+1, nx)
         Planned states at the nodes (``state_names``).
     platform_p : ndarray, shape (N+1, 3)
         Planned P at the nodes.
@@ -168,7 +173,7 @@ class Plan:
     goal_error_plan, goal_error_sim : float
         Distance of P from the goal at the end (m), plan and re-simulation.
     max_tilt_sim, max_steering_sim : float
-        Largest |delta| and |phi3| along the re-simulation (rad), between nodes too.
+        Largest |delta_i| and |phi_i| along the re-simulation (rad), between nodes too.
     deviation : float
         Largest distance between planned and re-simulated P at the nodes (m).
     simulation : Trajectory or None
@@ -197,11 +202,13 @@ class Plan:
     simulation: Optional[Trajectory] = None
     violations: dict = field(default_factory=dict)
     solver_converged: bool = False
+    input_names: tuple = INPUT_NAMES
+    state_names: tuple = STATE_NAMES
     _warm: dict = field(default_factory=dict, repr=False)
 
     def input_signals(self) -> list:
         """The inputs as table Signals (piecewise linear with the plan's knots)."""
-        return [Signal("table", tuple(self.inputs[:, k]), tuple(self.t)) for k in range(3)]
+        return [Signal("table", tuple(self.inputs[:, k]), tuple(self.t)) for k in range(self.inputs.shape[1])]
 
     def summary_dict(self) -> dict:
         return {"success": bool(self.success), "message": self.message, "solver_status": self.status,
@@ -214,11 +221,11 @@ class Plan:
                 "constraint_violations": {k: float(v) for k, v in self.violations.items()}}
 
     def to_npz(self, path) -> Path:
-        """Write ``t``, ``inputs`` (M, 3), ``input_names``, ``states`` (M, 21), ``state_names``, ``platform_p``."""
+        """Write ``t``, ``inputs`` (M, nu), ``input_names``, ``states`` (M, nx), ``state_names``, ``platform_p``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, t=self.t, inputs=self.inputs, input_names=np.array(INPUT_NAMES), states=self.states,
-                 state_names=np.array(STATE_NAMES), platform_p=self.platform_p,
+        np.savez(path, t=self.t, inputs=self.inputs, input_names=np.array(self.input_names),
+                 states=self.states, state_names=np.array(self.state_names), platform_p=self.platform_p,
                  final_time=self.final_time)
         return path
 
@@ -257,6 +264,9 @@ class Planner:
         self._build()
 
     def _check_inputs(self) -> None:
+        if self.vehicle.description.slip != "none":
+            raise InputError(f"the planner plans slip-free motion; vehicle '{self.vehicle.description.name}' "
+                             f"has slip = {self.vehicle.description.slip!r}")
         for name in ("tilt", "steering", "wheel_rate", "steering_rate"):
             val = getattr(self.limits, name)
             if not (isinstance(val, (int, float)) and not isinstance(val, bool) and val > 0 and math.isfinite(val)):
@@ -269,6 +279,11 @@ class Planner:
                              f"({terr.describe_domain()})")
 
     # transcription ---------------------------------------------------------
+    def _rate_limits(self) -> list:
+        """Bound on each input: ``wheel_rate`` for wheel spins, ``steering_rate`` for steering joints."""
+        lim = self.limits
+        return [lim.wheel_rate if n.startswith("theta") else lim.steering_rate for n in self.vehicle.input_names]
+
     def _build(self) -> None:
         veh, s, lim = self.vehicle, self.settings, self.limits
         N, d = s.intervals, s.degree
@@ -287,7 +302,8 @@ class Planner:
         Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
         Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
         Uk, Uk1 = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu)
-        mu = ca.SX.sym("mu", 12)
+        W, nmu = veh.nw, 6 * (veh.nw - 1)
+        mu = ca.SX.sym("mu", nmu)
         h = T_s / N
         Zall = ca.horzcat(Xk, Xc)
         # Spline terrains: the height jets at the 3 (d + 1) contact sites of an interval (the
@@ -298,11 +314,11 @@ class Planner:
         w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
         nw = int(w.numel())
         off_xc, off_xk1 = 1 + nx, 1 + nx + nx * d + nz * d + 2 * nu
-        sites = [off_xc + j * nx + 5 * i + 2 for j in range(d) for i in range(3)] + \
-                [off_xk1 + 5 * i + 2 for i in range(3)]  # local index of ug; vg follows
+        sites = [off_xc + j * nx + k for j in range(d) for k in veh.contact_sites()] + \
+                [off_xk1 + k for k in veh.contact_sites()]  # local index of ug; vg follows
         ns = len(sites) if use_jets else 0
         Js = ca.SX.sym("jets", 6, ns)
-        jet_at = (lambda k: [Js[:, k * 3 + i] for i in range(3)]) if use_jets else (lambda k: None)
+        jet_at = (lambda k: [Js[:, k * W + i] for i in range(W)]) if use_jets else (lambda k: None)
         coll, alg = [], []
         zero_z, zero_u = ca.SX.zeros(nz), ca.SX.zeros(nu)
         for j in range(d):
@@ -310,11 +326,11 @@ class Planner:
             kin = veh.kinematics(Xc[:, j], Zc[:, j], uj, jet_at(j))
             coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * kin["xdot"])
             alg.append(kin["alg"])
-        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][3:]
+        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][W * (W - 1) // 2:]
         G = ca.jacobian(clos, Xk1)
         cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
-        tilt_extra = ca.vec(ca.mtimes(Zall[18:20, :], ca.DM(L)))
-        steer_extra = ca.vec(ca.mtimes(Zall[20:21, :], ca.DM(L)))
+        tilt_extra = ca.vec(ca.mtimes(Zall[veh.tilt_index, :], ca.DM(L)))
+        steer_extra = ca.vec(ca.mtimes(Zall[veh.steer_index, :], ca.DM(L)))
         blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
                   ("closure", clos), ("tilt", tilt_extra), ("steering", steer_extra)]
         c = ca.vertcat(*[e for _, e in blocks])
@@ -378,7 +394,7 @@ class Planner:
 
         # --- the global variable vector V = (T, X, XC, ZC, U, MU), column-major blocks ----------------
         shapes = [("T", (1, 1)), ("X", (nx, N + 1)), ("XC", (nx, N * d)), ("ZC", (nz, N * d)),
-                  ("U", (nu, N + 1)), ("MU", (12, N))]
+                  ("U", (nu, N + 1)), ("MU", (nmu, N))]
         offs, o = {}, 0
         for name, shp in shapes:
             offs[name] = o
@@ -389,7 +405,7 @@ class Planner:
                                         np.concatenate([col("XC", nx, k * d + j) for j in range(d)]),
                                         np.concatenate([col("ZC", nz, k * d + j) for j in range(d)]),
                                         col("U", nu, k), col("U", nu, k + 1), col("X", nx, k + 1),
-                                        col("MU", 12, k)]) for k in range(N)], 1)  # (nw, N)
+                                        col("MU", nmu, k)]) for k in range(N)], 1)  # (nw, N)
         V = ca.MX.sym("V", nV)
         W = ca.reshape(V[idx.ravel(order="F").tolist()], nw, N)
         if use_jets:
@@ -432,7 +448,7 @@ class Planner:
         Vs = ca.SX.sym("V", nV)
         Ts = Vs[0]
         Us = ca.reshape(Vs[offs["U"]:offs["U"] + nu * (N + 1)], nu, N + 1)
-        scale = ca.DM([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])
+        scale = ca.DM(self._rate_limits())
         reg = s.smoothing * ca.sumsqr((Us[:, 1:] - Us[:, :-1]) / ca.repmat(scale, 1, N))
         if s.objective == "time":
             fs = Ts + reg
@@ -502,20 +518,20 @@ class Planner:
         lbx_state = -np.inf * np.ones(nx)
         ubx_state = np.inf * np.ones(nx)
         (x0, x1), (y0, y1) = veh.terrain.domain
-        for i in range(3):
+        for i in range(veh.nw):
             lbx_state[5 * i + 2], ubx_state[5 * i + 2] = x0, x1
             lbx_state[5 * i + 3], ubx_state[5 * i + 3] = y0, y1
             lbx_state[5 * i] , ubx_state[5 * i] = 0.05, math.pi - 0.05  # outer side of the torus
-        lbx_state[18:20], ubx_state[18:20] = -self._tilt_eff, self._tilt_eff
-        lbx_state[20], ubx_state[20] = -self._steer_eff, self._steer_eff
+        lbx_state[veh.tilt_index], ubx_state[veh.tilt_index] = -self._tilt_eff, self._tilt_eff
+        lbx_state[veh.steer_index], ubx_state[veh.steer_index] = -self._steer_eff, self._steer_eff
         T_lo = 1e-2 if s.objective == "time" else s.t_max
         lb = {"T": [T_lo], "X": np.tile(lbx_state[:, None], (1, N + 1)),
               "XC": np.tile(lbx_state[:, None], (1, N * d)), "ZC": -np.inf * np.ones((veh.nz, N * d)),
-              "U": np.tile(-np.array([lim.wheel_rate, lim.wheel_rate, lim.steering_rate])[:, None], (1, N + 1)),
-              "MU": -np.inf * np.ones((12, N))}
+              "U": np.tile(-np.array(self._rate_limits())[:, None], (1, N + 1)),
+              "MU": -np.inf * np.ones((6 * (veh.nw - 1), N))}
         ub = {"T": [s.t_max], "X": np.tile(ubx_state[:, None], (1, N + 1)),
               "XC": np.tile(ubx_state[:, None], (1, N * d)), "ZC": np.inf * np.ones((veh.nz, N * d)),
-              "U": -lb["U"], "MU": np.inf * np.ones((12, N))}
+              "U": -lb["U"], "MU": np.inf * np.ones((6 * (veh.nw - 1), N))}
         lb["X"][:, 0] = placement.x0
         ub["X"][:, 0] = placement.x0
         return self._pack(lb), self._pack(ub)
@@ -536,7 +552,7 @@ class Planner:
         """A simulated straight drive (equal rear rates, steering held) toward the goal's distance."""
         veh, lim, s = self.vehicle, self.limits, self.settings
         N, d = self._N, self._d
-        rho = veh.params.r1 + veh.params.r2
+        rho = min(wh.outer_radius for wh in veh.description.wheels)
         dist = math.hypot(self.goal.x - placement.platform_p[0], self.goal.y - placement.platform_p[1])
         w = lim.wheel_rate
         T = s.t_max if s.objective == "effort" else min(max(dist / (rho * w), 0.1), s.t_max)
@@ -544,24 +560,25 @@ class Planner:
             w = min(lim.wheel_rate, dist / (rho * T))
         times = np.unique(np.concatenate([np.linspace(0, T, N + 1)[:, None] + T / N * self._tau[None, :]]).ravel())
         times = times[times <= T + 1e-12]
-        sim = VehicleSimulator(veh, [w, w, 0.0], self.sim_options)
+        u_straight = [w if n.startswith("theta") else 0.0 for n in veh.input_names]
+        sim = VehicleSimulator(veh, u_straight, self.sim_options)
         try:
             traj = sim.simulate(placement, times=times)
-            xs = np.c_[traj.contact_coords.reshape(len(traj.t), 15), traj.joints]
+            xs = np.c_[traj.contact_coords.reshape(len(traj.t), 5 * veh.nw), traj.joints]
         except SimulationError as exc:
             part = exc.result
-            xs = np.c_[part.contact_coords.reshape(len(part.t), 15), part.joints] if part is not None and len(part.t) \
+            xs = np.c_[part.contact_coords.reshape(len(part.t), 5 * veh.nw), part.joints] if part is not None and len(part.t) \
                 else placement.x0[None, :]
         def at(tq):
             k = min(int(np.searchsorted(times, tq - 1e-12)), len(xs) - 1)
             return xs[k]
         X = np.stack([at(T * k / N) for k in range(N + 1)], 1)
         XC = np.stack([at(T * (k + self._tau[j]) / N) for k in range(N) for j in range(1, d + 1)], 1)
-        A, b = veh.velocity_system.map(N * d)(XC, np.tile([[w], [w], [0.0]], (1, N * d)))
+        A, b = veh.velocity_system.map(N * d)(XC, np.tile(np.array(u_straight)[:, None], (1, N * d)))
         A = np.array(A).reshape(veh.nz, N * d, veh.nz).transpose(1, 0, 2)
         ZC = np.linalg.solve(A, np.array(b).T[..., None])[..., 0].T
-        U = np.tile(np.array([w, w, 0.0])[:, None], (1, N + 1))
-        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((12, N))})
+        U = np.tile(np.array(u_straight)[:, None], (1, N + 1))
+        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((6 * (veh.nw - 1), N))})
 
     # solve ------------------------------------------------------------------
     def solve(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
@@ -651,7 +668,8 @@ class Planner:
         plan = Plan(success=False, status=status, message="", t=tk, inputs=parts["U"].T, states=parts["X"].T,
                     platform_p=P, final_time=T, objective=float(sol["f"]), iterations=int(st.get("iter_count", -1)),
                     solve_time=solve_time, goal=self.goal, limits=self.limits, goal_error_plan=goal_err,
-                    violations=viol, solver_converged=converged,
+                    violations=viol, solver_converged=converged, input_names=self.vehicle.input_names,
+                    state_names=_state_names(self.vehicle),
                     _warm={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
         if not converged:
             worst = max(viol, key=viol.get)
@@ -679,7 +697,9 @@ class Planner:
         plan.deviation = float(np.max(np.linalg.norm(traj.platform_p[idx] - plan.platform_p[:len(idx)], axis=1)))
         Pf = traj.platform_p[-1]
         plan.goal_error_sim = float(math.hypot(Pf[0] - self.goal.x, Pf[1] - self.goal.y))
-        plan.max_tilt_sim = float(np.max(np.abs(traj.joints[:, 3:5])))
+        tilt_cols = [k - 5 * self.vehicle.nw for k in self.vehicle.tilt_index]
+        steer_cols = [k - 5 * self.vehicle.nw for k in self.vehicle.steer_index]
+        plan.max_tilt_sim = float(np.max(np.abs(traj.joints[:, tilt_cols]), initial=0.0))
         # the re-simulation may exceed a limit only by round-off, never by a fraction of it
         slack = lambda limit: 1e-9 * max(1.0, limit)
         problems = []
@@ -691,7 +711,7 @@ class Planner:
         if plan.max_tilt_sim > self.limits.tilt + slack(self.limits.tilt):
             problems.append(f"the re-simulated tilt reaches {plan.max_tilt_sim:.4g} rad "
                             f"(limit {self.limits.tilt:g} rad)")
-        plan.max_steering_sim = phi = float(np.max(np.abs(traj.joints[:, 5])))
+        plan.max_steering_sim = phi = float(np.max(np.abs(traj.joints[:, steer_cols]), initial=0.0))
         if phi > self.limits.steering + slack(self.limits.steering):
             problems.append(f"the re-simulated steering reaches {phi:.4g} rad (limit {self.limits.steering:g})")
         plan.success = not problems

@@ -78,17 +78,22 @@ def plot_wheel(traj) -> dict:
     return figs
 
 
+def _tilt_columns(names) -> list:
+    return [k for k, n in enumerate(names) if str(n).startswith("delta")]
+
+
 def plot_vehicle(traj) -> dict:
     """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17)."""
     figs = {}
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot(traj.t, traj.joints[:, 3], label="delta1")
-    ax.plot(traj.t, traj.joints[:, 4], label="delta2")
+    for k in _tilt_columns(traj.joint_names):
+        ax.plot(traj.t, traj.joints[:, k], label=traj.joint_names[k])
     ax.set_xlabel("t (s)")
     ax.set_ylabel("lateral tilt (rad)")
-    ax.legend()
+    if _tilt_columns(traj.joint_names):
+        ax.legend()
     ax.grid(True, alpha=0.3)
-    ax.set_title("Lateral tilts of the rear wheels")
+    ax.set_title("Lateral tilts of the wheels")
     fig.tight_layout()
     figs["tilts"] = fig
 
@@ -137,9 +142,10 @@ def plot_plan(plan, compare=None) -> dict:
     ``compare`` is an optional trajectory (for example the straight drive) drawn beside the plan.
     """
     figs = {}
-    names = ("theta1_dot", "theta2_dot", "phi3_dot")
-    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
-    lims = (plan.limits.wheel_rate, plan.limits.wheel_rate, plan.limits.steering_rate)
+    names = plan.input_names
+    fig, axes = plt.subplots(len(names), 1, figsize=(6, 2 * len(names)), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    lims = [plan.limits.wheel_rate if n.startswith("theta") else plan.limits.steering_rate for n in names]
     for k, ax in enumerate(axes):
         ax.plot(plan.t, plan.inputs[:, k], marker=".", ms=3)
         ax.axhline(lims[k], color="r", ls="--", lw=0.8)
@@ -153,14 +159,15 @@ def plot_plan(plan, compare=None) -> dict:
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     sim = plan.simulation
+    tilts = [k for k, n in enumerate(plan.state_names) if n.startswith("delta")]
     if sim is not None:
-        ax.plot(sim.t, sim.joints[:, 3], label="delta1 (plan, re-simulated)")
-        ax.plot(sim.t, sim.joints[:, 4], label="delta2 (plan, re-simulated)")
-    ax.plot(plan.t, plan.states[:, 18], "k.", ms=3, label="plan nodes")
-    ax.plot(plan.t, plan.states[:, 19], "k.", ms=3)
+        for k in _tilt_columns(sim.joint_names):
+            ax.plot(sim.t, sim.joints[:, k], label=f"{sim.joint_names[k]} (plan, re-simulated)")
+    for j, k in enumerate(tilts):
+        ax.plot(plan.t, plan.states[:, k], "k.", ms=3, label="plan nodes" if j == 0 else None)
     if compare is not None:
-        ax.plot(compare.t, compare.joints[:, 3], ls=":", label="delta1 (straight drive)")
-        ax.plot(compare.t, compare.joints[:, 4], ls=":", label="delta2 (straight drive)")
+        for k in _tilt_columns(compare.joint_names):
+            ax.plot(compare.t, compare.joints[:, k], ls=":", label=f"{compare.joint_names[k]} (straight drive)")
     ax.axhline(plan.limits.tilt, color="r", ls="--", lw=0.8, label="tilt limit")
     ax.axhline(-plan.limits.tilt, color="r", ls="--", lw=0.8)
     ax.set_xlabel("t (s)")

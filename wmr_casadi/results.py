@@ -14,7 +14,7 @@ __all__ = ["Trajectory"]
 #: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
             "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
-            "inputs", "input_names", "kmin", "breakpoints")
+            "inputs", "input_names", "kmin", "breakpoints", "slip_speed")
 
 
 @dataclass
@@ -25,8 +25,9 @@ class Trajectory:
     ----------
     t : ndarray, shape (N,)
         Sample times (s).
-    r1, r2 : float
-        Torus radii (m).
+    r1, r2 : float or ndarray, shape (W,)
+        Torus radii (m), one value for all wheels or one per wheel (a thin
+        disk is a torus with a vanishing tube, see :mod:`wmr_casadi.description`).
     wheel_R : ndarray, shape (N, W, 3, 3)
         Rotation of each wheel's body frame {w} in the world (axle = x; turns
         with the wheel's spin).
@@ -42,9 +43,14 @@ class Trajectory:
         False if the run stopped before ``t_end``.
     message : str
     platform_R, platform_p, joints, joint_names, closure, closure_names, inputs, input_names
-        Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3),
-        joints (N, 6) named theta1, theta2, theta3, delta1, delta2, phi3,
-        constraint residuals (N, k) and the actuated rates (N, 3).
+        Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3), the
+        free joints (N, nj) (for the 3-DOF vehicle theta1, theta2, theta3,
+        delta1, delta2, phi3), constraint residuals (N, k) and the actuated
+        rates (N, nu).
+    slip_speed : ndarray, shape (N, W), optional
+        Vehicle runs: the model's tangential slip speed of each wheel (m/s);
+        zero for rolling without slip, the least slip for designs that must
+        slip (the audit measures it independently from the poses).
     terrain : Terrain
         The terrain (not saved).
     breakpoints : tuple of float
@@ -75,6 +81,7 @@ class Trajectory:
     inputs: Optional[np.ndarray] = None
     input_names: tuple = ()
     breakpoints: tuple = ()
+    slip_speed: Optional[np.ndarray] = None
     stats: dict = field(default_factory=dict)
     _audit: Optional[SlipAudit] = field(default=None, repr=False)
 
@@ -147,14 +154,20 @@ class Trajectory:
                                  f"contact residual {max(row['torus_distance'], row.get('terrain_distance', 0)):.2e} m")
         if self.closure is not None:
             lines.append(f"max closure residual {self.max_closure_residual():.2e}")
+        if self.slip_speed is not None and np.max(self.slip_speed, initial=0.0) > 0 and len(self.t):
+            lines.append("model slip speed (max, m/s): " + ", ".join(
+                f"wheel {i + 1} {v:.2e}" for i, v in enumerate(np.max(self.slip_speed, axis=0))))
         if self.joints is not None:
-            d = self.joints[:, 3:5]
-            lines.append(f"max |tilt| delta1 {np.max(np.abs(d[:, 0])):.4f} rad, "
-                         f"delta2 {np.max(np.abs(d[:, 1])):.4f} rad")
+            tilts = [k for k, n in enumerate(self.joint_names) if n.startswith("delta")]
+            if tilts:
+                lines.append("max |tilt| " + ", ".join(f"{self.joint_names[k]} {np.max(np.abs(self.joints[:, k])):.4f}"
+                                                       for k in tilts) + " rad")
             P = self.platform_p[-1]
             y = self.platform_R[-1][:, 1]
+            steer = ", ".join(f"{n} {self.joints[-1, k]:.4f}" for k, n in enumerate(self.joint_names)
+                              if n.startswith("phi"))
             lines.append(f"final pose: P = ({P[0]:.4f}, {P[1]:.4f}, {P[2]:.4f}) m, "
-                         f"heading {np.degrees(np.arctan2(y[1], y[0])):.2f} deg, phi3 {self.joints[-1, 5]:.4f} rad")
+                         f"heading {np.degrees(np.arctan2(y[1], y[0])):.2f} deg" + (f", {steer} rad" if steer else ""))
         if "wall_time" in self.stats:
             extra = f", integrator steps {self.stats['steps']}" if self.stats.get("steps", -1) >= 0 else ""
             lines.append(f"wall time {1e3 * self.stats['wall_time']:.1f} ms{extra}")
@@ -179,9 +192,9 @@ class Trajectory:
         Keys: ``t`` (N,), ``r1``, ``r2``, ``wheel_R`` (N, W, 3, 3),
         ``wheel_center``, ``contact_point``, ``ground_normal`` (N, W, 3),
         ``contact_coords`` (N, W, 5), ``kmin`` (N, W); for a vehicle also
-        ``platform_R`` (N, 3, 3), ``platform_p`` (N, 3), ``joints`` (N, 6),
+        ``platform_R`` (N, 3, 3), ``platform_p`` (N, 3), ``joints`` (N, nj),
         ``joint_names``, ``closure`` (N, k), ``closure_names``, ``inputs``
-        (N, 3), ``input_names``.
+        (N, nu), ``input_names``, ``slip_speed`` (N, W).
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

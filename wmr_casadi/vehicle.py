@@ -25,7 +25,7 @@ of the three wheels and the joints ``theta1, theta2, theta3, delta1, delta2,
 phi3``.  Contact is built into the contact coordinates (Montana), so each
 wheel stays on the terrain exactly.  Algebraic states ``z`` (9): the
 platform's angular velocity ``Omega`` and the velocity ``V`` of P (world
-frame) and the passive rates ``delta1', delta2', theta3'``.  The algebraic
+frame) and the passive rates in joint order, ``theta3', delta1', delta2'``.  The algebraic
 equations are the no-slip and no-separation conditions of all three wheels,
 
     v_i = c_i' + omega_i x (p_i - c_i) = 0        (3 per wheel, 9 in all)
@@ -59,6 +59,7 @@ import casadi as ca
 import numpy as np
 
 from .contact import ContactModel
+from .description import JOINT_KINDS, VehicleDescription, Wheel
 from .errors import InputError, PlacementError, SimulationError
 from .integrate import IntegratorOptions, run_grid, spline_dae
 from .results import Trajectory
@@ -105,7 +106,7 @@ def steering_for_rates(theta1_dot: float, theta2_dot: float, la: float, ls: floa
 
 @dataclass
 class VehicleParams:
-    """Geometry of the 3-DOF vehicle (paper values by default)."""
+    """Geometry of the paper's three-wheeled vehicle (paper values by default)."""
 
     la: float = 1.0
     """Half the rear axle length (m): wheels 1 and 2 at x = +la and -la."""
@@ -140,6 +141,25 @@ class VehicleParams:
         a = self.ahead
         return np.array([[self.la, -a, 0.0], [-self.la, -a, 0.0], [0.0, self.ls - a, 0.0]])
 
+    def description(self, kind: str = "3dof") -> VehicleDescription:
+        """The vehicle as a :class:`~wmr_casadi.description.VehicleDescription`.
+
+        ``'3dof'``: the paper's vehicle (actuated theta1, theta2, phi3; passive
+        delta1, delta2, theta3).  ``'6dof'``: all three wheels steered and
+        tilted (actuated theta1..3, phi1..3; passive delta1..3).
+        """
+        self.validate()
+        m = self.centres()
+        if kind == "3dof":
+            wheels = [Wheel(m[0], r1=self.r1, r2=self.r2, tilt="passive"),
+                      Wheel(m[1], r1=self.r1, r2=self.r2, tilt="passive"),
+                      Wheel(m[2], r1=self.r1, r2=self.r2, spin="passive", steer="actuated")]
+        elif kind == "6dof":
+            wheels = [Wheel(m[i], r1=self.r1, r2=self.r2, tilt="passive", steer="actuated") for i in range(3)]
+        else:
+            raise InputError(f"vehicle `kind` must be '3dof' or '6dof', got {kind!r}")
+        return VehicleDescription(wheels, gamma=self.gamma, name=kind, params=self)
+
 
 @dataclass
 class Placement:
@@ -147,9 +167,9 @@ class Placement:
 
     Attributes
     ----------
-    x0 : ndarray, shape (21,)
-        DAE state: contact coordinates of wheels 1-3 then the joints.
-    z0 : ndarray, shape (9,)
+    x0 : ndarray, shape (nx,)
+        DAE state: contact coordinates of the wheels (5 each) then the joints.
+    z0 : ndarray, shape (nz,)
         Algebraic state at t0 (platform twist and passive rates).
     platform_R : ndarray, shape (3, 3)
     platform_p : ndarray, shape (3,)
@@ -167,35 +187,79 @@ class Placement:
     wall_time: float = 0.0
 
 
+def _closure_names(W: int) -> tuple:
+    pairs = [f"d{i + 1}{j + 1}" for i in range(W) for j in range(i + 1, W)]
+    return tuple(pairs + [f"c{i + 1}_{a}" for i in range(1, W) for a in "xyz"]
+                 + [f"R{i + 1}_{a}" for i in range(1, W) for a in "xyz"])
+
+
 class Vehicle:
-    """The 3-DOF vehicle model on a terrain, as named CasADi Functions.
+    """A wheeled vehicle on a terrain, as named CasADi Functions.
 
     Parameters
     ----------
     terrain : Terrain
-    params : VehicleParams, optional
+    params : VehicleParams or VehicleDescription, optional
+        The paper's 3-DOF vehicle by default; a :class:`VehicleDescription`
+        for any other (see :mod:`wmr_casadi.description`).
 
     Attributes
     ----------
-    contact : ContactModel
-        The one wheel/terrain contact model that all three wheels use.
-    dae_functions : dict of casadi.Function
-        ``ode(x, z, u) -> xdot``, ``alg(x, z, u) -> residual``,
-        ``outputs(x) -> (wheel poses, platform pose, closure, kmin)``.
+    description : VehicleDescription
+    contacts : list of ContactModel
+        The wheel/terrain contact model of each wheel (one per wheel shape).
+    nx, nz, nu : int
+        Numbers of differential states (5 per wheel, then the free joints),
+        algebraic states (platform twist, passive rates, and in least-slip
+        mode one contact multiplier per wheel) and inputs (actuated rates).
+    ode, alg : casadi.Function
+        ``(x, z, u) -> xdot`` and ``-> residual`` of the DAE.
+    outputs : casadi.Function
+        ``x -> (wheel poses, platform pose, closure, kmin)``.
     """
 
-    nx, nz, nu = 21, 9, 3
-
-    def __init__(self, terrain: Terrain, params: VehicleParams | None = None):
+    def __init__(self, terrain: Terrain, params: VehicleParams | VehicleDescription | None = None):
         if not isinstance(terrain, Terrain):
             raise InputError(f"`terrain` must be a Terrain, got {type(terrain).__name__}")
-        self.params = params or VehicleParams()
-        self.params.validate()
+        if isinstance(params, VehicleDescription):
+            desc = params
+        elif params is None or isinstance(params, VehicleParams):
+            desc = (params or VehicleParams()).description("3dof")
+        else:
+            raise InputError(f"`params` must be a VehicleParams or a VehicleDescription, got {type(params).__name__}")
+        self.description = desc
+        self.params = desc.params
         self.terrain = terrain
-        self.torus = Torus(self.params.r1, self.params.r2)
-        self.contact = ContactModel(self.torus, terrain)
+        W = desc.n_wheels
+        models: dict = {}
+        self.contacts = []
+        for w in desc.wheels:
+            radii = w.torus_radii
+            if radii not in models:
+                models[radii] = ContactModel(Torus(*radii), terrain)
+            self.contacts.append(models[radii])
+        self.contact = self.contacts[0]
+        self.nw = W
+        self.nj = len(desc.joints)
+        self.nx = 5 * W + self.nj
+        self.np = len(desc.passive)
+        self.nz = 6 + self.np + (W if desc.slip == "least" else 0)
+        self.nu = len(desc.actuated)
+        self.joint_names = desc.joint_names
+        self.input_names = desc.input_names
+        self.closure_names = _closure_names(W)
+        self.tilt_index = [5 * W + k for k in desc.joints_of("tilt")]
+        self.steer_index = [5 * W + k for k in desc.joints_of("steer")]
         self.checks = StopChecks()
         self._build()
+
+    @property
+    def torus(self) -> Torus:
+        return self.contact.wheel
+
+    def contact_sites(self) -> list:
+        """State indices of ``ug`` of each wheel (``vg`` follows)."""
+        return [5 * i + 2 for i in range(self.nw)]
 
     # model ---------------------------------------------------------------
     def _build(self) -> None:
@@ -203,8 +267,11 @@ class Vehicle:
         z = ca.SX.sym("z", self.nz)
         u = ca.SX.sym("u", self.nu)
         e = self.kinematics(x, z, u)
+        W = self.nw
         self.ode = ca.Function("vehicle_ode", [x, z, u], [e["xdot"]], ["x", "z", "u"], ["xdot"])
         self.alg = ca.Function("vehicle_alg", [x, z, u], [e["alg"]], ["x", "z", "u"], ["alg"])
+        self.slip_speed = ca.Function("vehicle_slip_speed", [x, z, u], [e["slip_speed"]], ["x", "z", "u"],
+                                      ["slip_speed"])
         # alg is linear in z: alg = A(x) z - b(x, u).  Evaluate at z = 0 by calling the
         # Function (substitute() does not reach into the call nodes of spline terrains).
         zero = ca.DM.zeros(self.nz)
@@ -215,12 +282,12 @@ class Vehicle:
                                                [G[:, :self.nz], -self.alg(x, zero, u)], ["x", "u"], ["A", "b"])
         else:
             # same equations with the terrain jets as inputs: no AD through the spline's call nodes
-            Js = ca.SX.sym("jets", 6, 3)
-            alg_j = self.kinematics(x, z, u, [Js[:, i] for i in range(3)])["alg"]
+            Js = ca.SX.sym("jets", 6, W)
+            alg_j = self.kinematics(x, z, u, [Js[:, i] for i in range(W)])["alg"]
             f_j = ca.Function("vehicle_velocity_system_jets", [x, u, Js],
                               [ca.jacobian(alg_j, z), -ca.substitute(alg_j, z, ca.DM.zeros(self.nz))])
             xm, um = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu)
-            jets = ca.horzcat(*[self.terrain.jet(xm[5 * i + 2:5 * i + 4]) for i in range(3)])
+            jets = ca.horzcat(*[self.terrain.jet(xm[k:k + 2]) for k in self.contact_sites()])
             self.velocity_system = ca.Function("vehicle_velocity_system", [xm, um], f_j(xm, um, jets),
                                                ["x", "u"], ["A", "b"])
         self.constraint_jacobian = ca.Function("vehicle_constraint_jacobian", [x, u], [G], ["x", "u"], ["G"])
@@ -230,71 +297,116 @@ class Vehicle:
                                    ["x"], ["wheel_R", "wheel_center", "contact", "normal", "Rp", "P",
                                            "closure", "kmin"])
         self.closure_residual = ca.Function("vehicle_closure", [x], [e["closure"]], ["x"], ["closure"])
-        self.closure_names = CLOSURE_NAMES
 
     def kinematics(self, x, z, u, jets=None) -> dict:
-        """The vehicle's kinematic relations as expressions of ``x`` (21,), ``z`` (9,), ``u`` (3,).
+        """The vehicle's kinematic relations as expressions of ``x`` (nx,), ``z`` (nz,), ``u`` (nu,).
 
         This one graph is what IDAS integrates and what the planner collocates.
-        ``jets`` (3 vectors of 6) optionally supplies the terrain's height jet
-        at each wheel's contact (spline terrains in the planner).
+        ``jets`` (one vector of 6 per wheel) optionally supplies the terrain's
+        height jet at each wheel's contact (spline terrains).
         """
-        prm = self.params
-        q = [x[5 * i:5 * i + 5] for i in range(3)]
-        th1, th2, th3, d1, d2, ph3 = [x[15 + k] for k in range(6)]
+        desc = self.description
+        W = self.nw
+        q = [x[5 * i:5 * i + 5] for i in range(W)]
+        jv = x[5 * W:]
+        val = {k: [0] * W for k in JOINT_KINDS}
+        rate = {k: [0] * W for k in JOINT_KINDS}
+        for i, w in enumerate(desc.wheels):
+            val["steer"][i] = w.steer0
+        ia = ip = 0
+        for k, (_, kind, i, mode) in enumerate(desc.joints):
+            val[kind][i] = jv[k]
+            if mode == "actuated":
+                rate[kind][i] = u[ia]
+                ia += 1
+            else:
+                rate[kind][i] = z[6 + ip]
+                ip += 1
         Om, V = z[0:3], z[3:6]
-        dd1, dd2, dth3 = z[6], z[7], z[8]
-        th_dot = [u[0], u[1], dth3]
-        d_dot = [dd1, dd2, 0]
-        ph_dot = [0, 0, u[2]]
-        theta, delta, phi = [th1, th2, th3], [d1, d2, 0], [0, 0, ph3]
         M = ca.DM(MOUNT)
-        cp = prm.centres()
-        e = [self.contact.pose_expressions(q[i], None if jets is None else jets[i]) for i in range(3)]
+        ex = ca.DM([1.0, 0.0, 0.0])
+        mounts = desc.mounts()
+        e = [self.contacts[i].pose_expressions(q[i], None if jets is None else jets[i]) for i in range(W)]
         R = [ei["R"] for ei in e]
         c = [ei["centre"] for ei in e]
-        # platform from wheel 1
-        Rj = [ca.mtimes([M, Rz(phi[i]), Ry(delta[i]), Rx(theta[i])]) for i in range(3)]
+        Rj = [ca.mtimes([M, Rz(val["steer"][i]), Ry(val["tilt"][i]), Rx(val["spin"][i])]) for i in range(W)]
+        mnt = [ca.DM(mounts[i]) + val["axle"][i] * ex for i in range(W)]
+        # the platform pose from wheel 1
         Rp = ca.mtimes(R[0], Rj[0].T)
-        P = c[0] - ca.mtimes(Rp, ca.DM(cp[0]))
-        alg, qdot, closure_pos, closure_rot = [], [], [], []
-        for i in range(3):
+        P = c[0] - ca.mtimes(Rp, mnt[0])
+        slips, omegas, closure_pos, closure_rot = [], [], [], []
+        for i in range(W):
+            ph, de = val["steer"][i], val["tilt"][i]
             # joint angular velocity of wheel i relative to the platform, in platform coordinates
-            wj = ca.mtimes(M, ca.vertcat(0, 0, ph_dot[i]) + ca.mtimes(Rz(phi[i]), ca.vertcat(0, d_dot[i], 0))
-                           + ca.mtimes([Rz(phi[i]), Ry(delta[i]), ca.vertcat(th_dot[i], 0, 0)]))
-            arm = ca.mtimes(Rp, ca.DM(cp[i]))
-            c_target = P + arm
-            R_target = ca.mtimes(Rp, Rj[i])
-            err_c = c[i] - c_target
-            err_R = _vee_skew(ca.mtimes(R[i], R_target.T))
-            omega = Om + ca.mtimes(Rp, wj) - prm.gamma * err_R
-            cdot = V + ca.cross(Om, arm) - prm.gamma * err_c
-            slip = cdot + ca.cross(omega, e[i]["contact"] - c[i])
-            alg.append(slip)
-            w_contact = ca.mtimes(e[i]["Fc"].T, omega)
-            e[i].update(self.contact.rate_expressions(e[i], w_contact))
-            qdot.append(e[i]["qdot"])
+            wj = ca.mtimes(M, ca.vertcat(0, 0, rate["steer"][i])
+                           + ca.mtimes(Rz(ph), ca.vertcat(0, rate["tilt"][i], 0))
+                           + ca.mtimes([Rz(ph), Ry(de), ca.vertcat(rate["spin"][i], 0, 0)]))
+            arm = ca.mtimes(Rp, mnt[i])
+            err_c = c[i] - (P + arm)
+            err_R = _vee_skew(ca.mtimes(R[i], ca.mtimes(Rp, Rj[i]).T))
+            omega = Om + ca.mtimes(Rp, wj) - desc.gamma * err_R
+            cdot = V + ca.cross(Om, arm) + ca.mtimes(Rp, ex) * rate["axle"][i] - desc.gamma * err_c
+            slips.append(cdot + ca.cross(omega, e[i]["contact"] - c[i]))
+            omegas.append(omega)
             if i > 0:
                 closure_pos.append(err_c)
                 closure_rot.append(err_R)
+        normals = [ei["normal"] for ei in e]
+        if desc.slip == "none":
+            alg = ca.vertcat(*slips)
+            vels = [None] * W
+            tangential = slips
+        else:
+            # least slip keeping contact: minimise sum |P_i s_i|^2 subject to n_i . s_i = 0 over the
+            # platform and passive rates (the KKT conditions, linear in z: still index 1)
+            nv = 6 + self.np
+            lam = z[nv:]
+            S = ca.vertcat(*slips)
+            A = ca.jacobian(S, z)[:, :nv]
+            tangential = [slips[i] - normals[i] * ca.dot(normals[i], slips[i]) for i in range(W)]
+            stat = ca.mtimes(A[0:3, :].T, tangential[0] + normals[0] * lam[0])
+            for i in range(1, W):
+                stat += ca.mtimes(A[3 * i:3 * i + 3, :].T, tangential[i] + normals[i] * lam[i])
+            alg = ca.vertcat(stat, *[ca.dot(normals[i], slips[i]) for i in range(W)])
+            vels = [ca.mtimes(e[i]["Fc"].T, slips[i]) for i in range(W)]
+        qdot = []
+        for i in range(W):
+            w_contact = ca.mtimes(e[i]["Fc"].T, omegas[i])
+            e[i].update(self.contacts[i].rate_expressions(e[i], w_contact, vels[i]))
+            qdot.append(e[i]["qdot"])
         dist = []
-        for (i, j) in ((0, 1), (0, 2), (1, 2)):
-            dist.append(ca.norm_2(c[i] - c[j]) - float(np.linalg.norm(cp[i] - cp[j])))
+        for i in range(W):
+            for j in range(i + 1, W):
+                dist.append(ca.norm_2(c[i] - c[j]) - ca.norm_2(mnt[i] - mnt[j]))
         closure = ca.vertcat(*dist, *closure_pos, *closure_rot)
-        xdot = ca.vertcat(*qdot, u[0], u[1], dth3, dd1, dd2, u[2])
+        jdot = []
+        for (_, kind, i, _) in desc.joints:
+            jdot.append(rate[kind][i])
+        xdot = ca.vertcat(*qdot, *jdot)
         kmin = [ei["kmin"] for ei in e]  # depends on the geometry only, not on the angular velocity
-        return {"xdot": xdot, "alg": ca.vertcat(*alg), "R": R, "c": c, "p": [ei["contact"] for ei in e],
-                "n": [ei["normal"] for ei in e], "Rp": Rp, "P": P, "closure": closure, "kmin": kmin}
+        return {"xdot": xdot, "alg": alg, "R": R, "c": c, "p": [ei["contact"] for ei in e], "n": normals,
+                "Rp": Rp, "P": P, "closure": closure, "kmin": kmin,
+                "slip_speed": ca.vertcat(*[ca.norm_2(s) for s in tangential])}
 
     # placement -----------------------------------------------------------
-    def place(self, x: float, y: float, heading: float, phi3: float = 0.0, delta1: float = 0.0,
-              delta2: float = 0.0) -> Placement:
+    def place(self, x: float, y: float, heading: float, phi3: float | None = None, delta1: float | None = None,
+              delta2: float | None = None, **joints: float) -> Placement:
         """Consistent initial placement from P's horizontal position, heading and joint angles.
 
-        Solves for the height of P, the platform's pitch and roll and the 15
-        contact coordinates (18 equations: centre and orientation of each
-        wheel; the paper's eqs. 7-8 with the closure of physics-notes
+        Solves for the height of P, the platform's pitch and roll and the
+        contact coordinates of every wheel (6 equations a wheel: its centre and
+        orientation; the paper's eqs. 7-8 with the closure of physics-notes
         section 4) by Newton's method from a flat-terrain guess.
+
+        Parameters
+        ----------
+        x, y : float
+            Horizontal position of P (m).
+        heading : float
+            Angle of the platform's forward axis from world +x (rad, counter-clockwise).
+        phi3, delta1, delta2, **joints : float
+            Initial values (rad, or m for an axle joint ``s1``...) of the free
+            joints by name; those not given start at 0 (wheel spins always do).
 
         Raises
         ------
@@ -302,67 +414,79 @@ class Vehicle:
             If a wheel would be off the terrain or Newton's method finds no
             placement.
         """
-        for key, val in (("x", x), ("y", y), ("heading", heading), ("phi3", phi3), ("delta1", delta1),
-                         ("delta2", delta2)):
+        given = {k: v for k, v in (("phi3", phi3), ("delta1", delta1), ("delta2", delta2)) if v is not None}
+        given.update(joints)
+        for key, val in (("x", x), ("y", y), ("heading", heading), *given.items()):
             if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
                 raise InputError(f"placement `{key}` must be a finite number, got {val!r}")
+        desc = self.description
+        settable = [n for n, kind, _, _ in desc.joints if kind != "spin"]
+        for key, val in given.items():
+            if key not in settable:
+                if val == 0.0 and key in ("phi3", "delta1", "delta2"):
+                    continue  # the 3-DOF defaults, harmless on a vehicle without that joint
+                raise InputError(f"placement: vehicle '{desc.name}' has no joint `{key}` to set; "
+                                 f"its settable joints: {settable}")
         tic = time.perf_counter()
-        prm = self.params
-        rho = prm.r1 + prm.r2
+        W = self.nw
+        jval = np.array([float(given.get(n, 0.0)) if kind != "spin" else 0.0 for n, kind, _, _ in desc.joints])
+        per = {k: np.zeros(W) for k in JOINT_KINDS}
+        for i, w in enumerate(desc.wheels):
+            per["steer"][i] = w.steer0
+        for k, (_, kind, i, _) in enumerate(desc.joints):
+            per[kind][i] = jval[k]
         yaw = heading - math.pi / 2
         cz, sz = math.cos(yaw), math.sin(yaw)
         Rz0 = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-        cp = prm.centres()
-        xy = np.array([x, y]) + (Rz0 @ cp.T).T[:, :2]
+        mounts = desc.mounts() + per["axle"][:, None] * np.array([1.0, 0.0, 0.0])
+        xy = np.array([x, y]) + (Rz0 @ mounts.T).T[:, :2]
         inside = self.terrain.contains(xy[:, 0], xy[:, 1])
         if not self.terrain.contains(x, y):
             raise PlacementError(f"placement: P = ({x:g}, {y:g}) is outside the terrain "
                                  f"({self.terrain.describe_domain()})")
-        for i in range(3):
+        for i in range(W):
             if not inside[i]:
                 raise PlacementError(f"placement: wheel {i + 1} at ({xy[i, 0]:.4g}, {xy[i, 1]:.4g}) would be off "
                                      f"the terrain ({self.terrain.describe_domain()})")
-        # unknowns w = [zP, pitch, roll, q1, q2, q3]
-        w = ca.SX.sym("w", 18)
+        # unknowns w = [zP, pitch, roll, q1, ..., qW]
+        w = ca.SX.sym("w", 3 + 5 * W)
         zP, pitch, roll = w[0], w[1], w[2]
         Rp = ca.mtimes([ca.DM(Rz0), Rx(pitch), Ry(roll)])
         P = ca.vertcat(x, y, zP)
-        joints = [(0.0, delta1, 0.0), (0.0, delta2, 0.0), (0.0, 0.0, phi3)]  # (theta, delta, phi)
         res = []
-        for i in range(3):
+        for i in range(W):
             qi = w[3 + 5 * i:8 + 5 * i]
-            R, c, _, _, _ = self.contact.pose(qi)
-            th, de, ph = joints[i]
-            Rt = ca.mtimes([Rp, ca.DM(MOUNT), Rz(ph), Ry(de), Rx(th)])
-            res.append(c - (P + ca.mtimes(Rp, ca.DM(cp[i]))))
+            R, c, _, _, _ = self.contacts[i].pose(qi)
+            Rt = ca.mtimes([Rp, ca.DM(MOUNT), Rz(per["steer"][i]), Ry(per["tilt"][i]), Rx(per["spin"][i])])
+            res.append(c - (P + ca.mtimes(Rp, ca.DM(mounts[i]))))
             res.append(_vee_skew(ca.mtimes(R, Rt.T)))
         G = ca.vertcat(*res)
-        rf = ca.rootfinder("placement", "newton", ca.Function("g", [w], [G]),
-                           {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
+        g_fun = ca.Function("g", [w], [G])
+        rf = ca.rootfinder("placement", "newton", g_fun, {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
         h = self.terrain.height(xy[:, 0], xy[:, 1])
-        # flat-terrain guess: plane through the three ground points
-        A = np.c_[xy, np.ones(3)]
-        coef = np.linalg.solve(A, h)
+        # flat-terrain guess: least-squares plane through the ground points below the wheels
+        A = np.c_[xy, np.ones(W)]
+        coef = np.linalg.lstsq(A, h, rcond=None)[0]
         n = np.array([-coef[0], -coef[1], 1.0])
         n /= np.linalg.norm(n)
         nb = Rz0.T @ n  # normal in the yawed frame
         pitch0 = math.atan2(nb[1], nb[2])
         roll0 = -math.atan2(nb[0], math.hypot(nb[1], nb[2]))
+        rho = max(wh.outer_radius for wh in desc.wheels)
         z0 = coef @ np.array([x, y, 1.0]) + rho / n[2]
         guess = [z0, pitch0, roll0]
-        for i in range(3):
-            phi_i = joints[i][2]
-            psi0 = _wrap(math.pi / 2 - heading - phi_i)
-            guess += [math.pi / 2 - joints[i][1], 3 * math.pi / 2, xy[i, 0], xy[i, 1], psi0]
+        for i in range(W):
+            psi0 = _wrap(math.pi / 2 - heading - per["steer"][i])
+            guess += [math.pi / 2 - per["tilt"][i], 3 * math.pi / 2, xy[i, 0], xy[i, 1], psi0]
         sol = np.array(rf(guess)).ravel()
-        resid = np.array(ca.Function("g", [w], [G])(sol)).ravel()
+        resid = np.array(g_fun(sol)).ravel()
         err = float(np.max(np.abs(resid))) if np.all(np.isfinite(resid)) else float("inf")
         if not (err < 1e-9):
             raise PlacementError(f"placement: no consistent placement found at P = ({x:g}, {y:g}), heading "
                                  f"{heading:g} rad (Newton residual {err:.2e}); a wheel may be unable to touch "
                                  f"the ground there")
-        qs = sol[3:].reshape(3, 5)
-        for i in range(3):
+        qs = sol[3:].reshape(W, 5)
+        for i in range(W):
             if not self.terrain.contains(qs[i, 2], qs[i, 3]):
                 raise PlacementError(f"placement: wheel {i + 1}'s contact ({qs[i, 2]:.4g}, {qs[i, 3]:.4g}) is off "
                                      f"the terrain ({self.terrain.describe_domain()})")
@@ -370,7 +494,7 @@ class Vehicle:
                 raise PlacementError(f"placement: wheel {i + 1} touches the ground with the inner side of the "
                                      f"torus (u = {qs[i, 0]:.3g}); no physical placement")
             qs[i, 4] = _wrap(qs[i, 4])
-        x0 = np.r_[qs.ravel(), 0.0, 0.0, 0.0, delta1, delta2, phi3]
+        x0 = np.r_[qs.ravel(), jval]
         Rp_num = Rz0 @ np.array(Rx(sol[1])) @ np.array(Ry(sol[2]))
         return Placement(x0, np.zeros(self.nz), Rp_num, np.array([x, y, sol[0]]), err,
                          time.perf_counter() - tic)
@@ -397,17 +521,19 @@ class VehicleSimulator:
     Parameters
     ----------
     vehicle : Vehicle
-    inputs : sequence of 3 signals
-        ``theta1_dot, theta2_dot, phi3_dot`` (rad/s): numbers, ``{'poly': [...]}``,
+    inputs : sequence of signals, one per actuated joint
+        For the 3-DOF vehicle ``theta1_dot, theta2_dot, phi3_dot`` (rad/s;
+        ``vehicle.input_names`` in general): numbers, ``{'poly': [...]}``,
         ``{'t': [...], 'value': [...]}`` or Signals; evaluated inside IDAS.
     options : IntegratorOptions, optional
     """
 
     def __init__(self, vehicle: Vehicle, inputs: Sequence, options: IntegratorOptions | None = None):
-        if not isinstance(inputs, (list, tuple)) or len(inputs) != 3:
-            raise InputError(f"`inputs` must be 3 signals (theta1_dot, theta2_dot, phi3_dot), got {inputs!r}")
+        names = vehicle.input_names
+        if not isinstance(inputs, (list, tuple)) or len(inputs) != len(names):
+            raise InputError(f"`inputs` must be {len(names)} signals ({', '.join(names)}), got {inputs!r}")
         self.vehicle = vehicle
-        self.inputs = [as_signal(s, n) for s, n in zip(inputs, INPUT_NAMES)]
+        self.inputs = [as_signal(s, n) for s, n in zip(inputs, names)]
         self.options = options or IntegratorOptions()
         self.options.validate()
         x = ca.SX.sym("x", vehicle.nx)
@@ -427,12 +553,12 @@ class VehicleSimulator:
         """The same DAE for a spline terrain, with its Jacobian given to IDAS explicitly (see
         :func:`wmr_casadi.integrate.spline_dae`); the jets are those at the three contacts."""
         veh = self.vehicle
-        Js = ca.SX.sym("jets", 6, 3)
-        kin = veh.kinematics(x, z, u, [Js[:, i] for i in range(3)])
-        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, [5 * i + 2 for i in range(3)])
+        Js = ca.SX.sym("jets", 6, veh.nw)
+        kin = veh.kinematics(x, z, u, [Js[:, i] for i in range(veh.nw)])
+        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.contact_sites())
 
     def u_at(self, t) -> np.ndarray:
-        """Input values at times ``t``, shape (len(t), 3)."""
+        """Input values at times ``t``, shape (len(t), nu)."""
         return np.stack([s(np.atleast_1d(t)) for s in self.inputs], -1)
 
     def simulate(self, placement: Placement, t_end: float = 20.0, dt_out: float = 0.01,
@@ -468,11 +594,11 @@ class VehicleSimulator:
         tic = time.perf_counter()
         run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache)
         wall = time.perf_counter() - tic
-        traj = self.trajectory(run.t, run.x)
+        traj = self.trajectory(run.t, run.x, run.z)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
         traj.breakpoints = breakpoints(self.inputs)
-        labels = ["wheel 1", "wheel 2", "wheel 3"]
+        labels = [f"wheel {i + 1}" for i in range(veh.nw)]
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, veh.checks, labels)
         sing = self._singular_velocity(run.x, traj.t)
         if sing is not None and (stop is None or sing[0] < stop[0]):
@@ -518,9 +644,8 @@ class VehicleSimulator:
                                          f"{ratios[1]:.1e}, {ratios[0]:.1e} at the start)")
         if k + 1 < len(times):
             dt = times[k + 1] - times[k]
-            xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1] if run.z.shape[1] else np.zeros(9),
-                                           self.u_at(traj.t[-1])[0])).ravel()
-            for i in range(3):
+            xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
+            for i in range(self.vehicle.nw):
                 nxt = run.x[-1][5 * i + 2:5 * i + 4] + 2 * dt * xd[5 * i + 2:5 * i + 4]
                 if not self.vehicle.terrain.contains(nxt[0], nxt[1]):
                     return "domain", f"wheel {i + 1} is about to leave the terrain"
@@ -533,31 +658,39 @@ class VehicleSimulator:
             self._maps[key] = f.map(N)
         return self._maps[key]
 
-    def trajectory(self, t, X) -> Trajectory:
-        """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, 21)."""
+    def trajectory(self, t, X, Z=None) -> Trajectory:
+        """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, nx) and ``Z`` (N, nz)."""
         veh = self.vehicle
-        N = len(t)
+        N, W = len(t), veh.nw
         o = self._mapped(veh.outputs, N)(X.T)
-        R = np.array(o[0]).reshape(3, N, 3, 3).transpose(1, 2, 0, 3)  # (3, N*3*3) -> (N, W, 3, 3)
-        c = np.array(o[1]).reshape(3, N, 3).transpose(1, 2, 0)
-        p = np.array(o[2]).reshape(3, N, 3).transpose(1, 2, 0)
-        n = np.array(o[3]).reshape(3, N, 3).transpose(1, 2, 0)
+        R = np.array(o[0]).reshape(3, N, W, 3).transpose(1, 2, 0, 3)  # (3, N*W*3) -> (N, W, 3, 3)
+        c = np.array(o[1]).reshape(3, N, W).transpose(1, 2, 0)
+        p = np.array(o[2]).reshape(3, N, W).transpose(1, 2, 0)
+        n = np.array(o[3]).reshape(3, N, W).transpose(1, 2, 0)
         Rp = np.array(o[4]).reshape(3, N, 3).transpose(1, 0, 2)
         P = np.array(o[5]).T
         closure = np.array(o[6]).T
         kmin = np.array(o[7]).T
+        U = self.u_at(t)
+        slip = None
+        if Z is not None:
+            slip = np.array(self._mapped(veh.slip_speed, N)(X.T, Z.T, U.T)).T
+        radii = np.array([w.torus_radii for w in veh.description.wheels])
+        r1 = float(radii[0, 0]) if np.all(radii[:, 0] == radii[0, 0]) else radii[:, 0]
+        r2 = float(radii[0, 1]) if np.all(radii[:, 1] == radii[0, 1]) else radii[:, 1]
         return Trajectory(
-            t=np.asarray(t), r1=veh.params.r1, r2=veh.params.r2, wheel_R=R, wheel_center=c, contact_point=p,
-            ground_normal=n, contact_coords=X[:, :15].reshape(N, 3, 5), kmin=kmin, terrain=veh.terrain,
-            platform_R=Rp, platform_p=P, joints=X[:, 15:21], joint_names=JOINT_NAMES, closure=closure,
-            closure_names=CLOSURE_NAMES, inputs=self.u_at(t), input_names=INPUT_NAMES)
+            t=np.asarray(t), r1=r1, r2=r2, wheel_R=R, wheel_center=c, contact_point=p,
+            ground_normal=n, contact_coords=X[:, :5 * W].reshape(N, W, 5), kmin=kmin, terrain=veh.terrain,
+            platform_R=Rp, platform_p=P, joints=X[:, 5 * W:], joint_names=veh.joint_names, closure=closure,
+            closure_names=veh.closure_names, inputs=U, input_names=veh.input_names, slip_speed=slip)
 
 
 def simulate_vehicle(terrain: Terrain, inputs: Sequence, x: float = 0.0, y: float = 0.0,
-                     heading: float = math.pi / 2, phi3: float = 0.0, t_end: float = 20.0, dt_out: float = 0.01,
-                     params: VehicleParams | None = None, options: IntegratorOptions | None = None,
-                     delta1: float = 0.0, delta2: float = 0.0) -> Trajectory:
+                     heading: float = math.pi / 2, phi3: float | None = None, t_end: float = 20.0,
+                     dt_out: float = 0.01, params: VehicleParams | VehicleDescription | None = None,
+                     options: IntegratorOptions | None = None, delta1: float | None = None,
+                     delta2: float | None = None, **joints: float) -> Trajectory:
     """One-shot vehicle simulation: place the vehicle, then integrate (see :class:`VehicleSimulator`)."""
     veh = Vehicle(terrain, params)
-    placement = veh.place(x, y, heading, phi3, delta1, delta2)
+    placement = veh.place(x, y, heading, phi3, delta1, delta2, **joints)
     return VehicleSimulator(veh, inputs, options).simulate(placement, t_end, dt_out)
