@@ -1,4 +1,4 @@
-"""Command line: ``wmr simulate FILE --out DIR`` and ``wmr plan FILE --out DIR``.
+"""Command line: ``wmr simulate FILE --out DIR``, ``wmr plan FILE --out DIR``, ``wmr terrain generate ...``.
 
 Errors are printed as one line on stderr (``wmr: error: ...``) with a non-zero
 exit status and no traceback; ``--debug`` shows the traceback.
@@ -60,6 +60,31 @@ def cmd_plan(args) -> int:
     return run_plan_scenario(scen, Path(args.out))
 
 
+def cmd_terrain_generate(args) -> int:
+    from .terrain_files import write_grid
+    from .terrain_generate import generate_terrain
+    x, y, z = generate_terrain(args.extent, args.spacing, args.roughness, args.correlation, seed=args.seed)
+    out = write_grid(args.out, x, y, z)
+    print(f"wrote {out}: {len(x)} x {len(y)} grid, x in [{x[0]:g}, {x[-1]:g}], y in [{y[0]:g}, {y[-1]:g}] m, "
+          f"sample RMS {float((z ** 2).mean()) ** 0.5:.4g} m (requested {args.roughness:g}), seed {args.seed}")
+    return 0
+
+
+def _add_terrain_parser(sub) -> None:
+    p = sub.add_parser("terrain", help="terrain (DEM) files")
+    tsub = p.add_subparsers(dest="terrain_command", required=True)
+    g = tsub.add_parser("generate", help="write a seeded Gaussian random terrain (.npz, .asc or .csv)")
+    g.add_argument("--extent", nargs=4, type=float, required=True, metavar=("X0", "X1", "Y0", "Y1"),
+                   help="rectangle (m)")
+    g.add_argument("--spacing", type=float, required=True, help="grid spacing (m)")
+    g.add_argument("--roughness", type=float, required=True, help="RMS height (m)")
+    g.add_argument("--correlation", type=float, required=True,
+                   help="correlation length (m): covariance roughness^2 exp(-r^2/correlation^2)")
+    g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--out", required=True, help="output file: .npz, .asc (ESRI ASCII grid) or .csv (x,y,z)")
+    g.set_defaults(func=cmd_terrain_generate)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="wmr", description="Kinematics of wheeled mobile robots with "
                                      "toroidal wheels on uneven terrain.")
@@ -73,6 +98,7 @@ def main(argv=None) -> int:
     p.add_argument("file", help="planning scenario file (.toml)")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=cmd_plan)
+    _add_terrain_parser(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

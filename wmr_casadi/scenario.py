@@ -189,7 +189,7 @@ def build_terrain(sec: Section, base: Path) -> Terrain:
             file = sec.string("file", required=True)
             degree = sec.integer("degree", 3, allowed=(3, 5))
             path = (base / file) if not Path(file).is_absolute() else Path(file)
-            t = DEMTerrain.from_file(path, degree=degree)
+            t = DEMTerrain.from_file(path, degree=degree, **dem_file_options(sec))
         else:
             t = ExpressionTerrain(sec.string("z", required=True), domain=sec.domain())
     except WmrError as exc:
@@ -199,6 +199,48 @@ def build_terrain(sec: Section, base: Path) -> Terrain:
         raise type(exc)(msg) from None
     sec.done()
     return t
+
+
+def _number_or_pair(sec: Section, key: str):
+    """A positive number, or a list ``[for x, for y]`` of two; None if absent."""
+    if isinstance(sec.raw(key), list):
+        val = sec.vector(key, 2)
+        if np.any(val <= 0):
+            raise InputError(f"{sec.where(key)} must be > 0, got {val.tolist()}")
+        return val
+    return sec.number(key, positive=True)
+
+
+def dem_file_options(sec: Section) -> dict:
+    """Options of :func:`wmr_casadi.terrain_files.read_grid` from a ``[terrain] kind = "dem"`` section.
+
+    Keys: ``origin = [x0, y0]`` and ``spacing = d`` or ``[dx, dy]`` (axes of a .npy file or
+    a CSV matrix of heights, in the file's units), ``crop_x = [xmin, xmax]``, ``crop_y``,
+    ``resample = d`` or ``[dx, dy]`` (m), ``z_scale``, ``xy_scale`` (file units to metres).
+    """
+    opts: dict = {}
+    origin, spacing = sec.vector("origin", 2), _number_or_pair(sec, "spacing")
+    if (origin is None) != (spacing is None):
+        missing = "spacing" if spacing is None else "origin"
+        raise InputError(f"{sec.source}: [{sec.name}] `origin` and `spacing` go together; `{missing}` is missing")
+    if origin is not None:
+        opts.update(origin=origin, spacing=spacing)
+    crop = []
+    for key in ("crop_x", "crop_y"):
+        r = sec.vector(key, 2)
+        if r is not None and not r[0] < r[1]:
+            raise InputError(f"{sec.where(key)} must be [min, max] with min < max, got {r.tolist()}")
+        crop.append(r)
+    if any(r is not None for r in crop):
+        opts["crop"] = tuple(crop)
+    resample = _number_or_pair(sec, "resample")
+    if resample is not None:
+        opts["resample"] = resample
+    for key in ("z_scale", "xy_scale"):
+        val = sec.number(key, positive=True)
+        if val is not None:
+            opts[key] = val
+    return opts
 
 
 def simulation_section(data: dict, src: str, t_end_default: float):

@@ -472,9 +472,16 @@ class DEMTerrain(Terrain):
         return arr
 
     @classmethod
-    def from_file(cls, path: str | Path, degree: int = 3) -> "DEMTerrain":
-        """Load a DEM from an ``.npz`` file with arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)."""
-        x, y, z = load_dem(path)
+    def from_file(cls, path: str | Path, degree: int = 3, **options) -> "DEMTerrain":
+        """Load a DEM file of any format of :func:`wmr_casadi.terrain_files.read_grid`.
+
+        ``.npz`` (arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)), ``.npy``,
+        ``.csv``, ``.asc`` (ESRI ASCII grid), ``.tif``/``.tiff`` (GeoTIFF);
+        ``options`` (``origin``, ``spacing``, ``x``, ``y``, ``crop``,
+        ``resample``, ``z_scale``, ``xy_scale``) are passed to ``read_grid``.
+        """
+        from .terrain_files import read_grid  # terrain_files imports this module
+        x, y, z = read_grid(path, **options)
         return cls(x, y, z, degree=degree, source=str(path))
 
 

@@ -1,0 +1,667 @@
+"""Terrain (DEM) files: reading height grids in common formats, and writing them.
+
+:func:`read_grid` returns the arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)
+of :class:`~wmr_casadi.terrain.DEMTerrain`, with ``z[i, j]`` the height at
+``(x[i], y[j])``, ``x`` and ``y`` strictly increasing, all in metres.  The
+format is chosen by the file's extension:
+
+``.npz``
+    Arrays ``x``, ``y``, ``z`` as above (:func:`wmr_casadi.terrain.load_dem`).
+``.npy``
+    The array ``z`` alone, shape (nx, ny), ``z[i, j]`` at ``(x[i], y[j])``;
+    the caller gives the axes (``x`` and ``y``, or ``origin`` and ``spacing``).
+``.csv`` (comma-separated; blank lines and lines starting with ``#`` are skipped)
+    * a *point list*: three columns ``x, y, z``, optionally under a header row
+      naming them (in any order); the points must fill a rectilinear grid
+      (every distinct x with every distinct y, once), in any row order;
+    * a *labelled grid*: the first row is a corner cell that is not a number
+      (empty, or a label such as ``y\\x``) followed by the x values; every
+      further row is a y value followed by the heights at (x, that y).  The
+      x values and y values may run either way (a map's rows usually run
+      north to south);
+    * a *matrix of heights* when the caller gives the axes: the array ``z``
+      as written by ``numpy.savetxt(path, z, delimiter=",")``, line i holding
+      the heights at ``x[i]``, column j those at ``y[j]`` (as ``.npy``).
+``.asc``
+    ESRI ASCII grid: header ``ncols``, ``nrows``, ``xllcorner`` or
+    ``xllcenter``, ``yllcorner`` or ``yllcenter``, ``cellsize`` (or ``dx``
+    and ``dy``), optional ``NODATA_value``; then ``nrows`` rows of ``ncols``
+    heights, the first row the northernmost (largest y), each row running
+    west to east.  With ``*corner`` the grid points are the cell centres,
+    half a cell inside the corner.
+``.tif``, ``.tiff``
+    GeoTIFF (needs the optional package tifffile:
+    ``pip install 'wmr-casadi[geotiff]'``), one band, north-up: the
+    ModelPixelScale ``(sx, sy, sz)`` and ModelTiepoint ``(i, j, k, X, Y, Z)``
+    tags give ``X(col) = X + (col - i + o) sx`` and ``Y(row) = Y - (row - j + o) sy``,
+    with ``o = 1/2`` for pixel-is-area rasters (GeoTIFF's default) and 0 for
+    pixel-is-point (GeoKey GTRasterTypeGeoKey = 2); the GDAL_NODATA tag marks holes.
+
+Units: the file's axes (and the ``x``, ``y``, ``origin``, ``spacing`` that
+stand in for them) are in the file's horizontal units, its heights in its
+vertical units; ``xy_scale`` and ``z_scale`` convert them to metres (0.3048
+for feet).  ``crop`` and ``resample`` are in metres, applied after the scaling,
+in this order: scale, crop, check for holes, resample.
+
+:func:`write_grid` writes ``.npz``, ``.asc`` and ``.csv`` (point list) files.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, InputTypeError, describe
+from .terrain import _not_a_knot, bspline_basis, load_dem
+
+__all__ = ["read_grid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
+
+READ_EXTENSIONS = (".npz", ".npy", ".csv", ".asc", ".tif", ".tiff")
+WRITE_EXTENSIONS = (".npz", ".asc", ".csv")
+GEOTIFF_HINT = "pip install 'wmr-casadi[geotiff]'"
+_GRID_HINT = ("resample them onto a regular grid first (for example with scipy.interpolate.griddata, "
+              "or a GIS tool such as gdal_grid)")
+
+
+# ---------------------------------------------------------------------------
+# argument checks
+# ---------------------------------------------------------------------------
+
+def _positive(value, name: str) -> float:
+    if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
+        raise InputTypeError(f"`{name}` must be a number, got {describe(value)}")
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"`{name}` must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def _pair(value, name: str, positive: bool = True) -> np.ndarray:
+    """A number (used for both axes) or a pair ``(for x, for y)``."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        arr = np.asarray(value)
+        if arr.shape != (2,) or arr.dtype.kind not in "iuf":
+            raise InputError(f"`{name}` must be a number or a pair of numbers (x, y), got {describe(value)}")
+        arr = arr.astype(float)
+        if not np.all(np.isfinite(arr)) or (positive and np.any(arr <= 0)):
+            raise InputError(f"`{name}` must be finite{' and > 0' if positive else ''}, got {list(arr)}")
+        return arr
+    v = _positive(value, name) if positive else float(value)
+    return np.array([v, v])
+
+
+def _range(value, name: str) -> tuple[float, float]:
+    arr = np.asarray(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if arr is None or arr.shape != (2,) or arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)) \
+            or not arr[0] < arr[1]:
+        raise InputError(f"`{name}` must be a range (min, max) of finite numbers with min < max, "
+                         f"got {describe(value)}")
+    return float(arr[0]), float(arr[1])
+
+
+def _user_axis(value, name: str) -> np.ndarray:
+    arr = np.asarray(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if arr is None or arr.ndim != 1 or arr.dtype.kind not in "iuf":
+        raise InputError(f"`{name}` must be a 1-D array of numbers, got {describe(value)}")
+    return arr.astype(float)
+
+
+# ---------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------
+
+def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, crop=None, resample=None,
+              z_scale: float = 1.0, xy_scale: float = 1.0):
+    """Read a height grid from a DEM file of any supported format (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; its extension (one of ``.npz, .npy, .csv, .asc, .tif, .tiff``)
+        selects the format.
+    x : array_like, shape (nx,), optional
+        Grid abscissae, in the file's units, for a ``.npy`` file or a CSV
+        matrix of heights; with ``y``.  Excludes ``origin``/``spacing``.
+    y : array_like, shape (ny,), optional
+        Grid ordinates, likewise.
+    origin : array_like, shape (2,), optional
+        ``(x0, y0)``: the position of ``z[0, 0]``, in the file's units; with
+        ``spacing`` it gives ``x = x0 + dx * arange(nx)``, ``y = y0 + dy * arange(ny)``.
+    spacing : float or array_like, shape (2,), optional
+        ``dx = dy`` or ``(dx, dy)``, > 0, in the file's units.
+    crop : tuple, optional
+        ``((xmin, xmax), (ymin, ymax))`` in metres: keep the grid points inside
+        (bounds included; either range may be None for no limit).
+    resample : float or array_like, shape (2,), optional
+        A new spacing ``d`` or ``(dx, dy)`` in metres: the grid
+        ``x[0] + dx * k <= x[-1]`` (likewise y), heights from the bicubic
+        not-a-knot spline of the (cropped) data, the same spline as
+        :class:`~wmr_casadi.terrain.DEMTerrain` of degree 3.
+    z_scale : float
+        Factor from the file's height unit to metres, > 0.
+    xy_scale : float
+        Factor from the file's horizontal unit to metres, > 0.
+
+    Returns
+    -------
+    x : ndarray, shape (nx,)
+        Strictly increasing abscissae (m).
+    y : ndarray, shape (ny,)
+        Strictly increasing ordinates (m).
+    z : ndarray, shape (nx, ny)
+        Finite heights (m), ``z[i, j]`` at ``(x[i], y[j])``.
+
+    Raises
+    ------
+    InputError
+        Unknown extension, unreadable or empty file, non-numeric cells, wrong
+        column counts, points not on a regular grid, holes (NaN or NODATA
+        cells), bad options.  Messages name the file and, where it applies,
+        the line.
+    """
+    path = Path(path)
+    src = f"DEM file {str(path)!r}"
+    ext = path.suffix.lower()
+    if ext not in READ_EXTENSIONS:
+        raise InputError(f"{src}: unknown extension {path.suffix!r}; allowed: {', '.join(READ_EXTENSIONS)}")
+    if not path.is_file():
+        raise InputError(f"{src} does not exist")
+    z_scale, xy_scale = _positive(z_scale, "z_scale"), _positive(xy_scale, "xy_scale")
+    crop = _crop_arg(crop)
+    step = None if resample is None else _pair(resample, "resample")
+    axes = _axes_arg(x, y, origin, spacing)
+    takes_axes = ext == ".npy" or ext == ".csv"
+    if axes is not None and not takes_axes:
+        raise InputError(f"{src}: a {ext} file holds its own axes; `x`, `y`, `origin` and `spacing` "
+                         f"apply only to .npy files and CSV matrices of heights")
+    if ext == ".npz":
+        gx, gy, gz = load_dem(path)
+    elif ext == ".npy":
+        gx, gy, gz = _read_npy(path, src, axes)
+    elif ext == ".csv":
+        gx, gy, gz = _read_csv(path, src, axes)
+    elif ext == ".asc":
+        gx, gy, gz = _read_asc(path, src)
+    else:
+        gx, gy, gz = _read_geotiff(path, src)
+    gx, gy, gz = _as_grid(gx, gy, gz, src)
+    gx, gy, gz = gx * xy_scale, gy * xy_scale, gz * z_scale
+    if crop is not None:
+        gx, gy, gz = _crop(gx, gy, gz, crop, src)
+    _check_holes(gx, gy, gz, src)
+    if step is not None:
+        gx, gy, gz = resample_grid(gx, gy, gz, step, source=src)
+    return gx, gy, gz
+
+
+def resample_grid(x, y, z, spacing, *, source: str = "DEM"):
+    """Resample a grid to a new spacing with the bicubic not-a-knot spline through it.
+
+    The spline is the one of ``DEMTerrain(x, y, z, degree=3)``; a bicubic
+    polynomial is reproduced exactly (up to round-off).
+
+    Parameters
+    ----------
+    x : array_like, shape (nx,)
+        Strictly increasing abscissae, ``nx >= 4``.
+    y : array_like, shape (ny,)
+        Strictly increasing ordinates, ``ny >= 4``.
+    z : array_like, shape (nx, ny)
+        Finite heights.
+    spacing : float or array_like, shape (2,)
+        New spacing ``d`` or ``(dx, dy)``, > 0.
+    source : str
+        Name of the data for error messages.
+
+    Returns
+    -------
+    xn : ndarray, shape (mx,)
+        ``x[0] + dx * arange(mx)``, the last point at most ``x[-1]``.
+    yn : ndarray, shape (my,)
+        Likewise for y.
+    zn : ndarray, shape (mx, my)
+        The spline's heights there.
+    """
+    d = _pair(spacing, "resample")
+    x, y, z = _as_grid(x, y, z, source)
+    for name, a in (("x", x), ("y", y)):
+        if len(a) < 4:
+            raise InputError(f"{source}: resampling needs at least 4 grid points along {name} "
+                             f"(a cubic spline), got {len(a)}")
+    xn, yn = _regular_axis(x[0], x[-1], d[0]), _regular_axis(y[0], y[-1], d[1])
+    for name, a, dd in (("x", xn, d[0]), ("y", yn, d[1])):
+        if len(a) > 20000:
+            raise InputError(f"{source}: `resample` = {dd:g} m gives {len(a)} points along {name}; "
+                             f"the limit is 20000")
+    kx, ky = _not_a_knot(x, 3), _not_a_knot(y, 3)
+    C = np.linalg.solve(bspline_basis(kx, 3, x), z)
+    C = np.linalg.solve(bspline_basis(ky, 3, y), C.T).T
+    zn = bspline_basis(kx, 3, xn) @ C @ bspline_basis(ky, 3, yn).T
+    return xn, yn, zn
+
+
+def write_grid(path: str | Path, x, y, z) -> Path:
+    """Write a height grid; the extension selects the format.
+
+    ``.npz``: arrays x, y, z.  ``.asc``: ESRI ASCII grid with ``xllcenter``,
+    ``yllcenter`` (needs a uniform spacing, equal along x and y).  ``.csv``:
+    a point list with the header ``x,y,z``, y varying fastest.  Numbers are
+    written with 17 significant digits, so that reading gives the same values.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (``.npz``, ``.asc`` or ``.csv``); its folder is created.
+    x : array_like, shape (nx,)
+        Strictly increasing abscissae (m).
+    y : array_like, shape (ny,)
+        Strictly increasing ordinates (m).
+    z : array_like, shape (nx, ny)
+        Heights (m), ``z[i, j]`` at ``(x[i], y[j])``.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in WRITE_EXTENSIONS:
+        raise InputError(f"cannot write terrain file {str(path)!r}: unknown extension {path.suffix!r}; "
+                         f"allowed: {', '.join(WRITE_EXTENSIONS)}")
+    x, y, z = _as_grid(x, y, z, f"terrain for {str(path)!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if ext == ".npz":
+        np.savez(path, x=x, y=y, z=z)
+    elif ext == ".csv":
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        np.savetxt(path, np.c_[X.ravel(), Y.ravel(), z.ravel()], delimiter=",", fmt="%.17g",
+                   header="x,y,z", comments="")
+    else:
+        d = np.r_[np.diff(x), np.diff(y)]
+        cell = float((x[-1] - x[0]) / (len(x) - 1)) if len(x) > 1 else float(np.mean(d))
+        if np.max(np.abs(d - cell)) > 1e-9 * max(cell, np.max(np.abs(np.r_[x, y]))):
+            raise InputError(f"cannot write {str(path)!r}: an ESRI ASCII grid needs one uniform spacing along "
+                             f"x and y, got steps from {d.min():g} to {d.max():g} m")
+        head = (f"ncols {len(x)}\nnrows {len(y)}\nxllcenter {x[0]:.17g}\nyllcenter {y[0]:.17g}\n"
+                f"cellsize {cell:.17g}\n")
+        with open(path, "w") as fh:
+            fh.write(head)
+            np.savetxt(fh, z[:, ::-1].T, fmt="%.17g")  # first row = largest y (north)
+    return path
+
+
+# ---------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------
+
+def _crop_arg(crop):
+    if crop is None:
+        return None
+    if not isinstance(crop, (list, tuple)) or len(crop) != 2:
+        raise InputError(f"`crop` must be ((xmin, xmax), (ymin, ymax)), got {describe(crop)}")
+    return tuple(None if r is None else _range(r, f"crop[{k}]") for k, r in enumerate(crop))
+
+
+def _axes_arg(x, y, origin, spacing):
+    """``None`` or ``('xy', x, y)`` or ``('origin', (x0, y0), (dx, dy))``."""
+    if (x is None) != (y is None):
+        raise InputError("give both `x` and `y` (grid axes), or neither")
+    if (origin is None) != (spacing is None):
+        raise InputError("give both `origin` and `spacing` (grid axes), or neither")
+    if x is not None and origin is not None:
+        raise InputError("give the grid axes either as `x` and `y` or as `origin` and `spacing`, not both")
+    if x is not None:
+        return ("xy", _user_axis(x, "x"), _user_axis(y, "y"))
+    if origin is not None:
+        if not isinstance(origin, (list, tuple, np.ndarray)):
+            raise InputError(f"`origin` must be a pair of numbers (x0, y0), got {describe(origin)}")
+        return ("origin", _pair(origin, "origin", positive=False), _pair(spacing, "spacing"))
+    return None
+
+
+def _axes_for(axes, shape, src: str):
+    if axes[0] == "xy":
+        _, x, y = axes
+        if (len(x), len(y)) != shape:
+            raise InputError(f"{src}: the heights have shape {shape} but len(x), len(y) = {len(x)}, {len(y)}; "
+                             f"z[i, j] is the height at (x[i], y[j])")
+        return x, y
+    _, (x0, y0), (dx, dy) = axes
+    return x0 + dx * np.arange(shape[0]), y0 + dy * np.arange(shape[1])
+
+
+def _as_grid(x, y, z, src: str):
+    x, y, z = np.asarray(x), np.asarray(y), np.asarray(z)
+    for name, a in (("x", x), ("y", y), ("z", z)):
+        if a.dtype.kind not in "iuf":
+            raise InputTypeError(f"{src}: `{name}` must hold numbers, got dtype {a.dtype}")
+    x, y, z = x.astype(float), y.astype(float), z.astype(float)
+    if x.ndim != 1 or y.ndim != 1:
+        raise InputError(f"{src}: `x` and `y` must be one-dimensional, got shapes {x.shape}, {y.shape}")
+    if z.shape != (len(x), len(y)):
+        raise InputError(f"{src}: `z` must have shape (len(x), len(y)) = ({len(x)}, {len(y)}), got {z.shape}")
+    if z.size == 0:
+        raise InputError(f"{src}: the grid is empty")
+    for name, a in (("x", x), ("y", y)):
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{src}: `{name}` must be finite, got {a[~np.isfinite(a)][0]!r}")
+        steps = np.diff(a)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0))
+            raise InputError(f"{src}: `{name}` must be strictly increasing, but {name}[{k}] = {a[k]!r} and "
+                             f"{name}[{k + 1}] = {a[k + 1]!r}")
+    return x, y, z
+
+
+def _increasing(x, y, z):
+    """Flip axes that run downwards (map rows north to south) so that both increase."""
+    if len(x) > 1 and x[1] < x[0]:
+        x, z = x[::-1], z[::-1, :]
+    if len(y) > 1 and y[1] < y[0]:
+        y, z = y[::-1], z[:, ::-1]
+    return x, y, z
+
+
+def _regular_axis(a0: float, a1: float, d: float) -> np.ndarray:
+    n = int(math.floor((a1 - a0) / d * (1 + 1e-12) + 1e-9)) + 1
+    return a0 + d * np.arange(n)
+
+
+def _crop(x, y, z, crop, src):
+    keep = []
+    for name, a, r, k in (("x", x, crop[0], 0), ("y", y, crop[1], 1)):
+        if r is None:
+            keep.append(np.ones(len(a), bool))
+            continue
+        tol = 1e-9 * max(1.0, abs(r[0]), abs(r[1]))
+        m = (a >= r[0] - tol) & (a <= r[1] + tol)
+        if m.sum() < 2:
+            raise InputError(f"{src}: `crop[{k}]` = ({r[0]:g}, {r[1]:g}) keeps {int(m.sum())} grid point(s) along "
+                             f"{name}; the data covers {name} in [{a[0]:g}, {a[-1]:g}]")
+        keep.append(m)
+    return x[keep[0]], y[keep[1]], z[np.ix_(keep[0], keep[1])]
+
+
+def _check_holes(x, y, z, src):
+    bad = np.argwhere(~np.isfinite(z))
+    if len(bad):
+        i, j = bad[0]
+        raise InputError(f"{src}: {len(bad)} grid cell(s) have no height (NaN or NODATA), the first at "
+                         f"index (i, j) = ({i}, {j}), (x, y) = ({x[i]:.10g}, {y[j]:.10g}); fill the holes "
+                         f"first (for example by interpolation in a GIS tool) or `crop` them away")
+
+
+# ---------------------------------------------------------------------------
+# formats
+# ---------------------------------------------------------------------------
+
+def _read_npy(path: Path, src: str, axes):
+    if axes is None:
+        raise InputError(f"{src}: a .npy file holds only the heights z (nx, ny); give its axes as `origin` "
+                         f"and `spacing` (scenario keys too) or as arrays `x` and `y`")
+    try:
+        z = np.load(path, allow_pickle=False)
+    except Exception as exc:  # numpy raises ValueError, OSError, ... for bad files
+        raise InputError(f"{src}: not a readable .npy file: {exc}") from None
+    if not isinstance(z, np.ndarray) or z.ndim != 2:
+        raise InputError(f"{src}: must hold one 2-D array z (nx, ny), got "
+                         f"{'an archive' if not isinstance(z, np.ndarray) else f'shape {z.shape}'}")
+    x, y = _axes_for(axes, z.shape, src)
+    return x, y, z
+
+
+def _text_lines(path: Path, src: str):
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise InputError(f"{src}: not a text file") from None
+    return text.splitlines()
+
+
+def _num(cell: str, src: str, lineno: int, col: int) -> float:
+    try:
+        return float(cell)
+    except ValueError:
+        what = "an empty cell" if not cell.strip() else f"{cell.strip()!r} is not a number"
+        raise InputError(f"{src}: line {lineno}, column {col}: {what}") from None
+
+
+def _is_num(cell: str) -> bool:
+    try:
+        float(cell)
+        return True
+    except ValueError:
+        return False
+
+
+def _read_csv(path: Path, src: str, axes):
+    rows = [(k + 1, [c.strip() for c in cells]) for k, cells in
+            enumerate(csv.reader(_text_lines(path, src)))
+            if cells and any(c.strip() for c in cells) and not cells[0].lstrip().startswith("#")]
+    if not rows:
+        raise InputError(f"{src}: empty file (no data rows)")
+    line0, first = rows[0]
+    numeric = [_is_num(c) for c in first]
+    if axes is not None:
+        if not all(numeric):
+            raise InputError(f"{src}: line {line0} is not all numbers; a CSV matrix of heights (with axes "
+                             f"given by `origin`/`spacing` or `x`/`y`) has no header")
+        z = _matrix(rows, src, len(first), "the first row")
+        x, y = _axes_for(axes, z.shape, src)
+        return x, y, z
+    if not any(numeric):
+        names = [c.lower() for c in first]
+        if sorted(names) != ["x", "y", "z"]:
+            raise InputError(f"{src}: line {line0}: header {first}; a point list has the header x, y, z "
+                             f"(any order), a labelled grid starts with a corner cell and the x values")
+        order = [names.index(n) for n in ("x", "y", "z")]
+        return _point_list(rows[1:], src, order)
+    if not numeric[0] and all(numeric[1:]):
+        return _labelled_grid(rows, src)
+    if not all(numeric):
+        col = numeric.index(False)
+        _num(first[col], src, line0, col + 1)
+    if len(first) == 3:
+        return _point_list(rows, src, [0, 1, 2])
+    raise InputError(f"{src}: {len(first)} columns of numbers and no axes; a CSV terrain is a point list "
+                     f"(3 columns x, y, z), a labelled grid (first row: a corner cell such as 'y\\x', then "
+                     f"the x values; each further row: its y value, then the heights), or a matrix of "
+                     f"heights with the axes given (`origin` and `spacing`, or `x` and `y`)")
+
+
+def _matrix(rows, src: str, ncols: int, ref: str) -> np.ndarray:
+    out = np.empty((len(rows), ncols))
+    for r, (lineno, cells) in enumerate(rows):
+        if len(cells) != ncols:
+            raise InputError(f"{src}: line {lineno} has {len(cells)} columns; {ref} has {ncols}")
+        out[r] = [_num(c, src, lineno, k + 1) for k, c in enumerate(cells)]
+    return out
+
+
+def _labelled_grid(rows, src: str):
+    line0, first = rows[0]
+    if len(rows) < 2:
+        raise InputError(f"{src}: a labelled grid needs rows of heights below its header line {line0}")
+    x = np.array([_num(c, src, line0, k + 2) for k, c in enumerate(first[1:])])
+    body = _matrix(rows[1:], src, len(first), f"the header (line {line0})")
+    y, zt = body[:, 0], body[:, 1:]
+    for name, a, where in (("x", x, f"line {line0}"), ("y", y, "column 1")):
+        d = np.diff(a)
+        if len(a) > 1 and not (np.all(d > 0) or np.all(d < 0)):
+            raise InputError(f"{src}: the {name} values ({where}) must be strictly increasing or strictly "
+                             f"decreasing, got {a.tolist()[:8]}{' ...' if len(a) > 8 else ''}")
+    return _increasing(x, y, zt.T)
+
+
+def _cluster(v: np.ndarray):
+    """Distinct values of ``v`` up to round-off, and the index of each entry's value."""
+    order = np.argsort(v, kind="stable")
+    s = v[order]
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(s))))
+    new = np.r_[True, np.diff(s) > tol]
+    label_sorted = np.cumsum(new) - 1
+    labels = np.empty(len(v), int)
+    labels[order] = label_sorted
+    centres = np.bincount(label_sorted, weights=s) / np.bincount(label_sorted)
+    return centres, labels
+
+
+def _point_list(rows, src: str, order):
+    if not rows:
+        raise InputError(f"{src}: a point list needs rows x, y, z below its header; found none")
+    pts = np.empty((len(rows), 3))
+    for r, (lineno, cells) in enumerate(rows):
+        if len(cells) != 3:
+            raise InputError(f"{src}: line {lineno} has {len(cells)} columns; a point list needs 3 columns "
+                             f"x, y, z")
+        pts[r] = [_num(cells[k], src, lineno, k + 1) for k in order]
+    lines = np.array([ln for ln, _ in rows])
+    for k, name in ((0, "x"), (1, "y")):
+        bad = ~np.isfinite(pts[:, k])
+        if bad.any():
+            raise InputError(f"{src}: line {lines[bad][0]}: {name} = {pts[bad][0, k]!r} is not a finite number")
+    xs, ix = _cluster(pts[:, 0])
+    ys, iy = _cluster(pts[:, 1])
+    if len(xs) * len(ys) > 2 * len(pts):  # checked first: scattered points would make a huge grid
+        raise InputError(f"{src}: the points are not on a regular grid: {len(pts)} points have {len(xs)} "
+                         f"distinct x and {len(ys)} distinct y values (a grid would need {len(xs) * len(ys)} "
+                         f"points); {_GRID_HINT}")
+    cell = ix * len(ys) + iy
+    counts = np.bincount(cell, minlength=len(xs) * len(ys))
+    if np.any(counts > 1):
+        c = int(np.argmax(counts > 1))
+        dup = lines[cell == c][:2]
+        raise InputError(f"{src}: the point (x, y) = ({xs[c // len(ys)]:.10g}, {ys[c % len(ys)]:.10g}) appears "
+                         f"more than once (lines {dup[0]} and {dup[1]})")
+    empty = int(np.sum(counts == 0))
+    z = np.full((len(xs), len(ys)), np.nan)
+    z[ix, iy] = pts[:, 2]
+    if empty:  # a grid with missing points: name the first hole
+        i, j = divmod(int(np.argmax(counts == 0)), len(ys))
+        raise InputError(f"{src}: the points lie on a {len(xs)} x {len(ys)} grid but {empty} grid point(s) are "
+                         f"missing, the first at (x, y) = ({xs[i]:.10g}, {ys[j]:.10g}); fill the holes or "
+                         f"{_GRID_HINT}")
+    return xs, ys, z
+
+
+_ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "dx", "dy",
+             "nodata_value")
+
+
+def _read_asc(path: Path, src: str):
+    lines = _text_lines(path, src)
+    head, k = {}, 0
+    while k < len(lines):
+        parts = lines[k].split()
+        if not parts:
+            k += 1
+            continue
+        if not parts[0][0].isalpha():
+            break
+        key = parts[0].lower()
+        if key not in _ASC_KEYS:
+            raise InputError(f"{src}: line {k + 1}: unknown header key {parts[0]!r}; allowed: ncols, nrows, "
+                             f"xllcorner or xllcenter, yllcorner or yllcenter, cellsize (or dx and dy), "
+                             f"NODATA_value")
+        if len(parts) != 2:
+            raise InputError(f"{src}: line {k + 1}: a header line is 'key value', got {lines[k].strip()!r}")
+        head[key] = (_num(parts[1], src, k + 1, 2), k + 1)
+        k += 1
+    if not head and k >= len(lines):
+        raise InputError(f"{src}: empty file")
+
+    def need(*keys):
+        got = [kk for kk in keys if kk in head]
+        if len(got) != 1:
+            raise InputError(f"{src}: the header needs {' or '.join(keys)} (exactly one), "
+                             f"found {got or 'none'}")
+        return got[0], head[got[0]][0]
+
+    ncols_v, nrows_v = need("ncols")[1], need("nrows")[1]
+    for name, v in (("ncols", ncols_v), ("nrows", nrows_v)):
+        if v != int(v) or v < 1:
+            raise InputError(f"{src}: `{name}` must be a positive integer, got {v:g}")
+    ncols, nrows = int(ncols_v), int(nrows_v)
+    xkey, x0 = need("xllcorner", "xllcenter")
+    ykey, y0 = need("yllcorner", "yllcenter")
+    if "cellsize" in head:
+        if "dx" in head or "dy" in head:
+            raise InputError(f"{src}: the header has both cellsize and dx/dy; give one")
+        dx = dy = head["cellsize"][0]
+    else:
+        dx, dy = need("dx", "cellsize")[1], need("dy", "cellsize")[1]
+    if not (dx > 0 and dy > 0 and math.isfinite(dx) and math.isfinite(dy)):
+        raise InputError(f"{src}: the cell size must be > 0, got {dx:g}, {dy:g}")
+    values, starts = [], []
+    for lineno in range(k, len(lines)):
+        parts = lines[lineno].split()
+        if parts:
+            starts.append((lineno + 1, len(parts)))
+            values += [_num(p, src, lineno + 1, c + 1) for c, p in enumerate(parts)]
+    if not values:
+        raise InputError(f"{src}: no heights below the header (ncols {ncols}, nrows {nrows})")
+    if len(values) != ncols * nrows:
+        bad = next(((ln, n) for ln, n in starts if n != ncols), None)
+        where = f"line {bad[0]} has {bad[1]} values where ncols = {ncols}; " if bad else ""
+        raise InputError(f"{src}: {where}the file has {len(values)} heights, the header says nrows x ncols = "
+                         f"{nrows} x {ncols} = {nrows * ncols}")
+    grid = np.array(values).reshape(nrows, ncols)  # grid[r, c]: row r from the north
+    if "nodata_value" in head:
+        grid[grid == head["nodata_value"][0]] = np.nan
+    x = x0 + dx * (np.arange(ncols) + (0.5 if xkey == "xllcorner" else 0.0))
+    y = y0 + dy * (np.arange(nrows) + (0.5 if ykey == "yllcorner" else 0.0))
+    return x, y, grid[::-1, :].T  # the last row is the southernmost, y[0]
+
+
+def _read_geotiff(path: Path, src: str):
+    try:
+        import tifffile
+    except ImportError:
+        raise InputError(f"{src}: reading GeoTIFF needs the optional package tifffile: {GEOTIFF_HINT}") from None
+    try:
+        with tifffile.TiffFile(path) as tif:
+            page = tif.pages[0]
+            tags = {t.code: t.value for t in page.tags.values()}
+            raster = page.asarray()
+    except Exception as exc:  # tifffile raises TiffFileError, ValueError, ... for bad files
+        raise InputError(f"{src}: not a readable TIFF file: {exc}") from None
+    raster = np.squeeze(np.asarray(raster))
+    if raster.ndim != 2:
+        raise InputError(f"{src}: must hold one band of heights, got an image of shape {raster.shape}")
+    if 33550 not in tags or 33922 not in tags:
+        extra = " (it has a ModelTransformation tag: rotated or sheared grids are not supported)" \
+            if 34264 in tags else ""
+        raise InputError(f"{src}: not a north-up GeoTIFF: it lacks the ModelPixelScale and ModelTiepoint "
+                         f"tags{extra}")
+    scale, tie = np.asarray(tags[33550], float), np.asarray(tags[33922], float)
+    if len(tie) != 6:
+        raise InputError(f"{src}: has {len(tie) // 6} tie points; only one (a north-up grid) is supported")
+    sx, sy = scale[0], scale[1]
+    if sx == 0 or sy == 0 or not np.isfinite([sx, sy]).all():
+        raise InputError(f"{src}: ModelPixelScale must be non-zero, got {tuple(scale)}")
+    off = 0.0 if _raster_type(tags.get(34735)) == 2 else 0.5  # pixel-is-point: no half-cell shift
+    i0, j0, _, X0, Y0, _ = tie
+    nrows, ncols = raster.shape
+    x = X0 + (np.arange(ncols) - i0 + off) * sx
+    y = Y0 - (np.arange(nrows) - j0 + off) * sy
+    z = raster.astype(float)
+    nodata = tags.get(42113)
+    if nodata is not None:
+        try:
+            z[z == float(str(nodata).strip("\x00 "))] = np.nan
+        except ValueError:
+            raise InputError(f"{src}: the GDAL_NODATA tag {nodata!r} is not a number") from None
+    return _increasing(x, y, z.T)
+
+
+def _raster_type(keys) -> int:
+    """GTRasterTypeGeoKey (1025) from a GeoKeyDirectory: 1 pixel-is-area (default), 2 pixel-is-point."""
+    if keys is None:
+        return 1
+    keys = list(keys)
+    for k in range(4, len(keys) - 3, 4):
+        if keys[k] == 1025 and keys[k + 1] == 0:
+            return int(keys[k + 3])
+    return 1
