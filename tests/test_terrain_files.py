@@ -200,6 +200,13 @@ def test_unit_scales_convert_feet_to_metres(tmp_path, reference):
     np.testing.assert_allclose(z, Z / ft, rtol=1e-13)
 
 
+def test_other_extensions_are_read_as_npz(tmp_path):
+    with open(tmp_path / "g.dem", "wb") as fh:
+        np.savez(fh, x=X, y=Y, z=Z)
+    x, y, z = read_grid(tmp_path / "g.dem")
+    np.testing.assert_array_equal(z, Z)
+
+
 def test_write_grid_round_trip(tmp_path):
     for ext in (".npz", ".asc", ".csv"):
         p = write_grid(tmp_path / f"w{ext}", X, Y, Z)
@@ -305,7 +312,7 @@ def test_nan_hole_names_count_index_and_coordinates(tmp_path):
     with pytest.raises(InputError) as err:
         read_grid(tmp_path / "hole.npz")
     msg = str(err.value)
-    assert "hole.npz" in msg and "2 grid cell(s) have no height" in msg
+    assert "hole.npz: `z` must be finite, but 2 grid cell(s) have no height" in msg
     assert "index (i, j) = (3, 2), (x, y) = (1.75, -1.5)" in msg
 
 
@@ -333,7 +340,8 @@ def test_asc_nodata_is_a_hole(tmp_path):
     ("matrix.csv", "1,2,3,4\n5,6,7\n", AXES, r"line 2 has 3 columns; the first row has 4"),
     ("ragged.csv", "y\\x,0,1,2\n0,1,2,3\n1,4,5\n", {}, r"line 3 has 3 columns; the header \(line 1\) has 4"),
     ("npy.npy", None, {}, r"holds only the heights z .* `origin`"),
-    ("g.xyz", "0 0 1\n", {}, r"unknown extension '.xyz'; allowed: .npz, .npy, .csv, .asc, .tif, .tiff"),
+    ("g.xyz", "0 0 1\n", {}, r"unknown extension '.xyz' \(allowed: .npz, .npy, .csv, .asc, .tif, .tiff\), "
+                              r"and not a readable .npz file either"),
     ("count.asc", "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 5\n", {},
      r"line 7 has 2 values where ncols = 3; the file has 5 heights, the header says nrows x ncols = 2 x 3 = 6"),
     ("key.asc", "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\nfoo 2\n1 2 3\n4 5 6\n", {},
@@ -371,6 +379,25 @@ def test_bad_options_are_named(tmp_path):
     np.save(tmp_path / "z.npy", Z)
     with pytest.raises(InputError, match=r"shape \(9, 7\) but len\(x\), len\(y\) = 7, 9"):
         read_grid(tmp_path / "z.npy", x=Y, y=X)
+
+
+def test_geotiff_nodata_and_unsupported_georeferencing(tmp_path):
+    raster = Z[:, ::-1].T.copy()
+    raster[0, 4] = -9999.0                                 # top row = y[-1], column 4 = x[4]
+    geo = [(33550, "d", 3, (H, H, 0.0), False),
+           (33922, "d", 6, (0.0, 0.0, 0.0, X[0] - H / 2, Y[-1] + H / 2, 0.0), False)]
+    tifffile.imwrite(tmp_path / "n.tif", raster, extratags=geo + [(42113, "s", 0, "-9999", False)])
+    with pytest.raises(InputError, match=r"1 grid cell\(s\) have no height .* index \(i, j\) = \(4, 6\), "
+                                         r"\(x, y\) = \(2, -0.5\)"):
+        read_grid(tmp_path / "n.tif")
+    matrix = (34264, "d", 16, tuple(np.eye(4).ravel()), False)
+    tifffile.imwrite(tmp_path / "m.tif", raster, extratags=[matrix])
+    with pytest.raises(InputError, match=r"lacks the ModelPixelScale and ModelTiepoint tags \(it has a "
+                                         r"ModelTransformation tag"):
+        read_grid(tmp_path / "m.tif")
+    tifffile.imwrite(tmp_path / "rgb.tif", np.zeros((7, 9, 3), np.uint8), extratags=geo)
+    with pytest.raises(InputError, match=r"one band of heights, got an image of shape \(7, 9, 3\)"):
+        read_grid(tmp_path / "rgb.tif")
 
 
 def test_geotiff_without_tifffile_names_the_extra(tmp_path, monkeypatch):

@@ -119,7 +119,7 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
     ----------
     path : str or Path
         The file; its extension (one of ``.npz, .npy, .csv, .asc, .tif, .tiff``)
-        selects the format.
+        selects the format; a file with another extension is read as ``.npz``.
     x : array_like, shape (nx,), optional
         Grid abscissae, in the file's units, for a ``.npy`` file or a CSV
         matrix of heights; with ``y``.  Excludes ``origin``/``spacing``.
@@ -163,10 +163,15 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
     path = Path(path)
     src = f"DEM file {str(path)!r}"
     ext = path.suffix.lower()
-    if ext not in READ_EXTENSIONS:
-        raise InputError(f"{src}: unknown extension {path.suffix!r}; allowed: {', '.join(READ_EXTENSIONS)}")
     if not path.is_file():
         raise InputError(f"{src} does not exist")
+    if ext not in READ_EXTENSIONS:  # still read as .npz, as before other formats were known
+        try:
+            load_dem(path)
+        except InputError:
+            raise InputError(f"{src}: unknown extension {path.suffix!r} (allowed: {', '.join(READ_EXTENSIONS)}), "
+                             f"and not a readable .npz file either") from None
+        ext = ".npz"
     z_scale, xy_scale = _positive(z_scale, "z_scale"), _positive(xy_scale, "xy_scale")
     crop = _crop_arg(crop)
     step = None if resample is None else _pair(resample, "resample")
@@ -189,7 +194,7 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
     gx, gy, gz = gx * xy_scale, gy * xy_scale, gz * z_scale
     if crop is not None:
         gx, gy, gz = _crop(gx, gy, gz, crop, src)
-    _check_holes(gx, gy, gz, src)
+    _check_holes(gx, gy, gz, str(path))  # worded as DEMTerrain's own check, "<file>: `z` must be finite"
     if step is not None:
         gx, gy, gz = resample_grid(gx, gy, gz, step, source=src)
     return gx, gy, gz
@@ -388,7 +393,8 @@ def _check_holes(x, y, z, src):
     bad = np.argwhere(~np.isfinite(z))
     if len(bad):
         i, j = bad[0]
-        raise InputError(f"{src}: {len(bad)} grid cell(s) have no height (NaN or NODATA), the first at "
+        raise InputError(f"{src}: `z` must be finite, but {len(bad)} grid cell(s) have no height (NaN or "
+                         f"NODATA), the first at "
                          f"index (i, j) = ({i}, {j}), (x, y) = ({x[i]:.10g}, {y[j]:.10g}); fill the holes "
                          f"first (for example by interpolation in a GIS tool) or `crop` them away")
 
