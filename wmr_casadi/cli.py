@@ -1,4 +1,4 @@
-"""Command line: ``wmr simulate FILE --out DIR`` and ``wmr plan FILE --out DIR``.
+"""Command line: ``wmr simulate FILE --out DIR``, ``wmr plan FILE --out DIR``, ``wmr sweep FILE --set ...``.
 
 Errors are printed as one line on stderr (``wmr: error: ...``) with a non-zero
 exit status and no traceback; ``--debug`` shows the traceback.
@@ -60,6 +60,35 @@ def cmd_plan(args) -> int:
     return run_plan_scenario(scen, Path(args.out))
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import Sweep
+    if args.workers is not None and args.workers < 1:
+        _say_error(f"--workers must be >= 1, got {args.workers}")
+        return 2
+    sweep = Sweep(args.file, args.set or [], args.terrain or [])
+    out = Path(args.out)
+
+    def progress(row, result):
+        swept = " ".join(f"{k}={row[k]}" for k in (a.key for a in result.axes))
+        if row["success"]:
+            tilt = f"{row['max_tilt']:.4f} rad" if row["max_tilt"] is not None else "-"
+            slip = f"{row['max_slip']:.2e}" if row["max_slip"] is not None else "-"
+            what = f"ok, max slip {slip}, max tilt {tilt}, {row['wall_time']:.2f} s"
+        else:
+            what = f"FAILED: {row['error']}"
+        print(f"[{len(result.rows)}/{result.n_runs}] run {row['run']} {swept}: {what}", flush=True)
+
+    res = sweep.run(out, workers=args.workers, scheduler=args.scheduler, on_row=progress)
+    if res.interrupted:
+        _say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
+        return 130
+    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} runs, {len(res.failed)} failed)")
+    if res.failed:
+        _say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="wmr", description="Kinematics of wheeled mobile robots with "
                                      "toroidal wheels on uneven terrain.")
@@ -73,6 +102,17 @@ def main(argv=None) -> int:
     p.add_argument("file", help="planning scenario file (.toml)")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=cmd_plan)
+    p = sub.add_parser("sweep", help="run every combination of overridden scenario keys, in parallel")
+    p.add_argument("file", help="scenario file (.toml; wheel or vehicle simulation)")
+    p.add_argument("--set", action="append", metavar="KEY=V1,V2,...",
+                   help="a key path of the file and the values to sweep, as TOML literals "
+                        "(e.g. vehicle.r1=0.03,0.05 or inputs.theta1_dot={poly=[0,1]},0.5); repeatable")
+    p.add_argument("--terrain", nargs="+", metavar="DEM", help="DEM files to sweep (terrain.kind = \"dem\")")
+    p.add_argument("--out", default="out", help="output folder for sweep.csv and sweep.png (default: out)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: number of CPUs)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on this Dask scheduler (tcp://host:8786) instead of local processes")
+    p.set_defaults(func=cmd_sweep)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -21,9 +21,13 @@ from .surfaces import Torus
 from .terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain,
                       Terrain)
 
-__all__ = ["load_scenario", "WheelScenario", "Section", "build_terrain"]
+__all__ = ["load_scenario", "scenario_from_dict", "UnknownKeyError", "WheelScenario", "Section", "build_terrain"]
 
 INF = float("inf")
+
+
+class UnknownKeyError(InputError):
+    """A section or key that the scenario schema does not know (so that a sweep can reject it up front)."""
 
 
 class Section:
@@ -154,8 +158,8 @@ class Section:
     def done(self) -> None:
         extra = sorted(set(self.data) - self.used)
         if extra:
-            raise InputError(f"{self.source}: [{self.name}] has unknown key(s) {', '.join(map(repr, extra))}; "
-                             f"allowed: {', '.join(sorted(self.used))}")
+            raise UnknownKeyError(f"{self.source}: [{self.name}] has unknown key(s) {', '.join(map(repr, extra))}; "
+                                  f"allowed: {', '.join(sorted(self.used))}")
 
 
 TERRAIN_KINDS = ("flat", "incline", "ramp", "bicubic_patch", "dem", "expression")
@@ -264,8 +268,8 @@ def _read(path: Path) -> dict:
 def _check_sections(data: dict, allowed: tuple, src: str) -> None:
     extra = sorted(set(data) - set(allowed))
     if extra:
-        raise InputError(f"{src}: unknown section(s) {', '.join(f'[{k}]' for k in extra)}; "
-                         f"allowed: {', '.join(f'[{k}]' for k in allowed)}")
+        raise UnknownKeyError(f"{src}: unknown section(s) {', '.join(f'[{k}]' for k in extra)}; "
+                              f"allowed: {', '.join(f'[{k}]' for k in allowed)}")
     for k, v in data.items():
         if not isinstance(v, dict):
             raise InputTypeError(f"{src}: `{k}` must be a table [{k}], got {describe(v)}")
@@ -286,8 +290,29 @@ def load_scenario(path: str | Path):
     WheelScenario or VehicleScenario or PlanScenario
     """
     path = Path(path)
-    data = _read(path)
+    return scenario_from_dict(_read(path), path)
+
+
+def scenario_from_dict(data: dict, path: str | Path):
+    """Build a scenario from the already-read contents of a scenario file.
+
+    Parameters
+    ----------
+    data : dict
+        The TOML document as read by ``tomllib`` (sections are dicts); it is
+        checked key by key exactly as :func:`load_scenario` checks a file.
+    path : str or Path
+        Where the file is (or would be): names it in error messages, and
+        files it refers to (``[terrain] file``) are relative to its folder.
+
+    Returns
+    -------
+    WheelScenario or VehicleScenario or PlanScenario
+    """
+    path = Path(path)
     src = str(path)
+    if not isinstance(data, dict):
+        raise InputTypeError(f"{src}: a scenario must be a table of sections, got {describe(data)}")
     if "wheel" in data:
         return _wheel_scenario(data, path)
     if "vehicle" in data:

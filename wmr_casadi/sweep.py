@@ -1,0 +1,628 @@
+"""Parameter sweeps: run every combination of overridden scenario keys, in parallel, into one table.
+
+A sweep is a scenario file plus axes, each a key path of the file and a list of
+values (``vehicle.r1 = 0.03, 0.05, 0.08``); the runs are the Cartesian product
+of the axes.  Each run applies its overrides to the file's dictionary and builds
+the scenario with :func:`wmr_casadi.scenario.scenario_from_dict`, so every value
+goes through the scenario's own key checking.  Runs go to local worker processes
+(:class:`concurrent.futures.ProcessPoolExecutor`) or to a Dask cluster; what
+is sent is the dictionary, the file's path and the overrides, never CasADi
+objects (they cannot be pickled), and each worker builds its own model.
+
+Every combination is built once in the calling process before any run starts
+(building is cheap, running is not): a key the schema does not know rejects the
+whole sweep with a message naming the combination, and a bad value (a negative
+radius, a rate that is a string) becomes that run's error row without a run.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import math
+import os
+import re
+import signal
+import time
+import tomllib
+import uuid
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from .errors import InputError, InputTypeError, SimulationError, WmrError, describe
+from .scenario import UnknownKeyError, _read, scenario_from_dict
+
+__all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "parse_set", "split_values", "parse_value",
+           "run_case", "FIGURES"]
+
+#: Columns of every row after the run number and the swept keys, in order.
+FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "max_slip_speed",
+           "max_contact_residual", "max_closure_residual", "max_tilt", "final_x", "final_y", "final_z",
+           "final_heading")
+
+_KEY_PART = re.compile(r"[A-Za-z0-9_-]+")
+# a value that is not a TOML literal but looks like a plain word or file name is taken as a string
+_BARE_WORD = re.compile(r"[A-Za-z0-9_.+\-/~:]+")
+
+
+# --set parsing ---------------------------------------------------------------------------------
+def split_values(text: str) -> list[str]:
+    """Split a list of TOML literals on the commas that are not inside brackets, braces or quotes.
+
+    Parameters
+    ----------
+    text : str
+        For example ``'0.1, [1, 2], {poly = [0, 1]}, "a,b"'``.
+
+    Returns
+    -------
+    list of str
+        The pieces, stripped (``['0.1', '[1, 2]', '{poly = [0, 1]}', '"a,b"']``).
+
+    Raises
+    ------
+    InputError
+        On an unclosed or unbalanced bracket, brace or quote.
+    """
+    pieces, depth, quote, start, k = [], [], None, 0, 0
+    closing = {"]": "[", "}": "{"}
+    while k < len(text):
+        c = text[k]
+        if quote is not None:
+            if quote == '"' and c == "\\":
+                k += 2  # an escaped character inside a basic string
+                continue
+            if c == quote:
+                quote = None
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth.append(c)
+        elif c in "]}":
+            if not depth or depth.pop() != closing[c]:
+                raise InputError(f"unbalanced {c!r} at character {k + 1} of {text!r}")
+        elif c == "," and not depth:
+            pieces.append(text[start:k].strip())
+            start = k + 1
+        k += 1
+    if quote is not None:
+        raise InputError(f"unclosed quote {quote} in {text!r}")
+    if depth:
+        raise InputError(f"unclosed {depth[-1]!r} in {text!r}")
+    pieces.append(text[start:].strip())
+    return pieces
+
+
+def parse_value(text: str) -> Any:
+    """One value of a ``--set`` list: a TOML literal, or a plain word taken as a string.
+
+    ``0.05`` is a float, ``3`` an int, ``true`` a bool, ``"x"`` a string,
+    ``[1, 2]`` an array, ``{poly = [0, 1]}`` an inline table; a word made of
+    letters, digits and ``._-/+:~``, with a letter or ``/`` in it, that is not a
+    literal (``coordinated``, ``a.npz``, ``dem/100x100.npz``) is the string itself.
+
+    Raises
+    ------
+    InputError
+        If the text is empty or neither a literal nor a plain word.
+    """
+    if not text:
+        raise InputError("empty value (two commas in a row, or a trailing comma?)")
+    if "\n" in text or "\r" in text:
+        raise InputError(f"value {text!r} spans several lines")
+    try:
+        doc = tomllib.loads(f"v = {text}")
+    except tomllib.TOMLDecodeError as exc:
+        if _BARE_WORD.fullmatch(text) and re.search(r"[A-Za-z/]", text):
+            return text
+        raise InputError(f"value {text!r} is not a TOML literal ({exc}); quote strings that are not "
+                         f"plain words, e.g. '\"a b\"'") from None
+    if set(doc) != {"v"}:  # e.g. a comment or a second assignment smuggled into the value
+        raise InputError(f"value {text!r} is not a single TOML literal")
+    return doc["v"]
+
+
+def parse_set(spec: str) -> tuple[str, list]:
+    """Parse one ``--set KEY=V1,V2,...``.
+
+    Parameters
+    ----------
+    spec : str
+        A dotted key path of the scenario file (``vehicle.r1``,
+        ``inputs.theta2_dot``, ``terrain``), ``=``, and a comma-separated
+        list of values (see :func:`split_values`, :func:`parse_value`).
+
+    Returns
+    -------
+    key : str
+    values : list
+        At least one value.
+
+    Raises
+    ------
+    InputError
+        Naming the ``--set`` argument and what is wrong with it.
+    """
+    if not isinstance(spec, str):
+        raise InputTypeError(f"--set must be a string KEY=V1,V2,..., got {describe(spec)}")
+    if "=" not in spec:
+        raise InputError(f"--set {spec!r}: expected KEY=V1,V2,... (e.g. vehicle.r1=0.03,0.05)")
+    key, _, text = spec.partition("=")
+    key = key.strip()
+    try:
+        _key_parts(key)
+        values = [parse_value(v) for v in split_values(text)]
+    except InputError as exc:
+        raise InputError(f"--set {spec!r}: {exc}") from None
+    return key, values
+
+
+def _key_parts(key: str) -> tuple[str, ...]:
+    parts = tuple(key.split("."))
+    if not key or not all(_KEY_PART.fullmatch(p) for p in parts):
+        raise InputError(f"key {key!r} must be a dotted path of names (letters, digits, _ and -), "
+                         f"e.g. vehicle.r1")
+    return parts
+
+
+def apply_overrides(data: dict, overrides: Iterable[tuple[str, Any]], source: str = "scenario") -> dict:
+    """A deep copy of a scenario dictionary with ``key.path = value`` overrides applied.
+
+    Missing tables on the way are created (so ``simulation.t_end`` works in a
+    file without ``[simulation]``); a key on the way that is not a table is an
+    :class:`InputError`.
+    """
+    out = copy.deepcopy(data)
+    for key, value in overrides:
+        parts = _key_parts(key)
+        node = out
+        for depth, part in enumerate(parts[:-1]):
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise InputError(f"{source}: cannot set `{key}`: `{'.'.join(parts[:depth + 1])}` is "
+                                 f"{describe(node)}, not a table")
+        node[parts[-1]] = copy.deepcopy(value)
+    return out
+
+
+def _text(value: Any) -> str:
+    """A value as written in the table: strings bare, the rest as TOML."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+def _toml(value: Any) -> str:
+    return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"' if isinstance(value, str) else _text(value)
+
+
+# one run -----------------------------------------------------------------------------------------
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or "(no message)"
+    return text if isinstance(exc, (WmrError, ValueError, TypeError, OSError)) else f"{type(exc).__name__}: {text}"
+
+
+def trajectory_figures(traj) -> dict:
+    """The summary figures of a (possibly partial) trajectory, as in a sweep row.
+
+    ``max_slip`` is the largest relative slip of any wheel from the independent
+    audit of the exported poses, ``max_tilt`` the largest ``|delta1|, |delta2|``
+    of a vehicle or ``|u - pi/2|`` of a single wheel (its lean against the
+    ground normal), the final pose that of P (vehicle) or of the wheel centre,
+    ``final_heading`` the vehicle's heading (rad; none for a single wheel).
+    """
+    n = len(traj.t)
+    fig = {"t_final": float(traj.t[-1]) if n else None, "samples": n,
+           "steps": int(traj.stats.get("steps", -1)) if traj.stats.get("steps", -1) >= 0 else None}
+    if n >= 5:  # the audit's finite differences need five samples
+        a = traj.audit()
+        fig.update(max_slip=a.max_relative_slip, max_slip_speed=a.max_slip_speed,
+                   max_contact_residual=a.max_contact_residual)
+    if traj.closure is not None and n:
+        fig["max_closure_residual"] = traj.max_closure_residual()
+    if n and traj.joints is not None:
+        fig["max_tilt"] = float(np.max(np.abs(traj.joints[:, 3:5])))
+        P, fwd = traj.platform_p[-1], traj.platform_R[-1][:, 1]
+        fig.update(final_x=float(P[0]), final_y=float(P[1]), final_z=float(P[2]),
+                   final_heading=float(np.arctan2(fwd[1], fwd[0])))
+    elif n:
+        fig["max_tilt"] = float(np.max(np.abs(traj.contact_coords[:, 0, 0] - math.pi / 2)))
+        c = traj.wheel_center[-1, 0]
+        fig.update(final_x=float(c[0]), final_y=float(c[1]), final_z=float(c[2]))
+    return fig
+
+
+def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dict:
+    """Build and run one combination; never raises for a failed run (the error is in the row).
+
+    This is the pure function sent to the workers (local processes or Dask).
+
+    Parameters
+    ----------
+    data : dict
+        The scenario file's dictionary (not modified).
+    path : str
+        The scenario file's path (for messages and relative terrain files).
+    overrides : sequence of (str, value)
+        Dotted key paths and their values for this run.
+
+    Returns
+    -------
+    dict
+        The keys of :data:`FIGURES` (None where a figure does not apply).
+    """
+    row = dict.fromkeys(FIGURES)
+    tic = time.perf_counter()
+    try:
+        scen = scenario_from_dict(apply_overrides(data, overrides, path), path)
+        if getattr(scen, "kind", "") == "plan":
+            raise InputError(f"{path}: a planning problem ([goal] section); sweeps run simulations only")
+        traj = scen.run()
+        row.update(trajectory_figures(traj), success=True, error="")
+    except SimulationError as exc:
+        if exc.result is not None:
+            row.update(trajectory_figures(exc.result))
+        row.update(success=False, error=_one_line(exc))
+    except Exception as exc:  # noqa: BLE001 - any failure of one run is recorded and the sweep goes on
+        row.update(success=False, error=_one_line(exc))
+    row["wall_time"] = time.perf_counter() - tic
+    return row
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group: the parent stops the sweep, the workers must not print tracebacks
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# the sweep ---------------------------------------------------------------------------------------
+@dataclass
+class Axis:
+    """One swept key: its dotted path, its values and how each is written in the table."""
+
+    key: str
+    values: list
+    labels: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if not self.labels:
+            self.labels = [_text(v) for v in self.values]
+
+
+@dataclass
+class SweepResult:
+    """The rows of a sweep, by run number.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per finished run, sorted by ``run``: ``run``, the swept keys
+        (numbers as numbers, other values as written), then :data:`FIGURES`.
+    columns : list of str
+    axes : list of Axis
+    n_runs : int
+        Number of combinations (rows may be fewer if interrupted).
+    interrupted : bool
+        True if the sweep was stopped (Ctrl-C) before every run finished.
+    """
+
+    columns: list
+    axes: list
+    n_runs: int
+    rows: list = field(default_factory=list)
+    interrupted: bool = False
+
+    @property
+    def failed(self) -> list:
+        """The rows of the runs that did not succeed."""
+        return [r for r in self.rows if not r["success"]]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the rows to ``path`` (CSV, one header line; empty cells for figures that do not apply)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, self.columns)
+            w.writeheader()
+            w.writerows(self.rows)
+        os.replace(tmp, path)  # a reader never sees a half-written table
+        return path
+
+    def plot(self, path: str | Path | None = None):
+        """Max slip and max tilt against the first numeric swept key, one line per value of the others.
+
+        Failed runs are left out (their number is in the title). With
+        ``path``, the figure is also saved as PNG.
+
+        Returns
+        -------
+        matplotlib Figure
+        """
+        from . import plots  # noqa: F401 - selects a backend that needs no display
+        import matplotlib.pyplot as plt
+
+        ok = [r for r in self.rows if r["success"]]
+        fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+        xaxis = next((a for a in self.axes if all(_is_number(v) for v in a.values)), None)
+        if xaxis is None and self.axes:
+            xaxis = self.axes[0]
+        others = [a for a in self.axes if a is not xaxis]
+        numeric = xaxis is not None and all(_is_number(v) for v in xaxis.values)
+
+        def xpos(row):
+            if xaxis is None:
+                return row["run"]
+            return row[xaxis.key] if numeric else xaxis.labels.index(row[xaxis.key])
+
+        groups: dict = {}
+        for r in ok:
+            groups.setdefault(tuple(r[a.key] for a in others), []).append(r)
+        for name, ax, unit in (("max_slip", axs[0], "relative slip"), ("max_tilt", axs[1], "rad")):
+            for label, rows in groups.items():
+                pts = sorted((xpos(r), r[name]) for r in rows if r[name] is not None)
+                if not pts:
+                    continue
+                text = ", ".join(f"{a.key}={v}" for a, v in zip(others, label)) or None
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=text)
+            vals = [r[name] for r in ok if r[name] is not None]
+            if name == "max_slip" and vals and min(vals) > 0:
+                ax.set_yscale("log")
+            ax.set_ylabel(f"{name.replace('_', ' ')} ({unit})")
+            ax.set_xlabel(xaxis.key if xaxis is not None else "run")
+            if numeric and len(set(xaxis.values)) <= 10:
+                ax.set_xticks(sorted(set(xaxis.values)))
+            if xaxis is not None and not numeric:
+                ax.set_xticks(range(len(xaxis.labels)), xaxis.labels, rotation=20, fontsize=8)
+            if len(groups) > 1:
+                ax.legend(fontsize=7)
+            ax.grid(alpha=0.3)
+        n_failed = len(self.rows) - len(ok)
+        fig.suptitle(f"sweep: {len(ok)} runs" + (f" ({n_failed} failed, not shown)" if n_failed else "")
+                     + (" - interrupted" if self.interrupted else ""))
+        fig.tight_layout()
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path, dpi=110)
+        return fig
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+class Sweep:
+    """A scenario file and the axes to sweep.
+
+    Parameters
+    ----------
+    file : str or Path
+        Scenario file (wheel or vehicle simulation; planning files are
+        rejected).
+    sets : sequence of str or mapping of str to sequence
+        ``"KEY=V1,V2"`` strings as on the command line (values are TOML
+        literals, see :func:`parse_set`) or ``{"vehicle.r1": [0.03, 0.05]}``.
+    terrain : sequence of str or Path, optional
+        DEM files to sweep (relative to the current folder): the axis
+        ``terrain.file``, with ``terrain.kind = "dem"``.
+
+    Raises
+    ------
+    InputError
+        For bad syntax, a key given twice, an unreadable file.
+    """
+
+    def __init__(self, file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (),
+                 terrain: Sequence[str | Path] = ()):
+        self.path = Path(file).resolve()  # workers elsewhere (Dask) resolve relative terrain files from it
+        self.data = _read(Path(file))
+        items = list(sets.items()) if isinstance(sets, Mapping) else [parse_set(s) for s in sets]
+        self.axes: list[Axis] = []
+        for key, values in items:
+            _key_parts(key)
+            if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not len(values):
+                raise InputError(f"sweep key {key!r}: needs a non-empty list of values, got {describe(values)}")
+            self._add(Axis(key, list(values)))
+        self.fixed: list[tuple[str, Any]] = []
+        if terrain:
+            files = [str(Path(f).resolve()) for f in terrain]
+            self._add(Axis("terrain.file", files, [str(f) for f in terrain]))
+            self.fixed.append(("terrain.kind", "dem"))
+
+    def _add(self, axis: Axis) -> None:
+        if any(a.key == axis.key for a in self.axes):
+            raise InputError(f"sweep key {axis.key!r} is given twice" +
+                             (" (by --terrain and --set)" if axis.key == "terrain.file" else ""))
+        self.axes.append(axis)
+
+    @property
+    def columns(self) -> list:
+        return ["run"] + [a.key for a in self.axes] + list(FIGURES)
+
+    def cases(self) -> list[tuple[list, dict]]:
+        """Every combination: ``(overrides, labels)``; ``labels`` are the row's swept columns (numbers as
+        numbers, other values as written, e.g. ``[1, 2]``)."""
+        out = []
+        for combo in itertools.product(*(range(len(a.values)) for a in self.axes)):
+            overrides = self.fixed + [(a.key, a.values[k]) for a, k in zip(self.axes, combo)]
+            out.append((overrides, {a.key: a.values[k] if _is_number(a.values[k]) else a.labels[k]
+                                    for a, k in zip(self.axes, combo)}))
+        return out
+
+    def check(self) -> dict:
+        """Build every combination's scenario (no run); the build errors of bad values, by run number.
+
+        Raises
+        ------
+        InputError
+            If a combination names a key or section the schema does not know,
+            or the file is a planning problem: the whole sweep is wrong.
+        """
+        errors = {}
+        for i, (overrides, labels) in enumerate(self.cases()):
+            where = f"run {i} ({', '.join(f'{k}={v}' for k, v in labels.items()) or 'no overrides'})"
+            try:
+                scen = scenario_from_dict(apply_overrides(self.data, overrides, str(self.path)), self.path)
+            except UnknownKeyError as exc:
+                raise InputError(f"sweep rejected before any run: {where}: {exc}") from None
+            except (WmrError, ValueError, TypeError, OSError) as exc:
+                errors[i] = _one_line(exc)
+                continue
+            if getattr(scen, "kind", "") == "plan":
+                raise InputError(f"{self.path}: a planning problem ([goal] section); `wmr sweep` runs wheel "
+                                 f"and vehicle simulations only")
+        return errors
+
+    def run(self, out: str | Path | None = None, *, workers: int | None = None, scheduler: Any = None,
+            on_row: Optional[Callable[[dict, SweepResult], None]] = None) -> SweepResult:
+        """Check every combination, then run them in parallel.
+
+        Parameters
+        ----------
+        out : str or Path, optional
+            Folder for ``sweep.csv`` (each row written and flushed as its run
+            finishes; rewritten in run order at the end) and ``sweep.png``.
+        workers : int, optional
+            Local worker processes (default: the number of CPUs).
+        scheduler : str or distributed.Client, optional
+            Run on this Dask scheduler (address such as ``tcp://host:8786``)
+            instead; its workers must import ``wmr_casadi`` and see the
+            scenario's files at the same paths.
+        on_row : callable, optional
+            ``on_row(row, result)`` after each finished row (progress output).
+
+        Returns
+        -------
+        SweepResult
+            With ``interrupted`` set if Ctrl-C stopped the sweep; the rows
+            finished until then are kept (and written).
+        """
+        if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
+            raise InputError(f"workers must be a positive integer, got {describe(workers)}")
+        cases = self.cases()
+        result = SweepResult(self.columns, self.axes, len(cases))
+        build_errors = self.check()
+        out = Path(out) if out is not None else None
+        fh = writer = None
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            fh = open(out / "sweep.csv", "w", newline="")
+            writer = csv.DictWriter(fh, result.columns)
+            writer.writeheader()
+            fh.flush()
+
+        def finish(i: int, figures: dict) -> None:
+            row = {"run": i, **cases[i][1], **figures}
+            result.rows.append(row)
+            if writer is not None:
+                writer.writerow(row)
+                fh.flush()
+            if on_row is not None:
+                on_row(row, result)
+
+        todo = [i for i in range(len(cases)) if i not in build_errors]
+        try:
+            for i, msg in build_errors.items():
+                finish(i, {**dict.fromkeys(FIGURES), "success": False, "error": msg})
+            if todo:
+                if scheduler is not None:
+                    self._run_dask(scheduler, todo, cases, finish)
+                else:
+                    self._run_local(workers or os.cpu_count() or 1, todo, cases, finish)
+        except KeyboardInterrupt:
+            result.interrupted = True
+        finally:
+            if fh is not None:
+                fh.close()
+            result.rows.sort(key=lambda r: r["run"])
+        if out is not None:
+            result.to_csv(out / "sweep.csv")
+            if result.rows:
+                import matplotlib.pyplot as plt
+                plt.close(result.plot(out / "sweep.png"))
+        return result
+
+    def _run_local(self, workers: int, todo: list, cases: list, finish) -> None:
+        import multiprocessing
+        # spawn: a fresh interpreter per worker, safe whatever threads the parent has (no fork of CasADi state)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_ignore_sigint,
+                                   mp_context=multiprocessing.get_context("spawn"))
+        futures = {}
+        try:
+            futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0]): i for i in todo}
+            for fut in as_completed(futures):
+                try:
+                    figures = fut.result()
+                except BrokenProcessPool as exc:
+                    figures = {**dict.fromkeys(FIGURES), "success": False,
+                               "error": f"worker process died ({exc})"}
+                finish(futures[fut], figures)
+        except BaseException:
+            # stop now: drop the queued runs and end the running ones (no public API for that before 3.14)
+            for fut in futures:
+                fut.cancel()
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+
+    def _run_dask(self, scheduler: Any, todo: list, cases: list, finish) -> None:
+        try:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+        except ImportError:
+            raise InputError("--scheduler needs Dask: pip install 'wmr-casadi[dask]' "
+                             "(or 'dask[distributed]')") from None
+        own = not hasattr(scheduler, "submit")
+        if own:
+            try:
+                client = Client(scheduler, timeout=20)
+            except (OSError, ValueError) as exc:
+                raise InputError(f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler "
+                                 f"({' '.join(str(exc).split())})") from None
+        else:
+            client = scheduler
+        tag = uuid.uuid4().hex[:8]
+        futures = {}
+        try:
+            futures = {client.submit(run_case, self.data, str(self.path), cases[i][0], pure=False,
+                                     key=f"wmr-sweep-{tag}-{i}"): i for i in todo}
+            for fut in dask_completed(list(futures)):
+                try:
+                    figures = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost worker fails that run, not the sweep
+                    figures = {**dict.fromkeys(FIGURES), "success": False, "error": f"dask: {_one_line(exc)}"}
+                finish(futures[fut], figures)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+        finally:
+            if own:
+                client.close()
+
+
+def run_sweep(file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (), *,
+              terrain: Sequence[str | Path] = (), out: str | Path | None = None, workers: int | None = None,
+              scheduler: Any = None, on_row: Optional[Callable[[dict, SweepResult], None]] = None) -> SweepResult:
+    """Run every combination of the swept keys of a scenario file (see :class:`Sweep` and :meth:`Sweep.run`).
+
+    Examples
+    --------
+    >>> res = run_sweep("problems/vehicle_case1_flat.toml",
+    ...                 ["vehicle.r1=0.03,0.05", "inputs.theta2_dot=0.2,0.3"], out="out/sweep")  # doctest: +SKIP
+    >>> [(r["vehicle.r1"], r["max_tilt"]) for r in res.rows]  # doctest: +SKIP
+    """
+    return Sweep(file, sets, terrain).run(out, workers=workers, scheduler=scheduler, on_row=on_row)
