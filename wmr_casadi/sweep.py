@@ -45,6 +45,9 @@ FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_
            "max_contact_residual", "max_closure_residual", "max_tilt", "final_x", "final_y", "final_z",
            "final_heading")
 
+#: Seconds to wait for a Dask scheduler to answer.
+DASK_CONNECT_TIMEOUT = 10.0
+
 _KEY_PART = re.compile(r"[A-Za-z0-9_-]+")
 # a value that is not a TOML literal but looks like a plain word or file name is taken as a string
 _BARE_WORD = re.compile(r"[A-Za-z0-9_.+\-/~:]+")
@@ -175,7 +178,7 @@ def apply_overrides(data: dict, overrides: Iterable[tuple[str, Any]], source: st
 
     Missing tables on the way are created (so ``simulation.t_end`` works in a
     file without ``[simulation]``); a key on the way that is not a table is an
-    :class:`InputError`.
+    :class:`~wmr_casadi.scenario.UnknownKeyError` (the path does not exist in any scenario).
     """
     out = copy.deepcopy(data)
     for key, value in overrides:
@@ -184,7 +187,7 @@ def apply_overrides(data: dict, overrides: Iterable[tuple[str, Any]], source: st
         for depth, part in enumerate(parts[:-1]):
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise InputError(f"{source}: cannot set `{key}`: `{'.'.join(parts[:depth + 1])}` is "
+                raise UnknownKeyError(f"{source}: cannot set `{key}`: `{'.'.join(parts[:depth + 1])}` is "
                                  f"{describe(node)}, not a table")
         node[parts[-1]] = copy.deepcopy(value)
     return out
@@ -432,6 +435,8 @@ class Sweep:
         self.axes: list[Axis] = []
         for key, values in items:
             _key_parts(key)
+            if isinstance(values, np.ndarray):
+                values = values.tolist()  # plain Python numbers, as TOML would give
             if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not len(values):
                 raise InputError(f"sweep key {key!r}: needs a non-empty list of values, got {describe(values)}")
             self._add(Axis(key, list(values)))
@@ -514,6 +519,7 @@ class Sweep:
         cases = self.cases()
         result = SweepResult(self.columns, self.axes, len(cases))
         build_errors = self.check()
+        dask = self._connect(scheduler) if scheduler is not None else None  # before any file is written
         out = Path(out) if out is not None else None
         fh = writer = None
         if out is not None:
@@ -536,14 +542,15 @@ class Sweep:
         try:
             for i, msg in build_errors.items():
                 finish(i, {**dict.fromkeys(FIGURES), "success": False, "error": msg})
-            if todo:
-                if scheduler is not None:
-                    self._run_dask(scheduler, todo, cases, finish)
-                else:
-                    self._run_local(workers or os.cpu_count() or 1, todo, cases, finish)
+            if dask is not None:
+                self._run_dask(dask[0], todo, cases, finish)
+            elif todo:
+                self._run_local(workers or os.cpu_count() or 1, todo, cases, finish)
         except KeyboardInterrupt:
             result.interrupted = True
         finally:
+            if dask is not None and dask[1]:
+                dask[0].close()
             if fh is not None:
                 fh.close()
             result.rows.sort(key=lambda r: r["run"])
@@ -555,10 +562,9 @@ class Sweep:
         return result
 
     def _run_local(self, workers: int, todo: list, cases: list, finish) -> None:
-        import multiprocessing
-        # spawn: a fresh interpreter per worker, safe whatever threads the parent has (no fork of CasADi state)
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_ignore_sigint,
-                                   mp_context=multiprocessing.get_context("spawn"))
+        # Python's default start method (fork on Linux up to 3.13): a script need not guard its sweep with
+        # `if __name__ == "__main__"` there, while it must where processes are spawned (macOS, Windows)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_ignore_sigint)
         futures = {}
         try:
             futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0]): i for i in todo}
@@ -570,31 +576,32 @@ class Sweep:
                                "error": f"worker process died ({exc})"}
                 finish(futures[fut], figures)
         except BaseException:
-            # stop now: drop the queued runs and end the running ones (no public API for that before 3.14)
-            for fut in futures:
-                fut.cancel()
+            # stop now: the pool's own thread drops the queued runs (cancelling futures here races with it
+            # in Python 3.11), and the running ones are ended (no public API for that before 3.14)
+            pool.shutdown(wait=False, cancel_futures=True)
             for proc in list((getattr(pool, "_processes", None) or {}).values()):
                 proc.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown()
 
-    def _run_dask(self, scheduler: Any, todo: list, cases: list, finish) -> None:
+    @staticmethod
+    def _connect(scheduler: Any):
+        """A Dask client for ``scheduler`` (an address, or a client used as is), and whether it is ours."""
+        if hasattr(scheduler, "submit"):
+            return scheduler, False
         try:
             from distributed import Client
-            from distributed import as_completed as dask_completed
         except ImportError:
             raise InputError("--scheduler needs Dask: pip install 'wmr-casadi[dask]' "
                              "(or 'dask[distributed]')") from None
-        own = not hasattr(scheduler, "submit")
-        if own:
-            try:
-                client = Client(scheduler, timeout=20)
-            except (OSError, ValueError) as exc:
-                raise InputError(f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler "
-                                 f"({' '.join(str(exc).split())})") from None
-        else:
-            client = scheduler
+        try:
+            return Client(scheduler, timeout=DASK_CONNECT_TIMEOUT), True
+        except (OSError, ValueError, TypeError) as exc:
+            raise InputError(f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler "
+                             f"({' '.join(str(exc).split())})") from None
+
+    def _run_dask(self, client: Any, todo: list, cases: list, finish) -> None:
+        from distributed import as_completed as dask_completed
         tag = uuid.uuid4().hex[:8]
         futures = {}
         try:
@@ -609,9 +616,6 @@ class Sweep:
         except BaseException:
             client.cancel(list(futures))
             raise
-        finally:
-            if own:
-                client.close()
 
 
 def run_sweep(file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (), *,
