@@ -82,7 +82,7 @@ def cmd_sweep(args) -> int:
     if res.interrupted:
         _say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
         return 130
-    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} runs, {len(res.failed)} failed)")
+    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, {len(res.failed)} failed)")
     if res.failed:
         _say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
         return 1
