@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError
+from .progress import as_progress
 
 __all__ = ["IntegratorOptions", "METHODS", "GridRun", "run_grid", "spline_dae"]
 
@@ -134,7 +135,7 @@ def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool
 
 
 def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray,
-             opts: IntegratorOptions, p_extra=None, cache: dict | None = None) -> GridRun:
+             opts: IntegratorOptions, p_extra=None, cache: dict | None = None, progress=None) -> GridRun:
     """Integrate ``dae`` over the output grid ``times``.
 
     Parameters
@@ -153,6 +154,12 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     cache : dict, optional
         Integrators built earlier for this ``dae``, keyed by grid and options;
         a repeated run on the same grid then skips the build (tens of ms).
+    progress : Progress or bool, optional
+        If given and enabled (see :mod:`wmr_casadi.progress`), the grid is
+        integrated in about :data:`PROGRESS_CHUNKS` chunks, one integrator
+        call each (restarted from the last sample, steps summed), and the
+        simulated time and steps are reported after each; otherwise the
+        whole grid is one integrator call.
     """
     times = np.asarray(times, float)
     algebraic = "z" in dae and dae["z"].numel() > 0
@@ -160,15 +167,10 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     p_rest = [] if p_extra is None else list(np.ravel(p_extra))
     x0 = np.asarray(x0, float).ravel()
     z0v = np.zeros(nz) if z0 is None else np.asarray(z0, float).ravel()
-    grid = times[1:] - times[0]
-    key = (grid.size, float(grid[0]) if grid.size else 0.0, float(grid[-1]) if grid.size else 0.0,
-           hash(grid.round(12).tobytes()), opts.method, opts.rtol, opts.atol, opts.max_num_steps, opts.expand)
-    if cache is not None and key in cache:
-        F = cache[key]
-    else:
-        F = _build(dae, grid, opts, algebraic)
-        if cache is not None:
-            cache[key] = F
+    progress = as_progress(progress)
+    if progress is not None and progress.enabled and len(times) > 2:
+        return _run_chunks(dae, x0, z0v, times, opts, p_rest, algebraic, cache, progress)
+    F = _integrator(dae, times[1:] - times[0], opts, algebraic, cache)
     args = {"x0": x0, "p": [times[0]] + p_rest}
     if algebraic:
         args["z0"] = z0v
@@ -186,6 +188,73 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     except RuntimeError as exc:
         first_message = clean_message(exc, printed)
     return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, first_message)
+
+
+def _integrator(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool, cache: dict | None):
+    """The integrator for the relative output grid ``grid``, from ``cache`` when built before."""
+    key = (grid.size, float(grid[0]) if grid.size else 0.0, float(grid[-1]) if grid.size else 0.0,
+           hash(grid.round(12).tobytes()), opts.method, opts.rtol, opts.atol, opts.max_num_steps, opts.expand)
+    if cache is not None and key in cache:
+        return cache[key]
+    F = _build(dae, grid, opts, algebraic)
+    if cache is not None:
+        cache[key] = F
+    return F
+
+
+#: Number of integrator calls a run is split into when progress is reported.
+PROGRESS_CHUNKS = 40
+
+
+def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) -> GridRun:
+    """``run_grid`` in chunks of the output grid, reporting after each (only when progress is shown).
+
+    Chunks have equal numbers of samples, so that on a uniform grid all but
+    the last share one integrator (the model time is offset by ``p[0]``).
+    Each chunk restarts the integrator from the last sample; the result
+    agrees with the one-call run to the integrator's tolerance.
+    """
+    n = len(times) - 1
+    size = max(1, -(-n // PROGRESS_CHUNKS))
+    xs, zs, steps = [x0], [z0], 0
+    cache = {} if cache is None else cache
+    span = times[-1] - times[0]
+    progress.start("simulating")
+    try:
+        for a in range(0, n, size):
+            b = min(n, a + size)
+            chunk = times[a:b + 1]
+            F = _integrator(dae, chunk[1:] - chunk[0], opts, algebraic, cache)
+            args = {"x0": xs[-1], "p": [chunk[0]] + p_rest}
+            if algebraic:
+                args["z0"] = zs[-1]
+            printed: list = []
+            message = None
+            try:
+                out = _call(F, args, printed)
+                cx = np.array(out["xf"]).T
+                cz = np.array(out["zf"]).T if algebraic else np.zeros((b - a, 0))
+                if not (np.all(np.isfinite(cx)) and np.all(np.isfinite(cz))):
+                    message = "the solution became NaN or inf"
+            except RuntimeError as exc:
+                message = clean_message(exc, printed)
+            if message is not None:
+                # keep the chunks done so far; step the failing chunk sample by sample to name the time
+                rest = _step_by_step(dae, xs[-1], zs[-1], chunk, opts, p_rest, algebraic, message)
+                xs.extend(rest.x[1:])
+                zs.extend(rest.z[1:])
+                k = len(xs)
+                return GridRun(times[:k], np.array(xs), np.array(zs).reshape(k, -1), rest.failed,
+                               {"steps": -1})
+            xs.extend(cx)
+            zs.extend(cz)
+            k_steps = _steps(F.stats())
+            steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
+            progress.update(f"t = {chunk[-1]:.4g} / {times[-1]:.4g} s "
+                            f"({100 * (chunk[-1] - times[0]) / span:.0f}%), {steps} integrator steps")
+    finally:
+        progress.finish()
+    return GridRun(times, np.array(xs), np.array(zs).reshape(n + 1, -1), None, {"steps": steps})
 
 
 def _steps(stats: dict) -> int:

@@ -45,6 +45,7 @@ import numpy as np
 
 from .errors import InputError, SimulationError, WmrError
 from .integrate import IntegratorOptions
+from .progress import as_progress
 from .results import Trajectory
 from .signals import Signal
 from .vehicle import INPUT_NAMES, JOINT_NAMES, Placement, Vehicle, VehicleSimulator
@@ -564,8 +565,11 @@ class Planner:
         return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((12, N))})
 
     # solve ------------------------------------------------------------------
-    def solve(self, placement: Placement, warm: Optional[Plan] = None) -> Plan:
+    def solve(self, placement: Placement, warm: Optional[Plan] = None, progress=None) -> Plan:
         """Plan from a consistent placement; ``warm`` re-uses an earlier plan (same N and d).
+
+        ``progress`` (a :class:`~wmr_casadi.progress.Progress` or bool) reports
+        IPOPT's iterations and the re-simulation (see :mod:`wmr_casadi.progress`).
 
         If the re-simulation overshoots the tilt or steering limit between the
         points where the plan checks it, the plan's bound is tightened by the
@@ -574,7 +578,8 @@ class Planner:
         """
         self._set_limits(self.limits.tilt * (1 - self.settings.backoff),
                          self.limits.steering * (1 - 0.1 * self.settings.backoff))
-        plan = self._solve_once(placement, warm)
+        progress = as_progress(progress)
+        plan = self._solve_once(placement, warm, progress=progress)
         for _ in range(self.settings.refinements):
             if plan.success or not plan.solver_converged or plan.simulation is None:
                 break
@@ -590,7 +595,7 @@ class Planner:
             # else the plan is far off in re-simulation (an ill-conditioned local optimum):
             # solve again, same limits, from IPOPT's default barrier start.
             # Cold starts: warm starts with a tighter bound stalled on near-degenerate problems.
-            again = self._solve_once(placement, warm, robust=True)
+            again = self._solve_once(placement, warm, robust=True, progress=progress)
             again.iterations += plan.iterations
             again.solve_time += plan.solve_time
             if not again.solver_converged:
@@ -607,28 +612,54 @@ class Planner:
             for a, b in dict(self._g_groups)[name]:
                 self._lbg[a:b], self._ubg[a:b] = -value, value
 
-    def _solve_once(self, placement: Placement, warm: Optional[Plan] = None, robust: bool = False) -> Plan:
+    def _variant_options(self, kind: str) -> dict:
+        """IPOPT options of the solver variants: 'default', 'robust' (default barrier start), 'warm'."""
+        o = dict(self._nlp_opts)
+        if kind == "robust":
+            o["ipopt.mu_init"] = 0.1
+        elif kind == "warm":
+            o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                      "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+        return o
+
+    def _reporting_solver(self, kind: str, progress):
+        """The solver variant ``kind`` with an iteration callback that reports to ``progress`` (built once)."""
+        cache = self.__dict__.setdefault("_reporting", {})
+        if kind not in cache:
+            report = _IterationReport(self)
+            o = self._variant_options(kind)
+            o["iteration_callback"] = report
+            cache[kind] = (ca.nlpsol(f"planner_{kind}_report", "ipopt", self._nlp, o), report)
+        solver, report = cache[kind]
+        report.progress, report.count = progress, 0
+        return solver
+
+    def _solve_once(self, placement: Placement, warm: Optional[Plan] = None, robust: bool = False,
+                    progress=None) -> Plan:
         lbx, ubx = self._bounds(placement)
-        solver = self._solver
+        solver, kind = self._solver, "default"
         if robust:
             if getattr(self, "_robust_solver", None) is None:
-                o = dict(self._nlp_opts)
-                o["ipopt.mu_init"] = 0.1
-                self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, o)
-            solver = self._robust_solver
+                self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, self._variant_options("robust"))
+            solver, kind = self._robust_solver, "robust"
         args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
         if warm is not None and warm._warm.get("x") is not None and len(warm._warm["x"]) == len(lbx):
             if self._warm_solver is None:
-                o = dict(self._nlp_opts)
-                o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                          "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
-                self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, o)
-            solver = self._warm_solver
+                self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, self._variant_options("warm"))
+            solver, kind = self._warm_solver, "warm"
             args.update(x0=warm._warm["x"], lam_g0=warm._warm["lam_g"], lam_x0=warm._warm["lam_x"])
         else:
             args["x0"] = np.clip(self.initial_guess(placement), lbx, ubx)
+        if progress is not None and progress.enabled:
+            # only a reported run pays for the callback (a copy of the iterate per iteration)
+            solver = self._reporting_solver(kind, progress)
+            progress.start("planning")
         tic = time.perf_counter()
-        sol = solver(**args)
+        try:
+            sol = solver(**args)
+        finally:
+            if progress is not None:
+                progress.finish()
         solve_time = time.perf_counter() - tic
         st = solver.stats()
         v = np.array(sol["x"]).ravel()
@@ -659,17 +690,19 @@ class Planner:
             plan.message = (f"planner {kind}: IPOPT status {status} after {plan.iterations} iterations; most "
                             f"violated constraint group: {worst} ({viol[worst]:.2e})")
             return plan
-        self.validate(plan, placement)
+        self.validate(plan, placement, progress=progress)
         return plan
 
-    def validate(self, plan: Plan, placement: Placement) -> Plan:
-        """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success."""
+    def validate(self, plan: Plan, placement: Placement, progress=None) -> Plan:
+        """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success.
+
+        ``progress`` is passed to :meth:`VehicleSimulator.simulate`."""
         # a uniform grid through every node: the audit's finite differences need even spacing
         per = max(1, int(math.ceil(plan.final_time / self._N / self.dt_out)))
         times = np.linspace(0.0, plan.final_time, self._N * per + 1)
         sim = VehicleSimulator(self.vehicle, plan.input_signals(), self.sim_options)
         try:
-            traj = sim.simulate(placement, times=times)
+            traj = sim.simulate(placement, times=times, progress=progress)
             stopped = None
         except SimulationError as exc:
             traj, stopped = exc.result, str(exc)
@@ -698,6 +731,51 @@ class Planner:
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                         else "plan rejected: " + "; ".join(problems))
         return plan
+
+
+class _IterationReport(ca.Callback):
+    """IPOPT iteration callback: the iteration, objective and largest constraint violation, to a Progress."""
+
+    def __init__(self, planner: "Planner"):
+        ca.Callback.__init__(self)
+        self.planner, self.progress, self.count = planner, None, 0
+        self._nx = planner._nlp["x"].numel()
+        self._ng = planner._nlp["g"].numel()
+        self.construct("planner_iteration_report", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self._nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self._ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        # IPOPT calls this once per iteration, iteration 0 (the start point) included
+        g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+        pl = self.planner
+        viol = float(np.max(np.maximum(np.maximum(pl._lbg - g, g - pl._ubg), 0.0), initial=0.0))
+        f = float(arg[ca.nlpsol_out().index("f")])
+        if self.progress is not None:
+            self.progress.update(f"IPOPT iteration {self.count} (limit {pl.settings.max_iter}), "
+                                 f"objective {f:.6g}, constraint violation {viol:.2e}")
+        self.count += 1
+        return [0]
 
 
 def _hessian_from_columns(L, y, cols: list):
@@ -778,8 +856,10 @@ def plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts) -> 
     return PlanScenario(path, params, terrain, initial, goal, limits, settings, dt_out, opts, compare)
 
 
-def run_plan_scenario(scen: PlanScenario, out: Path) -> int:
-    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures."""
+def run_plan_scenario(scen: PlanScenario, out: Path, progress=None) -> int:
+    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures.
+
+    ``progress`` reports IPOPT's iterations and the simulations (see :mod:`wmr_casadi.progress`)."""
     out.mkdir(parents=True, exist_ok=True)
     veh = scen.vehicle()
     try:
@@ -787,12 +867,12 @@ def run_plan_scenario(scen: PlanScenario, out: Path) -> int:
     except WmrError as exc:
         raise type(exc)(f"{scen.path}: [initial] {exc}") from None
     planner = scen.planner(veh)
-    plan = planner.solve(placement)
+    plan = planner.solve(placement, progress=progress)
     compare = None
     if scen.compare_inputs is not None:
         try:
             compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
-                placement, max(plan.final_time, 1e-3), scen.dt_out)
+                placement, max(plan.final_time, 1e-3), scen.dt_out, progress=progress)
         except SimulationError as exc:
             compare = exc.result
     plan.to_npz(out / "plan.npz")

@@ -8,13 +8,21 @@ from typing import Any, Optional
 import numpy as np
 
 from .audit import SlipAudit, audit_poses
+from .errors import InputError
 
 __all__ = ["Trajectory"]
 
 #: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
             "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
-            "inputs", "input_names", "kmin", "breakpoints")
+            "inputs", "input_names", "kmin", "breakpoints", "terrain_x", "terrain_y", "terrain_z")
+
+#: Arrays every trajectory file holds (checked by :meth:`Trajectory.from_npz`).
+REQUIRED_NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal",
+                     "contact_coords", "kmin")
+
+#: Grid points per axis of the terrain heights saved with a trajectory.
+TERRAIN_GRID_N = 60
 
 
 @dataclass
@@ -52,6 +60,10 @@ class Trajectory:
         differences do not straddle them.
     stats : dict
         Wall times (s) and integrator steps.
+    terrain_x, terrain_y, terrain_z : ndarray, shape (n,), (m,), (n, m), optional
+        Terrain heights ``z[i, j] = h(x[i], y[j])`` sampled around the motion;
+        set by :meth:`from_npz` (files hold them when the run had a terrain),
+        else computed from ``terrain`` by :meth:`terrain_grid`.
     """
 
     t: np.ndarray
@@ -76,6 +88,9 @@ class Trajectory:
     input_names: tuple = ()
     breakpoints: tuple = ()
     stats: dict = field(default_factory=dict)
+    terrain_x: Optional[np.ndarray] = None
+    terrain_y: Optional[np.ndarray] = None
+    terrain_z: Optional[np.ndarray] = None
     _audit: Optional[SlipAudit] = field(default=None, repr=False)
 
     @property
@@ -166,8 +181,9 @@ class Trajectory:
     def arrays(self) -> dict:
         """The exported arrays (the keys of :meth:`to_npz`)."""
         out = {}
+        grid = self.terrain_grid()
         for key in NPZ_KEYS:
-            val = getattr(self, key)
+            val = grid.get(key) if key.startswith("terrain_") else getattr(self, key)
             if val is None or (isinstance(val, tuple) and not val):
                 continue
             out[key] = np.asarray(val)
@@ -181,12 +197,131 @@ class Trajectory:
         ``contact_coords`` (N, W, 5), ``kmin`` (N, W); for a vehicle also
         ``platform_R`` (N, 3, 3), ``platform_p`` (N, 3), ``joints`` (N, 6),
         ``joint_names``, ``closure`` (N, k), ``closure_names``, ``inputs``
-        (N, 3), ``input_names``.
+        (N, 3), ``input_names``; with a terrain also ``terrain_x`` (n,),
+        ``terrain_y`` (m,), ``terrain_z`` (n, m), its heights around the motion
+        (see :meth:`terrain_grid`), so that the file alone can be animated.
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez(path, **self.arrays())
         return path
+
+    def terrain_grid(self, n: int = TERRAIN_GRID_N) -> dict:
+        """Terrain heights on a grid covering the wheels and contacts, with a margin.
+
+        The grid spans the wheel centres and contact points plus twice the
+        wheel's outer radius ``r1 + r2`` on each side, clipped to the
+        terrain's domain.
+
+        Parameters
+        ----------
+        n : int
+            Points per axis.
+
+        Returns
+        -------
+        dict
+            ``terrain_x`` (n,), ``terrain_y`` (n,), ``terrain_z`` (n, n) with
+            ``terrain_z[i, j] = h(terrain_x[i], terrain_y[j])``; the stored grid
+            if the trajectory has one (read from a file); empty without a terrain.
+        """
+        if self.terrain_z is not None:
+            return {"terrain_x": self.terrain_x, "terrain_y": self.terrain_y, "terrain_z": self.terrain_z}
+        if self.terrain is None or not len(self.t):
+            return {}
+        pts = np.concatenate([self.wheel_center.reshape(-1, 3), self.contact_point.reshape(-1, 3)])
+        (x0, x1), (y0, y1) = self.terrain.plot_extent(pts, pad=2.0 * (self.r1 + self.r2))
+        x, y = np.linspace(x0, x1, n), np.linspace(y0, y1, n)
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        return {"terrain_x": x, "terrain_y": y, "terrain_z": self.terrain.height(X, Y)}
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> "Trajectory":
+        """Read a trajectory written by :meth:`to_npz` (or ``wmr simulate``, ``wmr plan``).
+
+        Every array comes back exactly; the terrain itself is not stored
+        (``terrain`` is None), but its sampled heights are, when the run had
+        one.  ``success``, ``message`` and ``stats`` are not stored either.
+
+        Parameters
+        ----------
+        path : str or Path
+            An ``.npz`` file with at least the keys of :data:`REQUIRED_NPZ_KEYS`.
+
+        Raises
+        ------
+        InputError
+            If the file does not exist, is not an ``.npz`` archive, lacks a
+            required array, or its arrays have inconsistent shapes.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"trajectory file {str(path)!r} does not exist")
+        with open(path, "rb") as fh:
+            magic = fh.read(6)
+        if magic == b"\x93NUMPY":
+            raise InputError(f"trajectory file {str(path)!r} holds a single array (.npy); a trajectory is an "
+                             f".npz archive written by `wmr simulate` or Trajectory.to_npz")
+        if magic[:4] != b"PK\x03\x04":  # an .npz is a zip archive
+            raise InputError(f"trajectory file {str(path)!r} is not a NumPy .npz archive (no zip header); "
+                             f"a trajectory is written by `wmr simulate` or Trajectory.to_npz")
+        try:
+            npz = np.load(path, allow_pickle=False)
+            data = {k: npz[k] for k in npz.files}
+            npz.close()
+        except Exception as exc:  # noqa: BLE001 - zip, pickle and format errors all mean "not a trajectory npz"
+            raise InputError(f"trajectory file {str(path)!r} is not a readable NumPy .npz archive "
+                             f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
+        missing = [k for k in REQUIRED_NPZ_KEYS if k not in data]
+        if missing:
+            raise InputError(f"trajectory file {str(path)!r} lacks the array(s) {', '.join(missing)}; it has "
+                             f"{', '.join(sorted(data)) or 'none'}; a trajectory file (from `wmr simulate`) "
+                             f"needs {', '.join(REQUIRED_NPZ_KEYS)}")
+        t = data["t"]
+        if t.ndim != 1 or t.size < 1:
+            raise InputError(f"trajectory file {str(path)!r}: `t` must have shape (N,), got {t.shape}")
+        N = t.size
+        R = data["wheel_R"]
+        if R.ndim != 4 or R.shape[0] != N or R.shape[2:] != (3, 3):
+            raise InputError(f"trajectory file {str(path)!r}: `wheel_R` must have shape (N, W, 3, 3) with "
+                             f"N = {N}, got {R.shape}")
+        W = R.shape[1]
+        expect = {"wheel_center": (N, W, 3), "contact_point": (N, W, 3), "ground_normal": (N, W, 3),
+                  "contact_coords": (N, W, 5), "kmin": (N, W), "r1": (), "r2": (), "platform_R": (N, 3, 3),
+                  "platform_p": (N, 3)}
+        for key, shape in expect.items():
+            if key in data and data[key].shape != shape:
+                raise InputError(f"trajectory file {str(path)!r}: `{key}` must have shape {shape} "
+                                 f"(N = {N} samples, W = {W} wheels), got {data[key].shape}")
+        if "terrain_z" in data:
+            shape = (data.get("terrain_x", np.zeros(0)).size, data.get("terrain_y", np.zeros(0)).size)
+            if data["terrain_z"].shape != shape:
+                raise InputError(f"trajectory file {str(path)!r}: `terrain_z` must have shape (len(terrain_x), "
+                                 f"len(terrain_y)) = {shape}, got {data['terrain_z'].shape}")
+        kw = {}
+        for key, val in data.items():
+            if key not in NPZ_KEYS:
+                continue  # unknown extra arrays are ignored
+            if key in ("r1", "r2"):
+                kw[key] = float(val)
+            elif key.endswith("_names"):
+                kw[key] = tuple(str(v) for v in val)
+            elif key == "breakpoints":
+                kw[key] = tuple(float(v) for v in val)
+            else:
+                kw[key] = val
+        return cls(**kw)
+
+    def animate(self, out: str | Path | None = None, **options):
+        """Animation of the wheels and platform over the terrain (see :func:`wmr_casadi.animation.animate`).
+
+        Returns
+        -------
+        matplotlib.animation.FuncAnimation
+            In Jupyter, ``IPython.display.HTML(anim.to_jshtml())`` shows it inline.
+        """
+        from .animation import animate
+        return animate(self, out, **options)
 
     def plot(self, out_dir: str | Path | None = None, show_terrain: bool = True) -> dict:
         """The paper's figures for this run; with ``out_dir``, also saved as PNG.

@@ -244,9 +244,11 @@ class WheelScenario:
         from .wheel import WheelSimulator
         return WheelSimulator(self.wheel, self.terrain, self.omega, self.options)
 
-    def run(self):
-        """Simulate; returns a Trajectory (raises SimulationError with the partial run)."""
-        return self.simulator().simulate(self.q0, self.t_end, self.dt_out)
+    def run(self, progress=None):
+        """Simulate; returns a Trajectory (raises SimulationError with the partial run).
+
+        ``progress`` is passed to :meth:`WheelSimulator.simulate`."""
+        return self.simulator().simulate(self.q0, self.t_end, self.dt_out, progress=progress)
 
 
 def _read(path: Path) -> dict:

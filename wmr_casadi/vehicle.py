@@ -436,7 +436,7 @@ class VehicleSimulator:
         return np.stack([s(np.atleast_1d(t)) for s in self.inputs], -1)
 
     def simulate(self, placement: Placement, t_end: float = 20.0, dt_out: float = 0.01,
-                 t0: float = 0.0, times=None) -> Trajectory:
+                 t0: float = 0.0, times=None, progress=None) -> Trajectory:
         """Integrate from a consistent placement (see :meth:`Vehicle.place`).
 
         Parameters
@@ -449,6 +449,8 @@ class VehicleSimulator:
         times : array_like, shape (N,), optional
             Explicit output times (strictly increasing, ``times[0]`` the start);
             overrides ``t_end``, ``dt_out`` and ``t0``.
+        progress : Progress or bool, optional
+            Report simulated time and integrator steps (see :mod:`wmr_casadi.progress`).
 
         Raises
         ------
@@ -466,7 +468,8 @@ class VehicleSimulator:
             t0 = float(times[0])
         z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
         tic = time.perf_counter()
-        run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache)
+        run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache,
+                       progress=progress)
         wall = time.perf_counter() - tic
         traj = self.trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),

@@ -31,14 +31,17 @@ class VehicleScenario:
     def vehicle(self) -> Vehicle:
         return Vehicle(self.terrain, self.params)
 
-    def run(self):
-        """Place the vehicle and simulate; returns a Trajectory (raises SimulationError with the partial run)."""
+    def run(self, progress=None):
+        """Place the vehicle and simulate; returns a Trajectory (raises SimulationError with the partial run).
+
+        ``progress`` is passed to :meth:`VehicleSimulator.simulate`."""
         veh = self.vehicle()
         try:
             placement = veh.place(**self.initial)
         except WmrError as exc:
             raise type(exc)(f"{self.path}: [initial] {exc}") from None
-        return VehicleSimulator(veh, self.inputs, self.options).simulate(placement, self.t_end, self.dt_out)
+        return VehicleSimulator(veh, self.inputs, self.options).simulate(placement, self.t_end, self.dt_out,
+                                                                  progress=progress)
 
 
 def vehicle_scenario(data: dict, path: Path):

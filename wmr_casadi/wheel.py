@@ -132,7 +132,7 @@ class WheelSimulator:
         self.checks = StopChecks()
 
     def simulate(self, q0: Sequence[float] = PAPER_WHEEL_Q0, t_end: float = 10.0, dt_out: float = 0.01,
-                 t0: float = 0.0) -> Trajectory:
+                 t0: float = 0.0, progress=None) -> Trajectory:
         """Integrate from the contact coordinates ``q0``.
 
         Parameters
@@ -145,6 +145,9 @@ class WheelSimulator:
             Output sample spacing (s).
         t0 : float
             Start time (s) at which the input signals are evaluated.
+        progress : Progress or bool, optional
+            Report simulated time and integrator steps (see :mod:`wmr_casadi.progress`);
+            ``True`` reports on stderr if it is a terminal.
 
         Returns
         -------
@@ -167,7 +170,7 @@ class WheelSimulator:
                              f"domain {self.terrain.describe_domain()}")
         times = output_grid(t_end, dt_out, t0)
         tic = time.perf_counter()
-        run = run_grid(self.dae, q0, None, times, self.options, cache=self._cache)
+        run = run_grid(self.dae, q0, None, times, self.options, cache=self._cache, progress=progress)
         wall = time.perf_counter() - tic
         traj = self._trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
