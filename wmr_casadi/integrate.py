@@ -12,6 +12,7 @@ import contextlib
 import os
 import re
 import tempfile
+import time
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -156,10 +157,10 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
         a repeated run on the same grid then skips the build (tens of ms).
     progress : Progress or bool, optional
         If given and enabled (see :mod:`wmr_casadi.progress`), the grid is
-        integrated in about :data:`PROGRESS_CHUNKS` chunks, one integrator
-        call each (restarted from the last sample, steps summed), and the
-        simulated time and steps are reported after each; otherwise the
-        whole grid is one integrator call.
+        integrated in chunks of about :data:`PROGRESS_WALL` seconds of wall
+        time, one integrator call each (restarted from the last sample, steps
+        summed), and the simulated time and steps are reported after each;
+        otherwise (the default) the whole grid is one integrator call.
     """
     times = np.asarray(times, float)
     algebraic = "z" in dae and dae["z"].numel() > 0
@@ -202,28 +203,34 @@ def _integrator(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic:
     return F
 
 
-#: Number of integrator calls a run is split into when progress is reported.
-PROGRESS_CHUNKS = 40
+#: Wall time (s) aimed at per integrator call when progress is reported.
+PROGRESS_WALL = 0.25
 
 
 def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) -> GridRun:
     """``run_grid`` in chunks of the output grid, reporting after each (only when progress is shown).
 
-    Chunks have equal numbers of samples, so that on a uniform grid all but
-    the last share one integrator (the model time is offset by ``p[0]``).
-    Each chunk restarts the integrator from the last sample; the result
-    agrees with the one-call run to the integrator's tolerance.
+    The first chunk is 1/32 of the grid; a chunk's size doubles while a chunk
+    takes less than half of :data:`PROGRESS_WALL` and halves when it takes
+    more than twice that, so that a fast run makes a handful of calls and a
+    slow one reports every fraction of a second.  Sizes stay powers of two
+    times the first, so that few integrators are built (on a uniform grid one
+    per size: the model time is offset by ``p[0]``).  Each restart of the
+    integrator costs some small steps; the result agrees with the one-call
+    run to the integrator's tolerance.
     """
     n = len(times) - 1
-    size = max(1, -(-n // PROGRESS_CHUNKS))
+    size = max(1, n // 32)
     xs, zs, steps = [x0], [z0], 0
     cache = {} if cache is None else cache
     span = times[-1] - times[0]
     progress.start("simulating")
     try:
-        for a in range(0, n, size):
+        a = 0
+        while a < n:
             b = min(n, a + size)
             chunk = times[a:b + 1]
+            tic = time.perf_counter()
             F = _integrator(dae, chunk[1:] - chunk[0], opts, algebraic, cache)
             args = {"x0": xs[-1], "p": [chunk[0]] + p_rest}
             if algebraic:
@@ -248,6 +255,12 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
                                {"steps": -1})
             xs.extend(cx)
             zs.extend(cz)
+            wall = time.perf_counter() - tic
+            if wall < 0.5 * PROGRESS_WALL:
+                size *= 2
+            elif wall > 2 * PROGRESS_WALL and size > 1:
+                size //= 2
+            a = b
             k_steps = _steps(F.stats())
             steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
             progress.update(f"t = {chunk[-1]:.4g} / {times[-1]:.4g} s "
