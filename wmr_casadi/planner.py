@@ -492,6 +492,7 @@ class Planner:
         self._nlp = {"x": V, "f": f_obj(V), "g": gvec}
         self._solver = ca.nlpsol("planner", "ipopt", self._nlp, opts)
         self._warm_solver = None
+        self._reporting: dict = {}  # solver variants with an iteration callback, built when progress is shown
         self._shapes = shapes  # layout of the variable vector: (name, (rows, cols)), column-major blocks
         self._P_nodes = veh.outputs.map(N + 1)
         self._tilt_eff, self._steer_eff = t_eff, s_eff
@@ -624,7 +625,7 @@ class Planner:
 
     def _reporting_solver(self, kind: str, progress):
         """The solver variant ``kind`` with an iteration callback that reports to ``progress`` (built once)."""
-        cache = self.__dict__.setdefault("_reporting", {})
+        cache = self._reporting
         if kind not in cache:
             report = _IterationReport(self)
             o = self._variant_options(kind)
