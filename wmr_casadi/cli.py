@@ -1,5 +1,5 @@
 """Command line: ``wmr simulate FILE --out DIR``, ``wmr plan FILE --out DIR``, ``wmr sweep FILE --set ...``,
-``wmr animate NPZ --out GIF``, ``wmr terrain generate ...``.
+``wmr animate NPZ --out GIF``, ``wmr compare FILE --out DIR``, ``wmr terrain generate ...``.
 
 Errors are printed as one line on stderr (``wmr: error: ...``) with a non-zero
 exit status and no traceback; ``--debug`` shows the traceback.
@@ -65,6 +65,26 @@ def cmd_plan(args) -> int:
         return 2
     from .planner import run_plan_scenario
     return run_plan_scenario(scen, Path(args.out), progress=_progress(args))
+
+
+def cmd_compare(args) -> int:
+    from .designs import compare_designs
+    from .scenario import load_scenario
+    scen = load_scenario(args.file)
+    if getattr(scen, "kind", "") != "vehicle" or getattr(scen, "vehicle_kind", "") != "3dof":
+        _say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
+        return 2
+    out = Path(args.out)
+    tic = time.perf_counter()
+    comp = compare_designs(scen.terrain, scen.inputs, scen.initial, scen.t_end, scen.dt_out, params=scen.params,
+                           options=scen.options)
+    comp.to_json(out / "compare.json")
+    comp.plot(out)
+    print(f"scenario {args.file}: {scen.t_end:g} s, the same terrain, inputs and placement for every design")
+    print(comp.table())
+    print(f"total wall time {time.perf_counter() - tic:.2f} s; wrote {out / 'compare.json'} and "
+          f"{out / 'compare_slip.png'}")
+    return 0
 
 
 def cmd_animate(args) -> int:
@@ -163,6 +183,11 @@ def main(argv=None) -> int:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on this Dask scheduler (tcp://host:8786) instead of local processes")
     p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser("compare", help="run the paper's design comparison (torus tilt, locked, disk, VLA) "
+                       "on a vehicle scenario")
+    p.add_argument("file", help="3dof vehicle scenario file (.toml)")
+    p.add_argument("--out", default="out", help="output folder for compare.json and the figure (default: out)")
+    p.set_defaults(func=cmd_compare)
     p = sub.add_parser("animate", help="animate a trajectory.npz (wheels, platform, contacts over the terrain)")
     p.add_argument("file", help="trajectory file (.npz, from `wmr simulate` or `wmr plan`)")
     p.add_argument("--out", default=None, help="animation file, .gif or .mp4 (MP4 needs ffmpeg; "

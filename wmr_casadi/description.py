@@ -24,6 +24,9 @@ Thin disks are tori whose tube radius vanishes.  Montana's equations have a
 finite limit as ``r1 -> 0`` but are written for a regular wheel surface, so a
 disk is the torus with ``r1 = DISK_TUBE * r`` (1e-6 r): its pose differs from
 the ideal disk by less than 1e-6 r and its rates by O(r1 / r).
+
+A wheel's centre may trail its steering axis (a caster): then
+``centre = P + R_p (mount + s e_x + Rz(phi) (0, -trail, 0))``.
 """
 from __future__ import annotations
 
@@ -70,6 +73,12 @@ class Wheel:
         Joint modes.  ``spin`` may not be locked (a locked wheel skids).
     steer0 : float
         Angle (rad) of a locked steering joint.
+    trail : float
+        Caster trail (m): the wheel centre lies this far behind the steering
+        axis, in the steered frame (``mount`` is then the point of the
+        steering axis).  A passive steering joint needs ``trail > 0``: with
+        the axis through the centre, steering turns the wheel about its
+        contact normal, which no contact condition resists.
     """
 
     mount: Sequence[float]
@@ -81,6 +90,7 @@ class Wheel:
     steer: str = "locked"
     axle: str = "locked"
     steer0: float = 0.0
+    trail: float = 0.0
 
     def validate(self, k: int) -> None:
         where = f"wheel {k + 1}"
@@ -105,6 +115,12 @@ class Wheel:
             raise InputError(f"{where}: joint `spin` cannot be locked (the wheel could not roll); "
                              f"make it 'actuated' or 'passive'")
         self.steer0 = _finite(self.steer0, f"{where}: `steer0`")
+        self.trail = _finite(self.trail, f"{where}: `trail`")
+        if self.trail < 0:
+            raise InputError(f"{where}: `trail` must be >= 0 (m behind the steering axis), got {self.trail!r}")
+        if self.steer == "passive" and self.trail == 0:
+            raise InputError(f"{where}: a passive steering joint needs a caster `trail` > 0; with the steering "
+                             f"axis through the wheel centre the steering angle is undetermined")
 
     @property
     def torus_radii(self) -> tuple:

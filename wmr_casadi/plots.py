@@ -210,3 +210,21 @@ def save_figures(figs: dict, out_dir, prefix: str = "") -> list:
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_comparison(comparison) -> dict:
+    """Slip speed over time, per design (largest over the wheels): the paper's argument made visible."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    floor = 1e-16
+    for name, run in comparison.runs.items():
+        tr = run.trajectory
+        if tr is None or tr.slip_speed is None or not len(tr.t):
+            continue
+        ax.semilogy(tr.t, np.maximum(np.max(tr.slip_speed, axis=1), floor), label=name, lw=1.2)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("largest wheel slip speed (m/s)")
+    ax.set_title("Slip speed by design (same terrain, inputs and placement)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return {"compare_slip": fig}

@@ -330,7 +330,11 @@ class Vehicle:
         R = [ei["R"] for ei in e]
         c = [ei["centre"] for ei in e]
         Rj = [ca.mtimes([M, Rz(val["steer"][i]), Ry(val["tilt"][i]), Rx(val["spin"][i])]) for i in range(W)]
-        mnt = [ca.DM(mounts[i]) + val["axle"][i] * ex for i in range(W)]
+        trail = [ca.DM([0.0, -w.trail, 0.0]) for w in desc.wheels]
+        mnt = [ca.DM(mounts[i]) + val["axle"][i] * ex + ca.mtimes(Rz(val["steer"][i]), trail[i]) for i in range(W)]
+        # rate of the mount point in the platform: the axle joint and the caster trail swinging with phi
+        mnt_dot = [ex * rate["axle"][i] + ca.cross(ca.DM([0.0, 0.0, 1.0]) * rate["steer"][i],
+                                                   ca.mtimes(Rz(val["steer"][i]), trail[i])) for i in range(W)]
         # the platform pose from wheel 1
         Rp = ca.mtimes(R[0], Rj[0].T)
         P = c[0] - ca.mtimes(Rp, mnt[0])
@@ -345,7 +349,7 @@ class Vehicle:
             err_c = c[i] - (P + arm)
             err_R = _vee_skew(ca.mtimes(R[i], ca.mtimes(Rp, Rj[i]).T))
             omega = Om + ca.mtimes(Rp, wj) - desc.gamma * err_R
-            cdot = V + ca.cross(Om, arm) + ca.mtimes(Rp, ex) * rate["axle"][i] - desc.gamma * err_c
+            cdot = V + ca.cross(Om, arm) + ca.mtimes(Rp, mnt_dot[i]) - desc.gamma * err_c
             slips.append(cdot + ca.cross(omega, e[i]["contact"] - c[i]))
             omegas.append(omega)
             if i > 0:
@@ -439,6 +443,9 @@ class Vehicle:
         cz, sz = math.cos(yaw), math.sin(yaw)
         Rz0 = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
         mounts = desc.mounts() + per["axle"][:, None] * np.array([1.0, 0.0, 0.0])
+        for i, wh in enumerate(desc.wheels):
+            a = per["steer"][i]
+            mounts[i] += wh.trail * np.array([math.sin(a), -math.cos(a), 0.0])  # Rz(a) (0, -trail, 0)
         xy = np.array([x, y]) + (Rz0 @ mounts.T).T[:, :2]
         inside = self.terrain.contains(xy[:, 0], xy[:, 1])
         if not self.terrain.contains(x, y):

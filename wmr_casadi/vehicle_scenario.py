@@ -27,9 +27,11 @@ class VehicleScenario:
     dt_out: float
     options: IntegratorOptions = field(default_factory=IntegratorOptions)
     kind: str = "vehicle"
+    vehicle_kind: str = "3dof"
+    """``[vehicle] kind``: '3dof' (the paper's vehicle) or '6dof' (all wheels steered and tilted)."""
 
     def vehicle(self) -> Vehicle:
-        return Vehicle(self.terrain, self.params)
+        return Vehicle(self.terrain, self.params.description(self.vehicle_kind))
 
     def run(self, progress=None):
         """Place the vehicle and simulate; returns a Trajectory (raises SimulationError with the partial run).
@@ -55,7 +57,9 @@ def vehicle_scenario(data: dict, path: Path):
         if req not in data:
             raise InputError(f"{src}: missing section [{req}]")
     v = Section(data.get("vehicle", {}), "vehicle", src)
-    v.string("kind", "3dof", allowed=("3dof",))
+    vkind = v.string("kind", "3dof", allowed=("3dof", "6dof"))
+    if planning and vkind != "3dof":
+        raise InputError(f"{src}: [vehicle] `kind` = {vkind!r}: planning files support the 3dof vehicle")
     params = VehicleParams(la=v.number("la", 1.0, positive=True), ls=v.number("ls", 1.5, positive=True),
                            r1=v.number("r1", 0.05, positive=True), r2=v.number("r2", 0.25, positive=True),
                            p_ahead=v.number("p_ahead", None), gamma=v.number("gamma", 5.0, positive=True))
@@ -71,16 +75,21 @@ def vehicle_scenario(data: dict, path: Path):
     initial = {"x": ini.number("x", required=True), "y": ini.number("y", required=True),
                "heading": ini.number("heading", math.pi / 2), "delta1": ini.number("delta1", 0.0),
                "delta2": ini.number("delta2", 0.0)}
+    if vkind == "6dof":
+        for key in ("delta3", "phi1", "phi2"):
+            initial[key] = ini.number(key, 0.0)
     phi3 = ini.raw("phi3", 0.0)
     inputs = None
     if not planning:
         s = Section(data["inputs"], "inputs", src)
-        inputs = [s.signal(n, required=True) for n in INPUT_NAMES]
+        names = INPUT_NAMES if vkind == "3dof" else params.description("6dof").input_names
+        inputs = [s.signal(n, required=True) for n in names]
         s.done()
     if phi3 == "coordinated":
         # paper eq. 10: the steering that makes constant rear rates slip-free without tilt on flat ground
-        if inputs is None or any(sig.kind != "constant" for sig in inputs[:2]):
-            raise InputError(f"{src}: [initial] `phi3` = \"coordinated\" needs constant theta1_dot and theta2_dot")
+        if vkind != "3dof" or inputs is None or any(sig.kind != "constant" for sig in inputs[:2]):
+            raise InputError(f"{src}: [initial] `phi3` = \"coordinated\" needs the 3dof vehicle and constant "
+                             f"theta1_dot and theta2_dot")
         phi3 = steering_for_rates(inputs[0].value[0], inputs[1].value[0], params.la, params.ls)
     elif not isinstance(phi3, (int, float)) or isinstance(phi3, bool) or not math.isfinite(phi3):
         raise InputError(f"{src}: [initial] `phi3` must be a number (rad) or \"coordinated\", got {phi3!r}")
@@ -90,4 +99,4 @@ def vehicle_scenario(data: dict, path: Path):
     if planning:
         from .planner import plan_scenario
         return plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts)
-    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts)
+    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts, vehicle_kind=vkind)

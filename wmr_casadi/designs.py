@@ -1,0 +1,208 @@
+"""The slip that other designs pay: the paper's vehicle against locked tilts, thin disks and the VLA.
+
+Every design is a :class:`~wmr_casadi.description.VehicleDescription` built
+from the same :class:`~wmr_casadi.vehicle.VehicleParams` (same mounts, same
+outer wheel radius ``r1 + r2``) and driven on the same terrain, from the same
+placement, by the same inputs:
+
+``torus_tilt``
+    The paper's 3-DOF vehicle: torus wheels, passive tilts on the rear
+    wheels.  Slip-free.
+``torus_locked``
+    The same wheels with the tilt joints locked at zero (1 DOF for 3 inputs).
+``disk_fixed_axle``
+    Thin disks of radius ``r1 + r2`` on a rigid axle, no tilt joint.
+``disk_vla``
+    Thin disks with an unactuated prismatic joint in the rear axle (the
+    variable-length axle of Choi, Sreenivasan and Davis) at wheel 1.  Gruebler
+    gives 2 DOF, so with all three inputs imposed it must slip.
+``disk_vla_caster``
+    The VLA with the front steering passive (a caster driven by theta1',
+    theta2', its wheel centre trailing the steering axis by ``0.1 ls``; the
+    axis sits where the other designs have the front wheel centre): 2 inputs
+    for 2 DOF, slip-free.
+
+Designs that cannot roll without slip get the least-slip treatment: at each
+instant, the platform and passive rates that keep every wheel in contact and
+minimise the sum of squared slip speeds (``slip = 'least'``).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .description import VehicleDescription, Wheel
+from .errors import InputError, SimulationError, WmrError
+from .integrate import IntegratorOptions
+from .results import Trajectory
+from .terrain import Terrain
+from .vehicle import Vehicle, VehicleParams, VehicleSimulator
+
+__all__ = ["DESIGNS", "design", "DesignRun", "Comparison", "compare_designs"]
+
+#: Caster trail of ``disk_vla_caster``, relative to ``ls``: its wheel centre trails the steering axis.
+CASTER_TRAIL = 0.1
+
+#: The designs compared by :func:`compare_designs`, in report order.
+DESIGNS = ("torus_tilt", "torus_locked", "disk_fixed_axle", "disk_vla", "disk_vla_caster")
+
+
+def design(name: str, params: VehicleParams | None = None) -> VehicleDescription:
+    """The description of design ``name`` (one of :data:`DESIGNS`) for the given geometry."""
+    prm = params or VehicleParams()
+    prm.validate()
+    if name not in DESIGNS:
+        raise InputError(f"design must be one of {list(DESIGNS)}, got {name!r}")
+    if name == "torus_tilt":
+        return prm.description("3dof")
+    m = prm.centres()
+    disk = name.startswith("disk")
+    shape = {"shape": "disk", "r2": prm.r1 + prm.r2} if disk else {"r1": prm.r1, "r2": prm.r2}
+    axle = "passive" if name.startswith("disk_vla") else "locked"
+    steer = "passive" if name == "disk_vla_caster" else "actuated"
+    wheels = [Wheel(m[0], axle=axle, **shape), Wheel(m[1], **shape),
+              Wheel(m[2], spin="passive", steer=steer, trail=CASTER_TRAIL * prm.ls if steer == "passive" else 0.0,
+                    **shape)]
+    slip = "none" if name == "disk_vla_caster" else "least"
+    return VehicleDescription(wheels, gamma=prm.gamma, name=name, slip=slip, params=prm)
+
+
+@dataclass
+class DesignRun:
+    """One design's run and its slip figures.
+
+    Attributes
+    ----------
+    name : str
+    trajectory : Trajectory or None
+        The run (up to where it stopped, if it did).
+    success : bool
+    message : str
+    figures : dict
+        ``max_slip_speed`` (m/s, largest over wheels and time), ``slip_per_metre``
+        (distance slipped by all wheels per metre travelled by P),
+        ``max_slip_speed_per_wheel``, ``max_relative_slip_audit`` (the
+        independent finite-difference audit), ``distance`` (m, path of P),
+        ``t_final`` (s), ``dof`` and ``inputs``; for the VLA designs
+        ``axle_length_min`` and ``axle_length_max`` (m, between the rear
+        wheel centres).
+    """
+
+    name: str
+    trajectory: Trajectory | None
+    success: bool
+    message: str
+    figures: dict = field(default_factory=dict)
+
+
+def _figures(traj: Trajectory, desc: VehicleDescription) -> dict:
+    t = traj.t
+    slip = traj.slip_speed if traj.slip_speed is not None else np.zeros((len(t), desc.n_wheels))
+    dist = float(np.sum(np.linalg.norm(np.diff(traj.platform_p, axis=0), axis=1)))
+    slipped = float(np.sum(np.trapezoid(slip, t, axis=0))) if len(t) > 1 else 0.0
+    fig = {"max_slip_speed": float(np.max(slip)) if slip.size else 0.0,
+           "slip_per_metre": slipped / dist if dist > 0 else float("nan"),
+           "max_slip_speed_per_wheel": [float(v) for v in np.max(slip, axis=0)] if slip.size else [],
+           "distance": dist, "t_final": float(t[-1]) if len(t) else 0.0,
+           "dof": desc.gruebler()["dof"], "inputs": list(desc.input_names)}
+    if len(t) >= 5:
+        fig["max_relative_slip_audit"] = float(traj.audit().max_relative_slip)
+    if "s1" in desc.joint_names:
+        lengths = np.linalg.norm(traj.wheel_center[:, 0] - traj.wheel_center[:, 1], axis=1)
+        fig["axle_length_min"], fig["axle_length_max"] = float(lengths.min()), float(lengths.max())
+    return fig
+
+
+@dataclass
+class Comparison:
+    """The designs run side by side (see :func:`compare_designs`)."""
+
+    runs: dict
+
+    def to_dict(self) -> dict:
+        return {"designs": {n: {"success": r.success, "message": r.message, **r.figures}
+                            for n, r in self.runs.items()}}
+
+    def to_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2))
+        return path
+
+    def table(self) -> str:
+        """A plain-text table: one row a design."""
+        head = f"{'design':<17}{'DOF':>4}{'inputs':>7}{'max slip (m/s)':>16}{'slip per metre':>16}" \
+               f"{'audit rel. slip':>17}{'axle length (m)':>18}  status"
+        rows = [head, "-" * len(head)]
+        for n, r in self.runs.items():
+            f = r.figures
+            axle = (f"{f['axle_length_min']:.4f}-{f['axle_length_max']:.4f}" if "axle_length_min" in f else "-")
+            audit = f"{f['max_relative_slip_audit']:.2e}" if "max_relative_slip_audit" in f else "-"
+            rows.append(f"{n:<17}{f.get('dof', 0):>4}{len(f.get('inputs', [])):>7}{f.get('max_slip_speed', 0):>16.3e}"
+                        f"{f.get('slip_per_metre', float('nan')):>16.3e}{audit:>17}{axle:>18}  "
+                        f"{'ok' if r.success else 'STOPPED: ' + r.message}")
+        return "\n".join(rows)
+
+    def plot(self, out_dir: str | Path | None = None) -> dict:
+        """Slip speed over time per design (the largest over the wheels)."""
+        from . import plots
+        figs = plots.plot_comparison(self)
+        if out_dir is not None:
+            plots.save_figures(figs, out_dir)
+        return figs
+
+
+def compare_designs(terrain: Terrain, inputs: Sequence, initial: dict, t_end: float, dt_out: float = 0.01,
+                    params: VehicleParams | None = None, options: IntegratorOptions | None = None,
+                    designs: Sequence[str] = DESIGNS) -> Comparison:
+    """Run the designs on one terrain with the same inputs and placement.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    inputs : sequence of 3 signals
+        ``theta1_dot, theta2_dot, phi3_dot``; the caster design takes the first two.
+    initial : dict
+        Placement keywords ``x, y, heading`` and optionally ``phi3`` (see
+        :meth:`Vehicle.place`); tilts start at zero.
+    t_end, dt_out : float
+    params : VehicleParams, optional
+    options : IntegratorOptions, optional
+    designs : sequence of str
+        A subset of :data:`DESIGNS`.
+
+    Returns
+    -------
+    Comparison
+        A run that stops (a wheel leaves the terrain, a singular configuration)
+        keeps its figures up to there, with ``success`` False.
+    """
+    prm = params or VehicleParams()
+    if len(inputs) != 3:
+        raise InputError(f"`inputs` must be 3 signals (theta1_dot, theta2_dot, phi3_dot), got {inputs!r}")
+    runs = {}
+    for name in designs:
+        desc = design(name, prm)
+        veh = Vehicle(terrain, desc)
+        place_kw = {k: v for k, v in initial.items() if k in ("x", "y", "heading", "phi3")}
+        u = list(inputs[:2]) if name == "disk_vla_caster" else list(inputs)
+        tic = time.perf_counter()
+        try:
+            placement = veh.place(**place_kw)
+            traj = VehicleSimulator(veh, u, options).simulate(placement, t_end, dt_out)
+            ok, msg = True, "completed"
+        except SimulationError as exc:
+            traj, ok, msg = exc.result, False, str(exc)
+        except WmrError as exc:
+            runs[name] = DesignRun(name, None, False, str(exc), {"dof": desc.gruebler()["dof"]})
+            continue
+        figs = _figures(traj, desc) if traj is not None and len(traj.t) else {}
+        figs["wall_time"] = time.perf_counter() - tic
+        runs[name] = DesignRun(name, traj, ok, msg, figs)
+    return Comparison(runs)
