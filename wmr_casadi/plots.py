@@ -133,7 +133,43 @@ def plot_vehicle(traj) -> dict:
     ax.plot(P[0, 0], P[0, 1], "ko", ms=4)
     _finish_plan_view(fig, ax, "Plan view")
     figs["plan_view"] = fig
+
+    fig, axes = plt.subplots(2, 3, figsize=(9, 4.5), sharex=True)
+    coords = platform_coordinates(traj.platform_R, traj.platform_p)
+    for ax, (name, unit) in zip(axes.ravel(), PLATFORM_COORDINATES):
+        ax.plot(traj.t, coords[name])
+        ax.set_title(f"{name} ({unit})", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle("Platform coordinates (P and R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll))", fontsize=10)
+    fig.tight_layout()
+    figs["platform"] = fig
     return figs
+
+
+#: The platform's six coordinates plotted by :func:`plot_vehicle`, with units.
+PLATFORM_COORDINATES = (("x", "m"), ("y", "m"), ("z", "m"), ("roll", "rad"), ("pitch", "rad"), ("heading", "rad"))
+
+
+def platform_coordinates(R: np.ndarray, P: np.ndarray) -> dict:
+    """P's position and the platform angles of ``R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll)``.
+
+    Parameters
+    ----------
+    R : ndarray, shape (N, 3, 3)
+    P : ndarray, shape (N, 3)
+
+    Returns
+    -------
+    dict of ndarray, shape (N,)
+        ``x, y, z, roll, pitch, heading`` (heading unwrapped).
+    """
+    # row 3 of Rz Rx(pitch) Ry(roll) is (-cos(pitch) sin(roll), sin(pitch), cos(pitch) cos(roll))
+    pitch = np.arcsin(np.clip(R[:, 2, 1], -1.0, 1.0))
+    roll = np.arctan2(-R[:, 2, 0], R[:, 2, 2])
+    heading = np.unwrap(np.arctan2(-R[:, 0, 1], R[:, 1, 1])) + np.pi / 2
+    return {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2], "roll": roll, "pitch": pitch, "heading": heading}
 
 
 def plot_plan(plan, compare=None) -> dict:
