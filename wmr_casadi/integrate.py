@@ -40,8 +40,11 @@ class IntegratorOptions:
     for about 20 % fewer steps)."""
     atol: float = 1e-12
     """Absolute tolerance."""
-    max_num_steps: int = 200000
-    """Most internal steps allowed between two output samples."""
+    max_num_steps: int = 20000
+    """Most internal steps allowed between two output samples.  Healthy runs take a few to a few
+    hundred; a run heading into a singular configuration can take every step it is allowed
+    before IDAS gives up, so this bounds how long a failure takes to report (about 2 s at
+    100 us a step)."""
     expand: bool = True
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
 
