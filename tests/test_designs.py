@@ -329,9 +329,35 @@ def test_wmr_compare_writes_json_table_and_figure(tmp_path, capsys):
     assert data["designs"]["torus_locked"]["max_slip_speed"] > 1e3 * data["designs"]["torus_tilt"]["max_slip_speed"]
     assert "axle_length_min" in data["designs"]["disk_vla"]
     assert (tmp_path / "out" / "compare_slip.png").stat().st_size > 1000
+    # each design's run, with the slip speed of every wheel over time
+    for name in DESIGNS:
+        run = np.load(tmp_path / "out" / f"{name}.npz")
+        assert run["slip_speed"].shape == (len(run["t"]), 3)
+        assert np.max(run["slip_speed"]) == pytest.approx(data["designs"][name]["max_slip_speed"], rel=1e-12)
 
 
 def test_wmr_compare_rejects_a_wheel_file(tmp_path, capsys):
     assert cli.main(["compare", str(PROBLEMS / "wheel_flat.toml"), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("wmr: error:") and "3dof vehicle" in err[0]
+
+
+# --------------------------------------------------------------------------------------------
+# 6. The planner works from a description: the 2-input VLA with its caster
+# --------------------------------------------------------------------------------------------
+
+def test_planner_on_the_vla_caster_straight_goal_is_full_speed():
+    # P's forward speed is at most rho * wheel_rate (rho = the disk radius r1 + r2), reached only
+    # with both rear rates at the limit, so as for the paper's vehicle the fastest plan to a goal
+    # straight ahead drives straight and stops at the backed-off goal disc:
+    #     T* = (D - tol_eff) / (rho * wheel_rate),  tol_eff = 0.9 tol
+    from wmr_casadi.planner import Goal, Limits, PlannerSettings, Planner
+    veh = Vehicle(FlatTerrain(), design("disk_vla_caster", PRM))
+    start = veh.place(0.0, 0.5, math.pi / 2)
+    D, tol, rate = 2.0, 0.02, 2.0
+    planner = Planner(veh, Goal(0.0, 0.5 + D, tol), Limits(wheel_rate=rate), PlannerSettings(intervals=12))
+    plan = planner.solve(start)
+    assert plan.success and plan.solver_converged, plan.message
+    assert plan.input_names == ("theta1_dot", "theta2_dot")
+    assert plan.final_time == pytest.approx((D - 0.9 * tol) / ((PRM.r1 + PRM.r2) * rate), rel=1e-6)
+    assert plan.simulation.audit().max_relative_slip <= 1e-6

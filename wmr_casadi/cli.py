@@ -78,12 +78,12 @@ def cmd_compare(args) -> int:
     tic = time.perf_counter()
     comp = compare_designs(scen.terrain, scen.inputs, scen.initial, scen.t_end, scen.dt_out, params=scen.params,
                            options=scen.options)
-    comp.to_json(out / "compare.json")
+    comp.save(out)
     comp.plot(out)
     print(f"scenario {args.file}: {scen.t_end:g} s, the same terrain, inputs and placement for every design")
     print(comp.table())
-    print(f"total wall time {time.perf_counter() - tic:.2f} s; wrote {out / 'compare.json'} and "
-          f"{out / 'compare_slip.png'}")
+    print(f"total wall time {time.perf_counter() - tic:.2f} s; wrote {out / 'compare.json'}, "
+          f"{out / 'compare_slip.png'} and each design's run as NAME.npz (slip_speed: each wheel over time)")
     return 0
 
 

@@ -129,6 +129,15 @@ class Comparison:
         return {"designs": {n: {"success": r.success, "message": r.message, **r.figures}
                             for n, r in self.runs.items()}}
 
+    def save(self, out_dir: str | Path) -> list:
+        """Write ``compare.json`` and each design's run as ``NAME.npz`` (with ``slip_speed`` (N, W))."""
+        out = Path(out_dir)
+        paths = [self.to_json(out / "compare.json")]
+        for name, run in self.runs.items():
+            if run.trajectory is not None and len(run.trajectory.t):
+                paths.append(run.trajectory.to_npz(out / f"{name}.npz"))
+        return paths
+
     def to_json(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
