@@ -707,3 +707,30 @@ def test_vehicle_npz_export(tmp_path):
     # the file alone is enough to re-check the joint structure
     rel = np.einsum("nji,nwjk->nwik", data["platform_R"], data["wheel_R"])
     np.testing.assert_allclose(rel, joint_rotations(data["joints"]), rtol=0, atol=1e-9)
+
+
+def test_case3_over_the_papers_20_s_is_slip_free_through_its_fast_transient():
+    # With the paper's uncoordinated inputs the rear tilts pass 2 rad and, near t = 13 s, wheel 1
+    # swings over quickly (its centre reaches ~2.2 m/s while P moves at ~0.15 m/s).  Finite
+    # differences at 0.01 s cannot follow that (their error grows like dt^4 times the fifth
+    # derivative); at 1e-4 s they resolve it.  Slip-free means: <= 1e-6 everywhere at a grid
+    # fine enough for the motion.
+    from wmr_casadi.audit import audit_poses
+    scen = load_scenario(PROBLEMS / "vehicle_case3_bumps.toml")
+    veh = scen.vehicle()
+    pl = veh.place(**scen.initial)
+    fine = np.arange(12.0, 13.5 + 1e-12, 1e-4)
+    times = np.r_[np.linspace(0.0, 11.9, 1191), fine, np.linspace(13.6, 20.0, 641)]
+    traj = VehicleSimulator(veh, scen.inputs).simulate(pl, times=times)
+    assert traj.success and traj.t[-1] == 20.0
+    assert np.max(np.abs(traj.joints[:, 3:5])) > 1.5          # the tilts do pass 1.5 rad
+    assert traj.max_closure_residual() <= 1e-9
+    for lo, hi in ((0.0, 11.9), (12.0, 13.5), (13.6, 20.0)):
+        m = (traj.t >= lo - 1e-9) & (traj.t <= hi + 1e-9)
+        a = audit_poses(traj.t[m], traj.wheel_R[m], traj.wheel_center[m], traj.contact_point[m], traj.r1,
+                        traj.r2, terrain=traj.terrain, ground_normal=traj.ground_normal[m])
+        assert a.max_relative_slip <= 1e-6, (lo, hi, a.max_relative_slip)
+    # the transient is real: the wheel-1 centre is ten times faster than P there
+    m = (traj.t >= 12.0) & (traj.t <= 13.5)
+    v1 = np.linalg.norm(np.diff(traj.wheel_center[m, 0], axis=0), axis=1) / 1e-4
+    assert v1.max() > 1.0
