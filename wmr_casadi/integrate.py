@@ -44,6 +44,10 @@ class IntegratorOptions:
     """Most internal steps allowed between two output samples."""
     expand: bool = True
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
+    jit: bool = False
+    """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
+    :mod:`wmr_casadi.jit`; about 3x faster); without a compiler, or with ``WMR_JIT=0``, CasADi's
+    virtual machine runs the same model."""
 
     def validate(self) -> None:
         if self.method not in ("auto", *METHODS):
@@ -53,6 +57,8 @@ class IntegratorOptions:
             val = getattr(self, key)
             if not (isinstance(val, (int, float)) and 0 < val < 1):
                 raise InputError(f"integrator `{key}` must be a number in (0, 1), got {val!r}")
+        if not isinstance(self.jit, bool):
+            raise InputError(f"integrator `jit` must be true or false, got {self.jit!r}")
         if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
             raise InputError(f"integrator `max_num_steps` must be a positive integer, got {self.max_num_steps!r}")
 
@@ -312,16 +318,24 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
     return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": -1})
 
 
-def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites) -> dict:
+def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, jit: bool = False) -> dict:
     """A DAE on a spline terrain whose Jacobian is handed to the integrator explicitly.
 
-    ``ode`` and ``alg`` are SX expressions of ``x``, ``z``, ``t``, ``p`` and of
-    the terrain's height jets ``jets`` (6, ns) at ``ns`` contact sites; site
-    ``k`` sits at ``(x[sites[k]], x[sites[k] + 1])``.  The Jacobian is
-    ``d/dy + d/djets * djets/dy``, the second factor from one B-spline call
-    per site.  Letting CasADi differentiate through the spline's call nodes
-    instead made the Jacobian 3-5x dearer, and the Jacobian dominates the
-    integrator's cost.
+    ``ode`` and ``alg`` are SX expressions of ``x``, ``z``, ``t``, ``p``, of
+    the inputs ``u`` (if given; their values are ``u_expr``, an expression of
+    ``t`` and ``p``) and of the terrain's height jets ``jets`` (6, ns) at ``ns``
+    contact sites; site ``k`` sits at ``(x[sites[k]], x[sites[k] + 1])``.
+
+    On each knot span the spline is one polynomial, so each site costs one
+    table lookup (:meth:`~wmr_casadi.terrain.DEMTerrain.span_rows`, outside SX)
+    that returns the span's coefficients; the jets are written in SX from them
+    (:meth:`~wmr_casadi.terrain.DEMTerrain.span_jet`) and the Jacobian is the
+    SX Jacobian with the coefficients held constant, exact inside a span.
+    (Evaluating six derivative B-splines per site, and up to twenty for the
+    Jacobian, cost more than the rest of the model.)  With ``jit`` the model's
+    SX Functions are compiled to C (:func:`wmr_casadi.jit.compiled`: cached,
+    and left to CasADi's virtual machine if there is no compiler); keeping the
+    inputs out of them lets one library serve any inputs and any DEM.
 
     Returns
     -------
@@ -329,29 +343,41 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites) -> dict:
         An MX DAE (``x``, ``z``, ``p``, ``t``, ``ode``, ``alg``) for
         :func:`casadi.integrator` (with ``expand`` False).
     """
+    from .jit import compiled
+
     nx, nz, ns = x.numel(), z.numel(), len(sites)
-    D = ca.SX.sym("D", 12, ns)
-    f = ca.vertcat(ode, alg)
-    y = ca.vertcat(x, z)
-    B = ca.SX(6 * ns, nx + nz)  # d jets / d y
-    for k, i in enumerate(sites):
-        for e in range(6):
-            B[6 * k + e, i] = D[2 * e, k]
-            B[6 * k + e, i + 1] = D[2 * e + 1, k]
-    Jy = ca.jacobian(f, y) + ca.mtimes(ca.jacobian(f, ca.vec(jets)), B)
-    f_res = ca.Function("dae_jets", [x, z, p, t, jets], [ode, ca.vertcat(alg)])
-    f_jac = ca.Function("dae_jets_jac", [x, z, p, t, jets, D], [Jy, ca.jacobian(f, t), ca.jacobian(f, p)],
-                        {"cse": True})
+    if u is None:
+        u, u_expr = ca.SX.sym("u", 0), ca.SX(0, 1)
+    nu = u.numel()
+    m = terrain.span_rows().size1_out(0)
+    C = ca.SX.sym("c", m, ns)
+    local = ca.horzcat(*[terrain.span_jet(x[i:i + 2], C[:, k]) for k, i in enumerate(sites)])
+    ode, alg = ca.substitute([ode, alg], [ca.vec(jets)], [ca.vec(local)])
+    dudt, dudp = ca.SX.sym("dudt", nu), ca.SX.sym("dudp", nu, p.numel())
+    blocks = {}  # the Jacobian's blocks as separate outputs: no slicing outside the compiled code
+    for o, e in (("ode", ode), ("alg", alg)):
+        Ju = ca.jacobian(e, u)
+        blocks.update({(o, "x"): ca.jacobian(e, x), (o, "z"): ca.jacobian(e, z),
+                       (o, "t"): ca.mtimes(Ju, dudt), (o, "p"): ca.mtimes(Ju, dudp)})
+    keys = sorted(blocks)
+    funs = [ca.Function("dae_spans", [x, z, u, C], [ode, alg], {"cse": True}),
+            ca.Function("dae_spans_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})]
+    if jit:
+        funs = compiled(funs, "wmr_dae")
+    f_res, f_jac = funs
+    if terrain.spans_uniform:  # closed form; not compiled, as it holds the grid's numbers
+        f_idx = ca.Function("dae_spans_index", [x], [ca.horzcat(*[terrain.span_index(x[i:i + 2]) for i in sites])])
+    f_u = ca.Function("dae_inputs", [t, p], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)])
     tm, xm, zm, pm, um = (ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel()),
                           ca.MX.sym("u", 0))
-    jall = terrain.jet_derivatives()
-    jd = [jall(xm[i:i + 2]) for i in sites]
-    Jv, Dv = ca.horzcat(*[j[0] for j in jd]), ca.horzcat(*[j[1] for j in jd])
-    o_ode, o_alg = f_res(xm, zm, pm, tm, ca.horzcat(*[terrain.jet(xm[i:i + 2]) for i in sites]))
-    Jym, Jtm, Jpm = f_jac(xm, zm, pm, tm, Jv, Dv)
-    blocks = {("ode", "t"): Jtm[:nx], ("ode", "x"): Jym[:nx, :nx], ("ode", "z"): Jym[:nx, nx:],
-              ("ode", "p"): Jpm[:nx], ("alg", "t"): Jtm[nx:], ("alg", "x"): Jym[nx:, :nx],
-              ("alg", "z"): Jym[nx:, nx:], ("alg", "p"): Jpm[nx:]}
+    if terrain.spans_uniform:
+        k = f_idx(xm)
+    else:
+        k = ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
+    Cm = terrain.span_rows()(k)
+    uv, du_dt, du_dp = f_u(tm, pm)
+    o_ode, o_alg = f_res(xm, zm, uv, Cm)
+    blocks = dict(zip(keys, f_jac(xm, zm, uv, du_dt, du_dp, Cm)))
     ins, size = ["t", "x", "z", "p", "u"], {"t": 1, "x": nx, "z": nz, "p": p.numel(), "u": 0}
     rows = {"ode": nx, "alg": nz, "quad": 0, "zero": 0}
     outs, names = [], []

@@ -451,6 +451,127 @@ class DEMTerrain(Terrain):
                                         ["q"], ["jet", "D", "E"])
         return self._jet_all
 
+    # The simulators' fast path: on each knot span the spline is one polynomial, so one
+    # table lookup (the span's coefficients) replaces the six to twenty derivative splines
+    # per contact, and the jet and all its derivatives follow inside SX from the polynomial.
+    def _span_data(self):
+        if not hasattr(self, "_spans"):
+            k = self.degree
+            (tx, ty), C = self._knots, self._coeffs
+            per_axis = []
+            for t, grid in ((tx, self.x), (ty, self.y)):
+                u = np.unique(t)
+                a, b = u[:-1], u[1:]
+                sig = np.arange(k + 1) / k
+                pts = (a[:, None] + sig[None, :] * (b - a)[:, None]).ravel()
+                B = bspline_basis(t, k, pts).reshape(len(a), k + 1, -1)
+                # the basis functions that live on span m are m..m+k (end knots repeated k+1 times)
+                idx = np.arange(len(a))[:, None] + np.arange(k + 1)[None, :]
+                Bl = np.take_along_axis(B, idx[:, None, :], axis=2)  # (span, sample, local basis)
+                V = np.vander(sig, k + 1, increasing=True)           # V[i, p] = sig_i**p
+                A = np.linalg.solve(V[None], Bl)                     # (span, power, local basis)
+                step = np.diff(grid)
+                uniform = bool(np.allclose(step, step[0], rtol=1e-9, atol=0.0))
+                per_axis.append((u, a, 1.0 / (b - a), A, uniform, float(grid[0]), float(step[0])))
+            (ux, ax, ix, Ax, unx, x0, hx), (uy, ay, iy, Ay, uny, y0, hy) = per_axis
+            W = np.lib.stride_tricks.sliding_window_view(C, (k + 1, k + 1))  # (spx, spy, i, j)
+            T = np.einsum("mai,mlij->mlaj", Ax, W)
+            P = np.einsum("mlaj,lbj->mlab", T, Ay)                   # (spx, spy, a, b)
+            nx, ny = len(ax), len(ay)
+            extra = np.stack(np.broadcast_arrays(ax[:, None], ix[:, None], ay[None, :], iy[None, :]), -1)
+            table = np.concatenate([P.transpose(0, 1, 3, 2).reshape(nx, ny, -1), extra], -1)  # a fastest
+            self._spans = {"table": table.reshape(nx * ny, -1), "nx": nx, "ny": ny, "knots": (ux, uy),
+                           "uniform": unx and uny, "origin": (x0, y0), "step": (hx, hy)}
+        return self._spans
+
+    @property
+    def spans_uniform(self) -> bool:
+        """True if the grid is uniform on both axes (then :meth:`span_index` works on SX)."""
+        return self._span_data()["uniform"]
+
+    def span_index(self, q):
+        """Number ``i * ny_spans + j`` (a float) of the knot span holding ``q`` (2,), clamped to the domain.
+
+        On a uniform grid this is a closed form (SX or MX); otherwise ``q`` must
+        be MX (a binary search through interpolants).
+        """
+        d = self._span_data()
+        off = (self.degree + 1) // 2 - 1  # the first span covers off + 1 grid cells
+        if d["uniform"]:
+            (x0, y0), (hx, hy) = d["origin"], d["step"]
+            fi, fj = ca.floor((q[0] - x0) * (1.0 / hx)) - off, ca.floor((q[1] - y0) * (1.0 / hy)) - off
+        else:
+            if not hasattr(self, "_span_lookup"):
+                opts = {"lookup_mode": ["binary"]}
+                self._span_lookup = [ca.interpolant(f"dem_span_{a}", "linear", [u], np.arange(len(u), dtype=float),
+                                                    opts) for a, u in zip("xy", d["knots"])]
+            fx, fy = self._span_lookup
+            fi, fj = ca.floor(fx(q[0])), ca.floor(fy(q[1]))
+        i = ca.fmin(ca.fmax(fi, 0), d["nx"] - 1)
+        j = ca.fmin(ca.fmax(fj, 0), d["ny"] - 1)
+        return i * d["ny"] + j
+
+    def span_rows(self) -> ca.Function:
+        """``rows(k) -> c``: the coefficients of span number ``k`` (see :meth:`span_table`, :meth:`span_index`).
+
+        A linear interpolant over the span numbers, read at an integer, returns
+        a row of the table exactly (weights 1 and 0) at a cost that does not
+        grow with the grid.  Called on a row of ``n`` numbers it returns ``n``
+        columns.
+        """
+        if not hasattr(self, "_span_rows"):
+            tab = self._span_data()["table"]
+            self._span_rows = ca.interpolant("dem_span_rows", "linear", [np.arange(len(tab), dtype=float)],
+                                             tab.ravel(), {"lookup_mode": ["exact"]})
+        return self._span_rows
+
+    def span_table(self) -> ca.Function:
+        """``span(q) -> c``: the polynomial piece of the spline on the knot span holding ``q``.
+
+        ``c`` has ``(k + 1)**2 + 4`` entries for degree ``k``: the coefficients
+        ``P[a, b]`` (``a`` fastest) of ``h = sum P[a, b] s**a t**b`` in the span's
+        scaled coordinates ``s = (x - x0) * ix``, ``t = (y - y0) * iy`` (both in
+        [0, 1] on the span), then ``x0, ix, y0, iy``.  Outside the domain it is
+        the nearest span's.
+
+        Returns
+        -------
+        casadi.Function
+            ``q`` (2,) -> ``c`` ((k + 1)**2 + 4,).
+        """
+        q = ca.MX.sym("q", 2)
+        return ca.Function("dem_span", [q], [self.span_rows()(self.span_index(q))], ["q"], ["c"])
+
+    def span_jet(self, q, c):
+        """The jet ``(h, hx, hy, hxx, hxy, hyy)`` at ``q`` (2,) from its span's coefficients ``c`` (see :meth:`span_table`).
+
+        Works on SX: ``c`` is held constant, so derivatives of the result with
+        respect to ``q`` are those of the spline inside the span (higher orders
+        included).  Outside the domain (by more than 1e-9 span widths) the jet is
+        zero, as :attr:`jet` gives.
+
+        Returns
+        -------
+        casadi.SX, shape (6, 1)
+        """
+        k = self.degree
+        n = (k + 1) ** 2
+        s = (q[0] - c[n]) * c[n + 1]
+        t = (q[1] - c[n + 2]) * c[n + 3]
+        h = 0
+        for b in range(k, -1, -1):  # Horner in t over Horner in s
+            hb = 0
+            for a in range(k, -1, -1):
+                hb = hb * s + c[b * (k + 1) + a]
+            h = h * t + hb
+        g = ca.gradient(h, q)
+        H = ca.jacobian(g, q)
+        # inside the span up to round-off (the span is the nearest one to q): written
+        # without the domain's numbers, so that compiled code serves any DEM
+        tol = 1e-9
+        inside = (s >= -tol) * (s <= 1 + tol) * (t >= -tol) * (t <= 1 + tol)
+        return inside * ca.vertcat(h, g[0], g[1], H[0, 0], H[0, 1], H[1, 1])
+
     @staticmethod
     def _axis(a, key: str, degree: int, source: str) -> np.ndarray:
         arr = np.asarray(a)

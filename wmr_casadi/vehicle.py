@@ -548,7 +548,7 @@ class VehicleSimulator:
         t = ca.SX.sym("t")
         t0 = ca.SX.sym("t0")
         u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
-        if hasattr(vehicle.terrain, "jet_derivatives"):
+        if hasattr(vehicle.terrain, "span_jet"):
             self.dae = self._spline_dae(x, z, t, t0, u)
             self.options = dataclasses.replace(self.options, expand=False)
         else:
@@ -561,8 +561,10 @@ class VehicleSimulator:
         :func:`wmr_casadi.integrate.spline_dae`); the jets are those at the three contacts."""
         veh = self.vehicle
         Js = ca.SX.sym("jets", 6, veh.nw)
-        kin = veh.kinematics(x, z, u, [Js[:, i] for i in range(veh.nw)])
-        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.contact_sites())
+        us = ca.SX.sym("u", veh.nu)
+        kin = veh.kinematics(x, z, us, [Js[:, i] for i in range(veh.nw)])
+        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.contact_sites(),
+                          us, u, self.options.jit)
 
     def u_at(self, t) -> np.ndarray:
         """Input values at times ``t``, shape (len(t), nu)."""

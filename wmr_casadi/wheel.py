@@ -120,11 +120,13 @@ class WheelSimulator:
         qdot, kmin = self.contact.rates(q, w, ca.DM.zeros(3))
         self._diag = ca.Function("wheel_diag", [q], [kmin])
         self._rhs = ca.Function("wheel_rhs", [q, t0, t], [qdot])
-        if hasattr(terrain, "jet_derivatives"):
+        if hasattr(terrain, "span_jet"):
             # spline terrain: same equations, Jacobian through the height jet given explicitly
             jet = ca.SX.sym("jet", 6, 1)
-            qdot_j = self.contact.expressions(q, w, None, jet)["qdot"]
-            self.dae = spline_dae(terrain, q, ca.SX(0, 1), t, t0, qdot_j, ca.SX(0, 1), jet, [2])
+            ws = ca.SX.sym("w", 3)
+            qdot_j = self.contact.expressions(q, ws, None, jet)["qdot"]
+            self.dae = spline_dae(terrain, q, ca.SX(0, 1), t, t0, qdot_j, ca.SX(0, 1), jet, [2], ws, w,
+                                  self.options.jit)
             self.options = dataclasses.replace(self.options, expand=False)
         else:
             self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}

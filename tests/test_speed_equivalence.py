@@ -1,0 +1,139 @@
+"""The fast DEM path (span polynomials, compiled model) against the B-spline model it replaces."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from wmr_casadi import jit
+from wmr_casadi.integrate import IntegratorOptions
+from wmr_casadi.terrain import DEMTerrain
+from wmr_casadi.vehicle import Vehicle, VehicleSimulator
+
+RNG = np.random.default_rng(7)
+
+
+def _dem(uniform: bool, degree: int = 3) -> DEMTerrain:
+    x = np.linspace(-1.0, 2.0, 13)
+    if not uniform:  # spacings between 0.6 and 1.4 times the uniform one
+        x[1:-1] += RNG.uniform(-0.2, 0.2, 11) * 0.25
+    y = np.linspace(-1.5, 3.0, 16)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    return DEMTerrain(x, y, 0.05 * np.sin(2 * X) * np.cos(1.5 * Y) + 0.01 * X * Y, degree=degree)
+
+
+def _span_jets(dem: DEMTerrain, P: np.ndarray) -> np.ndarray:
+    q = ca.SX.sym("q", 2)
+    c = ca.SX.sym("c", dem.span_rows().size1_out(0))
+    f = ca.Function("f", [q, c], [dem.span_jet(q, c)])
+    qm = ca.MX.sym("q", 2)
+    g = ca.Function("g", [qm], [f(qm, dem.span_table()(qm))])
+    return np.array(g.map(len(P))(P.T)).T
+
+
+@pytest.mark.parametrize("uniform", [True, False])
+@pytest.mark.parametrize("degree", [3, 5])
+def test_span_polynomials_reproduce_the_bspline_jet(uniform, degree):
+    dem = _dem(uniform, degree)
+    assert dem.spans_uniform == uniform
+    inner = np.c_[RNG.uniform(-1, 2, 300), RNG.uniform(-1.5, 3, 300)]
+    on_knots = np.c_[dem.x[2:-2], np.full(len(dem.x) - 4, 0.37)]  # on span boundaries: either side is right
+    corners = np.array([[-1.0, -1.5], [2.0, 3.0], [-1.0, 3.0]])
+    P = np.r_[inner, on_knots, corners]
+    got, want = _span_jets(dem, P), np.array(dem.jet.map(len(P))(P.T)).T
+    scale = np.abs(want).max(axis=0)
+    # round-off of the change to the power basis: a few ulps of the coefficients for
+    # degree 3; the order-6 Vandermonde solves of degree 5 lose two more digits
+    tol = 1e-13 if degree == 3 else 1e-11
+    assert np.all(np.abs(got - want) <= tol * scale)
+
+
+def test_span_jet_is_zero_outside_the_domain_like_the_bspline():
+    dem = _dem(True)
+    P = np.array([[-1.2, 0.0], [2.3, 0.0], [0.5, -1.7], [0.5, 3.4], [-5.0, 9.0]])
+    assert np.all(np.array(dem.jet.map(len(P))(P.T)) == 0)  # what the B-spline gives there
+    assert np.all(_span_jets(dem, P) == 0)
+
+
+def _vehicle_and_state(jit_on: bool):
+    dem = _dem(True)
+    veh = Vehicle(dem)
+    pl = veh.place(0.4, 0.6, np.pi / 2)
+    sim = VehicleSimulator(veh, [0.5, 0.4, 0.1], IntegratorOptions(jit=jit_on))
+    return veh, pl, sim
+
+
+def _dae_functions(sim):
+    d = sim.dae
+    args = [d["t"], d["x"], d["z"], d["p"]]
+    res = ca.Function("res", args, [d["ode"], d["alg"]])
+    jac = ca.Function("dae_jac", args, [ca.jacobian(ca.vertcat(d["ode"], d["alg"]), ca.vertcat(d["x"], d["z"]))])
+    return res, jac
+
+
+@pytest.mark.parametrize("jit_on", [False, True])
+def test_dae_residual_and_jacobian_match_the_bspline_model(jit_on):
+    veh, pl, sim = _vehicle_and_state(jit_on)
+    res, jac = _dae_functions(sim)
+    u = np.array([0.5, 0.4, 0.1])
+    x = pl.x0 + 1e-3 * RNG.standard_normal(veh.nx)  # a generic state, off the consistent manifold
+    z = veh.solve_velocities(pl.x0, u) + 1e-2 * RNG.standard_normal(veh.nz)
+    ode, alg = (np.array(v).ravel() for v in res(0.0, x, z, 0.0))
+    # the model of Vehicle.ode/alg: the terrain's jet B-splines, their derivative B-splines for the Jacobian
+    ode_ref, alg_ref = np.array(veh.ode(x, z, u)).ravel(), np.array(veh.alg(x, z, u)).ravel()
+    assert np.allclose(ode, ode_ref, rtol=0, atol=1e-12 * np.abs(ode_ref).max())
+    assert np.allclose(alg, alg_ref, rtol=0, atol=1e-12 * np.abs(alg_ref).max())
+    J = np.array(jac(0.0, x, z, 0.0))
+    xs, zs, us = ca.MX.sym("x", veh.nx), ca.MX.sym("z", veh.nz), ca.MX.sym("u", veh.nu)
+    f = ca.vertcat(veh.ode(xs, zs, us), veh.alg(xs, zs, us))
+    Jref = np.array(ca.Function("j", [xs, zs, us], [ca.jacobian(f, ca.vertcat(xs, zs))])(x, z, u))
+    assert np.allclose(J, Jref, rtol=0, atol=1e-11 * np.abs(Jref).max())
+
+
+def test_compiled_and_interpreted_runs_agree():
+    veh, pl, sim_c = _vehicle_and_state(True)
+    _, _, sim_i = _vehicle_and_state(False)
+    a = sim_c.simulate(pl, 1.0, 0.05)
+    b = sim_i.simulate(pl, 1.0, 0.05)
+    assert a.success and b.success and len(a.t) == len(b.t) == 21
+    # the same arithmetic in the same order (no fast-math): equal up to the integrator's tolerance
+    assert np.allclose(a.contact_coords, b.contact_coords, rtol=0, atol=1e-9)
+    assert np.allclose(a.joints, b.joints, rtol=0, atol=1e-9)
+
+
+def _square():
+    v = ca.SX.sym("v", 2)
+    return ca.Function("twice_test", [v], [ca.vertcat(v[0] ** 2 + ca.sin(v[1]), v[0] * v[1])])
+
+
+def test_compiled_function_gives_the_same_numbers_and_is_cached(tmp_path, monkeypatch):
+    monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path))
+    f = _square()
+    (g,) = jit.compiled([f], "wmr_test")
+    if jit.LAST_FALLBACK is not None:
+        pytest.skip(f"no compiled code here: {jit.LAST_FALLBACK}")
+    assert g.name() == f.name() and g.is_a("External")
+    v = [0.3, -1.2]
+    assert np.array_equal(np.array(g(v)), np.array(f(v)))
+    assert len(list(tmp_path.glob("wmr_test_*.so"))) == 1
+    built = jit.STATS["built"]
+    jit._loaded.clear()  # as in a new process: the library comes from the disk cache
+    (h,) = jit.compiled([_square()], "wmr_test")
+    assert jit.STATS["built"] == built and h.is_a("External")
+
+
+def test_without_compiler_functions_come_back_unchanged(tmp_path, monkeypatch):
+    monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path))
+    f = _square()
+    monkeypatch.setenv("WMR_JIT", "0")
+    assert jit.compiled([f])[0] is f and jit.LAST_FALLBACK == "WMR_JIT=0"
+    monkeypatch.setenv("WMR_JIT", "1")
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("PATH", str(tmp_path))  # neither cc nor gcc to be found
+    assert jit.compiled([f])[0] is f and "no C compiler" in jit.LAST_FALLBACK
+    assert not list(tmp_path.glob("*.so"))
+
+
+def test_jit_option_is_checked():
+    with pytest.raises(ValueError, match="jit"):
+        IntegratorOptions(jit="yes").validate()

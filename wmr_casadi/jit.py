@@ -1,0 +1,137 @@
+"""Compiling CasADi Functions to C with the system compiler, cached on disk.
+
+The integrators spend their time in the model's residual and Jacobian.  CasADi's
+virtual machine runs an SX graph several times slower than the same graph
+compiled to C, so :func:`compiled` generates C for a group of Functions, builds
+a shared library with the system C compiler and loads it back with
+``casadi.external``.  Libraries are cached by a hash of the generated source
+(and of the compiler command), so that a model is compiled once per machine:
+later runs, and other processes, load it in milliseconds.  If no compiler is
+found or compiling fails, the Functions are returned unchanged (the virtual
+machine gives the same numbers, only slower) and :data:`LAST_FALLBACK` says why.
+
+Environment
+-----------
+``WMR_JIT=0``
+    Never compile.
+``WMR_JIT_CACHE``
+    Cache directory (default ``$XDG_CACHE_HOME/wmr_casadi/jit`` or
+    ``~/.cache/wmr_casadi/jit``).
+``CC``
+    The C compiler (default ``cc``, else ``gcc``).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+import casadi as ca
+
+__all__ = ["compiled", "jit_enabled", "cache_dir", "LAST_FALLBACK", "STATS"]
+
+#: Flags for the C compiler: -O1 compiled the vehicle model in half the time of -O2 and ran as fast.
+CFLAGS = ["-O1", "-fPIC", "-shared"]
+
+#: Why the last :func:`compiled` call returned the Functions uncompiled (None if it did not).
+LAST_FALLBACK: str | None = None
+
+#: Counters: libraries built, loaded from the cache, and the seconds spent compiling.
+STATS = {"built": 0, "cached": 0, "compile_time": 0.0}
+
+_loaded: dict = {}
+
+
+def jit_enabled() -> bool:
+    """False if the environment variable ``WMR_JIT`` is ``0`` (or ``false``, ``no``, ``off``)."""
+    return os.environ.get("WMR_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def cache_dir() -> Path:
+    """Directory holding the compiled libraries (see the module's Environment)."""
+    env = os.environ.get("WMR_JIT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "wmr_casadi" / "jit"
+
+
+def _compiler() -> str | None:
+    for cand in (os.environ.get("CC"), "cc", "gcc"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+def compiled(functions: Sequence[ca.Function], tag: str = "wmr") -> list:
+    """The Functions compiled to C (one shared library), or unchanged if that is not possible.
+
+    Parameters
+    ----------
+    functions : sequence of casadi.Function
+        SX (or MX) Functions that CasADi can generate C for (no call nodes
+        of interpolants with large tables: their data would be written into
+        the source).  Names must be distinct and must not start with ``tag + "_"``.
+    tag : str
+        Prefix of the library's file name.
+
+    Returns
+    -------
+    list of casadi.Function
+        Same names, inputs and outputs, in the same order.
+    """
+    global LAST_FALLBACK
+    LAST_FALLBACK = None
+    functions = list(functions)
+    if not jit_enabled():
+        LAST_FALLBACK = "WMR_JIT=0"
+        return functions
+    cc = _compiler()
+    if cc is None:
+        LAST_FALLBACK = "no C compiler found (set CC)"
+        return functions
+    # the generator prefixes its helpers with the file name (tag_sq, tag_fmin, ...)
+    cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
+    for f in functions:
+        cg.add(f)
+    source = cg.dump()
+    key = hashlib.sha256((" ".join([cc, *CFLAGS, ca.__version__]) + "\n" + source).encode()).hexdigest()[:24]
+    if key in _loaded:
+        return list(_loaded[key])
+    lib = cache_dir() / f"{tag}_{key}.so"
+    try:
+        if lib.exists():
+            STATS["cached"] += 1
+        else:
+            _build(cc, source, lib)
+        out = [ca.external(f.name(), str(lib)) for f in functions]
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        LAST_FALLBACK = f"compiling failed: {' '.join(str(exc).split())[:400] or repr(exc)}"
+        return functions
+    _loaded[key] = out
+    return list(out)
+
+
+def _build(cc: str, source: str, lib: Path) -> None:
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    tic = time.perf_counter()
+    # build in a private directory, then rename: processes compiling the same model at once
+    # never load a half-written library
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        src = Path(tmp) / "model.c"
+        src.write_text(source)
+        out = Path(tmp) / lib.name
+        proc = subprocess.run([cc, *CFLAGS, "-o", str(out), str(src), "-lm"], capture_output=True, text=True,
+                              timeout=600)
+        if proc.returncode != 0:
+            lines = proc.stderr.strip().splitlines() or [""]
+            first = next((ln for ln in lines if "error" in ln.lower()), lines[-1])
+            raise RuntimeError(f"{cc} exited with {proc.returncode}: {first.strip()[:300]}")
+        os.replace(out, lib)
+    STATS["built"] += 1
+    STATS["compile_time"] += time.perf_counter() - tic
