@@ -44,7 +44,7 @@ class IntegratorOptions:
     """Most internal steps allowed between two output samples."""
     expand: bool = True
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
-    jit: bool = False
+    jit: bool = True
     """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
     :mod:`wmr_casadi.jit`; about 3x faster); without a compiler, or with ``WMR_JIT=0``, CasADi's
     virtual machine runs the same model."""
