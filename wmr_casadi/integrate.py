@@ -135,6 +135,9 @@ def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool
         raise InputError(f"integrator method {method!r} cannot integrate a DAE with algebraic states; use 'idas'")
     o = {"abstol": opts.atol, "reltol": opts.rtol, "max_num_steps": opts.max_num_steps,
          "expand": opts.expand}
+    # dense LU (LAPACK): a third fewer instructions per step than the default sparse QR on the
+    # 30-state vehicle DAE (the Jacobian is a third full, too dense for CSparse to win)
+    o["linear_solver"] = "lapacklu"
     if method == "idas":
         o["calc_ic"] = True
         # z = z(x) for an index-1 DAE: its error is controlled through x.  Including
