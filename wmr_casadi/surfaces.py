@@ -138,6 +138,23 @@ class Torus(Surface):
 
         super().__init__(param, name="torus")
 
+    def _geometry(self, X: ca.SX, q: ca.SX) -> dict:
+        """Closed forms (physics-notes section 1 worked out for eq. 3); AD of the general
+        formulas gives the same numbers with about five times the operations.
+
+        With ``rho = r2 + r1 sin u``: ``e1 = Xu / r1``, ``n = (cos u, sin u cos v,
+        sin u sin v)``, ``e2 = (0, -sin v, cos v)``, ``J = diag(r1, rho)``,
+        ``K = diag(1 / r1, sin u / rho)``, ``T = (0, cos u / rho)``.
+        """
+        su, cu, sv, cv = ca.sin(q[0]), ca.cos(q[0]), ca.sin(q[1]), ca.cos(q[1])
+        rho = self.r2 + self.r1 * su
+        Xc = ca.vertcat(self.r1 * cu, cv * rho, sv * rho)
+        F = ca.horzcat(ca.vertcat(-su, cu * cv, cu * sv), ca.vertcat(0, -sv, cv), ca.vertcat(cu, su * cv, su * sv))
+        J = ca.densify(ca.diag(ca.vertcat(self.r1, rho)))  # dense, as geometry_expressions gives them
+        K = ca.densify(ca.diag(ca.vertcat(1.0 / self.r1, su / rho)))
+        T = ca.horzcat(0, cu / rho)
+        return {"X": Xc, "F": F, "J": J, "K": K, "T": T}
+
     def distance(self, p: np.ndarray) -> np.ndarray:
         """Signed distance of points ``p`` (..., 3) in {w} from the torus (closed form)."""
         p = np.asarray(p, dtype=float)
