@@ -137,3 +137,19 @@ def test_without_compiler_functions_come_back_unchanged(tmp_path, monkeypatch):
 def test_jit_option_is_checked():
     with pytest.raises(ValueError, match="jit"):
         IntegratorOptions(jit="yes").validate()
+
+
+def test_closed_form_torus_geometry_equals_the_general_formulas():
+    from wmr_casadi.surfaces import Torus, geometry_expressions
+
+    r1, r2 = 0.07, 0.31
+    torus = Torus(r1, r2)
+    u, v = ca.SX.sym("u"), ca.SX.sym("v")
+    q = ca.vertcat(u, v)
+    rho = r2 + r1 * ca.sin(u)
+    g = geometry_expressions(ca.vertcat(r1 * ca.cos(u), ca.cos(v) * rho, ca.sin(v) * rho), q)
+    ref = ca.Function("ref", [q], [g[k] for k in ("X", "F", "J", "K", "T")])
+    for qq in RNG.uniform(-7, 7, (50, 2)):
+        for a, b in zip(torus.geometry(qq), ref(qq)):
+            assert a.shape == b.shape
+            assert np.allclose(np.array(a), np.array(b), rtol=0, atol=1e-12 * max(1.0, float(np.abs(np.array(b)).max())))

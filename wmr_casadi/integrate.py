@@ -368,17 +368,18 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, 
     if jit:
         funs = compiled(funs, "wmr_dae")
     f_res, f_jac = funs
-    if terrain.spans_uniform:  # closed form; not compiled, as it holds the grid's numbers
-        f_idx = ca.Function("dae_spans_index", [x], [ca.horzcat(*[terrain.span_index(x[i:i + 2]) for i in sites])])
-    f_u = ca.Function("dae_inputs", [t, p], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)])
+    # the inputs and, on a uniform grid, the span numbers in one (small, uncompiled) Function:
+    # they hold the inputs' and the grid's numbers; each Function call costs about as much
+    # as a hundred SX operations
+    uniform = terrain.spans_uniform
+    idx = [ca.horzcat(*[terrain.span_index(x[i:i + 2]) for i in sites])] if uniform else []
+    f_pre = ca.Function("dae_inputs", [t, p, x], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)] + idx)
     tm, xm, zm, pm, um = (ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel()),
                           ca.MX.sym("u", 0))
-    if terrain.spans_uniform:
-        k = f_idx(xm)
-    else:
-        k = ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
-    Cm = terrain.span_rows()(k)
-    uv, du_dt, du_dp = f_u(tm, pm)
+    pre = f_pre(tm, pm, xm)
+    uv, du_dt, du_dp = pre[:3]
+    k = pre[3] if uniform else ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
+    Cm = terrain.span_rows().map(ns)(k)  # one Map node: cheaper than ns calls
     o_ode, o_alg = f_res(xm, zm, uv, Cm)
     blocks = dict(zip(keys, f_jac(xm, zm, uv, du_dt, du_dp, Cm)))
     ins, size = ["t", "x", "z", "p", "u"], {"t": 1, "x": nx, "z": nz, "p": p.numel(), "u": 0}

@@ -474,13 +474,14 @@ class DEMTerrain(Terrain):
                 uniform = bool(np.allclose(step, step[0], rtol=1e-9, atol=0.0))
                 per_axis.append((u, a, 1.0 / (b - a), A, uniform, float(grid[0]), float(step[0])))
             (ux, ax, ix, Ax, unx, x0, hx), (uy, ay, iy, Ay, uny, y0, hy) = per_axis
+            nx, ny, n = len(ax), len(ay), (k + 1) ** 2
             W = np.lib.stride_tricks.sliding_window_view(C, (k + 1, k + 1))  # (spx, spy, i, j)
-            T = np.einsum("mai,mlij->mlaj", Ax, W)
-            P = np.einsum("mlaj,lbj->mlab", T, Ay)                   # (spx, spy, a, b)
-            nx, ny = len(ax), len(ay)
-            extra = np.stack(np.broadcast_arrays(ax[:, None], ix[:, None], ay[None, :], iy[None, :]), -1)
-            table = np.concatenate([P.transpose(0, 1, 3, 2).reshape(nx, ny, -1), extra], -1)  # a fastest
-            self._spans = {"table": table.reshape(nx * ny, -1), "nx": nx, "ny": ny, "knots": (ux, uy),
+            # P[m, l] = Ax[m] W[m, l] Ay[l]^T, stored transposed so that the power of s runs fastest
+            table = np.empty((nx, ny, n + 4))
+            table[..., :n] = (Ay[None] @ (Ax[:, None] @ W).transpose(0, 1, 3, 2)).reshape(nx, ny, n)
+            table[..., n], table[..., n + 1] = ax[:, None], ix[:, None]
+            table[..., n + 2], table[..., n + 3] = ay[None, :], iy[None, :]
+            self._spans = {"table": table.reshape(nx * ny, n + 4), "nx": nx, "ny": ny, "knots": (ux, uy),
                            "uniform": unx and uny, "origin": (x0, y0), "step": (hx, hy)}
         return self._spans
 
@@ -520,7 +521,7 @@ class DEMTerrain(Terrain):
         columns.
         """
         if not hasattr(self, "_span_rows"):
-            tab = self._span_data()["table"]
+            tab = self._span_data().pop("table")  # CasADi keeps its own copy
             self._span_rows = ca.interpolant("dem_span_rows", "linear", [np.arange(len(tab), dtype=float)],
                                              tab.ravel(), {"lookup_mode": ["exact"]})
         return self._span_rows
