@@ -153,3 +153,18 @@ def test_closed_form_torus_geometry_equals_the_general_formulas():
         for a, b in zip(torus.geometry(qq), ref(qq)):
             assert a.shape == b.shape
             assert np.allclose(np.array(a), np.array(b), rtol=0, atol=1e-12 * max(1.0, float(np.abs(np.array(b)).max())))
+
+
+def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
+    from wmr_casadi.vehicle import VehicleParams
+
+    dem = _dem(True)
+    u = np.array([0.5, 0.4, 0.1])
+    for params in (VehicleParams(), VehicleParams(r1=0.04, r2=0.3, la=1.2)):
+        veh = Vehicle(dem, params)
+        pl = veh.place(0.4, 0.6, np.pi / 2)
+        res, _ = _dae_functions(VehicleSimulator(veh, list(u), IntegratorOptions(jit=True)))
+        z = veh.solve_velocities(pl.x0, u)
+        ode = np.array(res(0.0, pl.x0, z, 0.0)[0]).ravel()
+        ref = np.array(veh.ode(pl.x0, z, u)).ravel()
+        assert np.allclose(ode, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
