@@ -21,10 +21,13 @@ import numpy as np
 from .errors import InputError
 from .progress import as_progress
 
-__all__ = ["IntegratorOptions", "METHODS", "GridRun", "run_grid", "spline_dae"]
+__all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "spline_dae", "eliminate_linear"]
 
 #: Integrator methods: name -> (CasADi plugin, handles algebraic states).
 METHODS = {"idas": ("idas", True), "cvodes": ("cvodes", False)}
+
+#: How a model whose algebraic equations are linear in the algebraic states is integrated.
+FORMS = ("dae", "ode")
 
 
 @dataclass
@@ -51,6 +54,18 @@ class IntegratorOptions:
     """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
     :mod:`wmr_casadi.jit`; about 3x faster); without a compiler, or with ``WMR_JIT=0``, CasADi's
     virtual machine runs the same model."""
+    form: str = "dae"
+    """How a vehicle's velocity unknowns ``z`` (platform twist, passive rates and, in least-slip
+    mode, the contact multipliers) are integrated; the algebraic equations are linear in them,
+    ``A(x) z = b(x, u)``.  ``'dae'``: as algebraic states of a semi-explicit index-1 DAE (IDAS).
+    ``'ode'``: ``z = A^-1 b`` is solved inside the compiled right-hand side
+    (:func:`eliminate_linear`) and only the differential states are integrated, as an ODE
+    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 the ODE form takes about a
+    quarter less time per step (20 s: 50 ms against 66 ms), but at equal ``rtol`` CVODES's global
+    error is 2-3 times IDAS's (closure up to 1.2e-9 against 4e-10 at the default tolerances;
+    the largest pose errors in the fast transient near 13 s), so at equal accuracy it saves
+    about 18 %.  The velocities exported with an ODE run solve ``A z = b`` exactly at each
+    sample."""
 
     def validate(self) -> None:
         if self.method not in ("auto", *METHODS):
@@ -60,6 +75,8 @@ class IntegratorOptions:
             val = getattr(self, key)
             if not (isinstance(val, (int, float)) and 0 < val < 1):
                 raise InputError(f"integrator `{key}` must be a number in (0, 1), got {val!r}")
+        if self.form not in FORMS:
+            raise InputError(f"integrator `form` must be one of {', '.join(map(repr, FORMS))}; got {self.form!r}")
         if not isinstance(self.jit, bool):
             raise InputError(f"integrator `jit` must be true or false, got {self.jit!r}")
         if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
@@ -324,7 +341,52 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
     return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": -1})
 
 
-def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, jit: bool = False) -> dict:
+def eliminate_linear(x, z, u, ode, alg):
+    """The right-hand side and its Jacobians with the algebraic states solved for.
+
+    ``alg`` must be linear in ``z``: ``alg = A z - b`` with ``A = d alg / dz`` and
+    ``b = -alg(z = 0)`` functions of ``x`` and ``u`` only.  Then ``z = A^-1 b`` (a
+    symbolic QR on the structure of ``A``, in SX so that it compiles with the model)
+    and, by the implicit function theorem, ``dz/dx = -A^-1 d alg/dx`` and
+    ``dz/du = -A^-1 d alg/du`` at that ``z``: one factorisation serves all of them, and
+    the Jacobian costs a third of the operations that AD through the solve would.
+
+    Parameters
+    ----------
+    x : casadi.SX, shape (nx, 1)
+    z : casadi.SX, shape (nz, 1)
+    u : casadi.SX, shape (nu, 1)
+    ode : casadi.SX, shape (nx, 1)
+        ``x' = ode(x, z, u)``.
+    alg : casadi.SX, shape (nz, 1)
+        ``0 = alg(x, z, u)``, linear in ``z``.
+
+    Returns
+    -------
+    f : casadi.SX, shape (nx, 1)
+        ``ode(x, z(x, u), u)``.
+    f_x : casadi.SX, shape (nx, nx)
+    f_u : casadi.SX, shape (nx, nu)
+    z_of_x : casadi.SX, shape (nz, 1)
+        ``z(x, u)``.
+    """
+    nx = x.numel()
+    A = ca.jacobian(alg, z)
+    b = -ca.substitute(alg, z, ca.DM.zeros(z.numel()))
+    if ca.depends_on(b, z):  # z inside a call node that substitute() does not reach
+        raise InputError("eliminate_linear: `alg` at z = 0 still depends on z (a call node takes z); "
+                         "build it without call nodes in z")
+    rhs = ca.horzcat(b, -ca.jacobian(alg, x), -ca.jacobian(alg, u))
+    Z = ca.solve(A, rhs)
+    zs, Sx, Su = Z[:, 0], Z[:, 1:1 + nx], Z[:, 1 + nx:]
+    oz = ca.jacobian(ode, z)
+    f, fx, fu = ca.substitute([ode, ca.jacobian(ode, x) + ca.mtimes(oz, Sx), ca.jacobian(ode, u) + ca.mtimes(oz, Su)],
+                              [z], [zs])
+    return f, fx, fu, zs
+
+
+def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, jit: bool = False,
+               eliminate: bool = False) -> dict:
     """A DAE on a spline terrain whose Jacobian is handed to the integrator explicitly.
 
     ``ode`` and ``alg`` are SX expressions of ``x``, ``z``, ``t``, ``p``, of
@@ -342,6 +404,11 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, 
     SX Functions are compiled to C (:func:`wmr_casadi.jit.compiled`: cached,
     and left to CasADi's virtual machine if there is no compiler); keeping the
     inputs out of them lets one library serve any inputs and any DEM.
+
+    With ``eliminate`` (``alg`` linear in ``z``), ``z`` is solved for inside the
+    compiled code (:func:`eliminate_linear`) and the result is an ODE in ``x``
+    alone, its Jacobian ``df/dx + df/dz dz/dx`` taken through the span
+    polynomials as above.
 
     Returns
     -------
@@ -361,13 +428,20 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, 
     ode, alg = ca.substitute([ode, alg], [ca.vec(jets)], [ca.vec(local)])
     dudt, dudp = ca.SX.sym("dudt", nu), ca.SX.sym("dudp", nu, p.numel())
     blocks = {}  # the Jacobian's blocks as separate outputs: no slicing outside the compiled code
-    for o, e in (("ode", ode), ("alg", alg)):
-        Ju = ca.jacobian(e, u)
-        blocks.update({(o, "x"): ca.jacobian(e, x), (o, "z"): ca.jacobian(e, z),
-                       (o, "t"): ca.mtimes(Ju, dudt), (o, "p"): ca.mtimes(Ju, dudp)})
+    if eliminate:
+        ode, Jx, Ju, _ = eliminate_linear(x, z, u, ode, alg)
+        z, alg = ca.SX.sym("z", 0), ca.SX(0, 1)
+        nz = 0
+        blocks.update({("ode", "x"): Jx, ("ode", "t"): ca.mtimes(Ju, dudt), ("ode", "p"): ca.mtimes(Ju, dudp)})
+    else:
+        for o, e in (("ode", ode), ("alg", alg)):
+            Ju = ca.jacobian(e, u)
+            blocks.update({(o, "x"): ca.jacobian(e, x), (o, "z"): ca.jacobian(e, z),
+                           (o, "t"): ca.mtimes(Ju, dudt), (o, "p"): ca.mtimes(Ju, dudp)})
     keys = sorted(blocks)
-    funs = [ca.Function("dae_spans", [x, z, u, C], [ode, alg], {"cse": True}),
-            ca.Function("dae_spans_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})]
+    name = "ode_spans" if eliminate else "dae_spans"
+    funs = [ca.Function(name, [x, z, u, C], [ode, alg], {"cse": True}),
+            ca.Function(name + "_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})]
     if jit:
         funs = compiled(funs, "wmr_dae")
     f_res, f_jac = funs

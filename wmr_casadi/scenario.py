@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, InputTypeError, WmrError, describe
-from .integrate import IntegratorOptions
+from .integrate import FORMS, IntegratorOptions
 from .signals import as_signal
 from .surfaces import Torus
 from .terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain,
@@ -265,6 +265,7 @@ def integrator_options(sec: Section) -> IntegratorOptions:
     opts.rtol = sec.number("rtol", opts.rtol, positive=True)
     opts.atol = sec.number("atol", opts.atol, positive=True)
     opts.max_num_steps = sec.integer("max_num_steps", opts.max_num_steps)
+    opts.form = sec.string("form", opts.form, allowed=FORMS)
     try:
         opts.validate()
     except InputError as exc:

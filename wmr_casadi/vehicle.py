@@ -61,7 +61,7 @@ import numpy as np
 from .contact import ContactModel
 from .description import JOINT_KINDS, VehicleDescription, Wheel
 from .errors import InputError, PlacementError, SimulationError
-from .integrate import IntegratorOptions, run_grid, spline_dae
+from .integrate import IntegratorOptions, eliminate_linear, run_grid, spline_dae
 from .results import Trajectory
 from .signals import as_signal, breakpoints
 from .surfaces import Torus
@@ -543,28 +543,52 @@ class VehicleSimulator:
         self.inputs = [as_signal(s, n) for s, n in zip(inputs, names)]
         self.options = options or IntegratorOptions()
         self.options.validate()
-        x = ca.SX.sym("x", vehicle.nx)
-        z = ca.SX.sym("z", vehicle.nz)
+        if hasattr(vehicle.terrain, "span_jet"):
+            self.options = dataclasses.replace(self.options, expand=False)
+        self.form = self.options.form
+        self._problems: dict = {}
+        self._cache: dict = {}
+        self._maps: dict = {}
+        #: What the integrator runs: :attr:`dae`, or the ODE with z solved for (``options.form``)
+        self.problem = self._problem(self.form)
+
+    @property
+    def dae(self) -> dict:
+        """The semi-explicit index-1 DAE (``x``, ``z``, ``t``, ``p``, ``ode``, ``alg``) of the vehicle."""
+        return self._problem("dae")
+
+    def _problem(self, form: str) -> dict:
+        """The DAE (``form`` 'dae') or the ODE with ``z`` solved for (``'ode'``), built once each."""
+        if form in self._problems:
+            return self._problems[form]
+        veh = self.vehicle
+        x = ca.SX.sym("x", veh.nx)
+        z = ca.SX.sym("z", veh.nz)
         t = ca.SX.sym("t")
         t0 = ca.SX.sym("t0")
         u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
-        if hasattr(vehicle.terrain, "span_jet"):
-            self.dae = self._spline_dae(x, z, t, t0, u)
-            self.options = dataclasses.replace(self.options, expand=False)
+        if hasattr(veh.terrain, "span_jet"):
+            prob = self._spline_dae(x, z, t, t0, u, form == "ode")
+        elif form == "ode":
+            us = ca.SX.sym("u", veh.nu)
+            kin = veh.kinematics(x, z, us)
+            f = eliminate_linear(x, z, us, kin["xdot"], kin["alg"])[0]
+            prob = {"x": x, "p": t0, "t": t, "ode": ca.substitute(f, us, u)}
         else:
-            self.dae = {"x": x, "z": z, "p": t0, "t": t, "ode": vehicle.ode(x, z, u), "alg": vehicle.alg(x, z, u)}
-        self._cache: dict = {}
-        self._maps: dict = {}
+            prob = {"x": x, "z": z, "p": t0, "t": t, "ode": veh.ode(x, z, u), "alg": veh.alg(x, z, u)}
+        self._problems[form] = prob
+        return prob
 
-    def _spline_dae(self, x, z, t, t0, u) -> dict:
-        """The same DAE for a spline terrain, with its Jacobian given to IDAS explicitly (see
-        :func:`wmr_casadi.integrate.spline_dae`); the jets are those at the three contacts."""
+    def _spline_dae(self, x, z, t, t0, u, eliminate: bool = False) -> dict:
+        """The same DAE (or with ``eliminate`` the ODE) for a spline terrain, with its Jacobian given to
+        the integrator explicitly (see :func:`wmr_casadi.integrate.spline_dae`); the jets are those at
+        the contacts."""
         veh = self.vehicle
         Js = ca.SX.sym("jets", 6, veh.nw)
         us = ca.SX.sym("u", veh.nu)
         kin = veh.kinematics(x, z, us, [Js[:, i] for i in range(veh.nw)])
         return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.contact_sites(),
-                          us, u, self.options.jit)
+                          us, u, self.options.jit, eliminate)
 
     def u_at(self, t) -> np.ndarray:
         """Input values at times ``t``, shape (len(t), nu)."""
@@ -602,17 +626,25 @@ class VehicleSimulator:
                 raise InputError("`times` must be a strictly increasing 1-D array of at least 2 times")
             t0 = float(times[0])
         z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
+        ode = self.form == "ode"
         tic = time.perf_counter()
-        run = run_grid(self.dae, placement.x0, z0, times, self.options, cache=self._cache,
+        run = run_grid(self.problem, placement.x0, None if ode else z0, times, self.options, cache=self._cache,
                        progress=progress)
         wall = time.perf_counter() - tic
+        A, b = self._velocity_samples(run.x, run.t)
+        ratio = self._singular_ratios(A)
+        if ode:  # the velocities at the samples, solved as in the right-hand side
+            run.z = np.full((len(run.t), veh.nz), np.nan)
+            ok = ratio > 1e-12
+            run.z[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+            run.z[0] = z0
         traj = self.trajectory(run.t, run.x, run.z)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
         traj.breakpoints = breakpoints(self.inputs)
         labels = [f"wheel {i + 1}" for i in range(veh.nw)]
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, veh.checks, labels)
-        sing = self._singular_velocity(run.x, traj.t)
+        sing = self._singular_velocity(ratio, traj.t)
         if sing is not None and (stop is None or sing[0] < stop[0]):
             stop = sing
         if stop is not None:
@@ -622,16 +654,28 @@ class VehicleSimulator:
             k = len(traj.t)
             cause, why = self._explain(traj, run, times)
             stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
-                                       f"IDAS: {run.failed}")
+                                       f"{self._method_name()}: {run.failed}")
         return traj
 
-    def _singular_velocity(self, X, t):
+    def _method_name(self) -> str:
+        method = self.options.method
+        if method == "auto":
+            method = "cvodes" if self.form == "ode" else "idas"
+        return method.upper()
+
+    def _velocity_samples(self, X, t):
+        """``A`` (N, nz, nz) and ``b`` (N, nz) of the velocity system at the samples."""
         veh = self.vehicle
         N = len(t)
-        A, _ = self._mapped(veh.velocity_system, N)(X.T, self.u_at(t).T)
-        A = np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2)
+        A, b = self._mapped(veh.velocity_system, N)(X.T, self.u_at(t).T)
+        return np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2), np.array(b).T
+
+    @staticmethod
+    def _singular_ratios(A):
         s = np.linalg.svd(A, compute_uv=False)
-        ratio = s[:, -1] / s[:, 0]
+        return s[:, -1] / s[:, 0]
+
+    def _singular_velocity(self, ratio, t):
         bad = ratio <= 1e-9
         if not bad.any():
             return None
