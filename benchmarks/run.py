@@ -6,6 +6,7 @@ integrator for the output grid (a few ms) but not the model graphs.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -58,6 +59,10 @@ def main():
         if name == "vehicle_case3_bumps":
             traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out))
             row(name + " (20 s)", traj, wall)
+            # the same run as an ODE in the 21 differential states (velocities solved in the RHS)
+            ode = VehicleSimulator(veh, scen.inputs, dataclasses.replace(scen.options, form="ode"))
+            traj, wall = best(lambda: ode.simulate(pl, 20.0, scen.dt_out))
+            row(name + " (20 s, ode)", traj, wall, f"closure {traj.max_closure_residual():.1e}")
     print("\ncase 3 inputs on DEMs of the bumps terrain with n x n points (same domain), 10 s of motion:")
     scen = load_scenario(ROOT / "problems" / "vehicle_case3_bumps.toml")
     for n in (100, 400, 1000):
