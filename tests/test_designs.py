@@ -361,3 +361,82 @@ def test_planner_on_the_vla_caster_straight_goal_is_full_speed():
     assert plan.input_names == ("theta1_dot", "theta2_dot")
     assert plan.final_time == pytest.approx((D - 0.9 * tol) / ((PRM.r1 + PRM.r2) * rate), rel=1e-6)
     assert plan.simulation.audit().max_relative_slip <= 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# 7. Custom vehicles in scenario files
+# --------------------------------------------------------------------------------------------
+
+CUSTOM = f"""
+[vehicle]
+kind = "custom"
+
+[[vehicle.wheels]]
+mount = [1.0, -0.5, 0.0]
+shape = "disk"
+r = 0.3
+axle = "passive"
+
+[[vehicle.wheels]]
+mount = [-1.0, -0.5, 0.0]
+shape = "disk"
+r = 0.3
+
+[[vehicle.wheels]]
+mount = [0.0, 1.0, 0.0]
+shape = "disk"
+r = 0.3
+spin = "passive"
+steer = "passive"
+trail = 0.15
+
+[terrain]
+kind = "dem"
+file = "{BUMPS.as_posix()}"
+
+[inputs]
+theta1_dot = 0.5
+theta2_dot = 0.4
+
+[initial]
+x = 0.0
+y = 0.5
+
+[simulation]
+t_end = 2.0
+"""
+
+
+def test_custom_vehicle_file_is_the_vla_caster_design(tmp_path):
+    # the file spells out disk_vla_caster for the paper's geometry (mounts relative to P = ls/3
+    # ahead of the axle midpoint, disk radius r1 + r2, caster trail 0.1 ls): same motion
+    f = tmp_path / "rover.toml"
+    f.write_text(CUSTOM)
+    scen = load_scenario(f)
+    assert scen.vehicle().description.input_names == ("theta1_dot", "theta2_dot")
+    traj = scen.run()
+    veh = Vehicle(scen.terrain, design("disk_vla_caster", PRM))
+    ref = VehicleSimulator(veh, [0.5, 0.4]).simulate(veh.place(0.0, 0.5, math.pi / 2), 2.0, 0.01)
+    # two builds of one model: IDAS may step differently by round-off, so they agree to the
+    # integration error (a few tolerance units over these 2 s, not bit for bit)
+    np.testing.assert_allclose(traj.platform_p, ref.platform_p, rtol=0, atol=10 * tol_unit(traj))
+    assert traj.audit().max_relative_slip <= 1e-6
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda s: s.replace("[[vehicle.wheels]]", "[[vehicle.wheel]]"), "needs `wheels`, a list of"),
+    (lambda s: s.replace("mount = [0.0, 1.0, 0.0]\n", ""), r"\[vehicle.wheels\[2\]\] is missing the required key `mount`"),
+    (lambda s: s.replace("trail = 0.15", "trail = 0.15\ncolour = 1"), r"colour"),
+    (lambda s: s.replace('steer = "passive"', 'steer = "actuated"'), r"needs exactly 2 actuated joint"),
+    (lambda s: s.replace("y = 0.5", "y = 0.5\ndelta1 = 0.1"), r"delta1"),
+    (lambda s: s.replace('shape = "disk"\nr = 0.3\naxle', 'shape = "disk"\naxle'), r"`r`"),
+])
+def test_custom_vehicle_file_errors(tmp_path, capsys, edit, match):
+    f = tmp_path / "rover.toml"
+    f.write_text(edit(CUSTOM))
+    assert cli.main(["simulate", str(f), "--out", str(tmp_path / "o")]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("wmr: error:"), err
+    assert str(f) in err[0]
+    import re
+    assert re.search(match, err[0]), err[0]

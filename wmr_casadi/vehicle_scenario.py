@@ -9,6 +9,7 @@ from .errors import InputError, WmrError
 from .integrate import IntegratorOptions
 from .scenario import Section, _check_sections, build_terrain, simulation_section
 from .terrain import Terrain
+from .description import JOINT_MODES, VehicleDescription, Wheel
 from .vehicle import INPUT_NAMES, Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
 
 __all__ = ["VehicleScenario", "vehicle_scenario"]
@@ -28,9 +29,14 @@ class VehicleScenario:
     options: IntegratorOptions = field(default_factory=IntegratorOptions)
     kind: str = "vehicle"
     vehicle_kind: str = "3dof"
-    """``[vehicle] kind``: '3dof' (the paper's vehicle) or '6dof' (all wheels steered and tilted)."""
+    """``[vehicle] kind``: '3dof' (the paper's vehicle), '6dof' (all wheels steered and tilted) or
+    'custom' (``[[vehicle.wheels]]`` tables)."""
+    description: VehicleDescription | None = None
+    """The vehicle of a 'custom' file."""
 
     def vehicle(self) -> Vehicle:
+        if self.description is not None:
+            return Vehicle(self.terrain, self.description)
         return Vehicle(self.terrain, self.params.description(self.vehicle_kind))
 
     def run(self, progress=None):
@@ -57,12 +63,17 @@ def vehicle_scenario(data: dict, path: Path):
         if req not in data:
             raise InputError(f"{src}: missing section [{req}]")
     v = Section(data.get("vehicle", {}), "vehicle", src)
-    vkind = v.string("kind", "3dof", allowed=("3dof", "6dof"))
+    vkind = v.string("kind", "3dof", allowed=("3dof", "6dof", "custom"))
     if planning and vkind != "3dof":
         raise InputError(f"{src}: [vehicle] `kind` = {vkind!r}: planning files support the 3dof vehicle")
-    params = VehicleParams(la=v.number("la", 1.0, positive=True), ls=v.number("ls", 1.5, positive=True),
-                           r1=v.number("r1", 0.05, positive=True), r2=v.number("r2", 0.25, positive=True),
-                           p_ahead=v.number("p_ahead", None), gamma=v.number("gamma", 5.0, positive=True))
+    desc = None
+    if vkind == "custom":
+        desc = _custom_description(v, src)
+        params = VehicleParams()
+    else:
+        params = VehicleParams(la=v.number("la", 1.0, positive=True), ls=v.number("ls", 1.5, positive=True),
+                               r1=v.number("r1", 0.05, positive=True), r2=v.number("r2", 0.25, positive=True),
+                               p_ahead=v.number("p_ahead", None), gamma=v.number("gamma", 5.0, positive=True))
     v.done()
     try:
         params.validate()
@@ -78,11 +89,21 @@ def vehicle_scenario(data: dict, path: Path):
     if vkind == "6dof":
         for key in ("delta3", "phi1", "phi2"):
             initial[key] = ini.number(key, 0.0)
+    if desc is not None:
+        # the free non-spin joints of the description, by name (0 unless given)
+        for name, kind, _, _ in desc.joints:
+            if kind != "spin" and name not in initial and name != "phi3":
+                initial[name] = ini.number(name, 0.0)
+        for key in ("delta1", "delta2"):
+            if key not in desc.joint_names:
+                initial.pop(key)
+                ini.used.discard(key)
     phi3 = ini.raw("phi3", 0.0)
     inputs = None
     if not planning:
         s = Section(data["inputs"], "inputs", src)
-        names = INPUT_NAMES if vkind == "3dof" else params.description("6dof").input_names
+        names = (INPUT_NAMES if vkind == "3dof" else
+                 desc.input_names if desc is not None else params.description("6dof").input_names)
         inputs = [s.signal(n, required=True) for n in names]
         s.done()
     if phi3 == "coordinated":
@@ -99,4 +120,42 @@ def vehicle_scenario(data: dict, path: Path):
     if planning:
         from .planner import plan_scenario
         return plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts)
-    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts, vehicle_kind=vkind)
+    if desc is not None and "phi3" not in desc.joint_names:
+        if initial.pop("phi3") != 0.0:
+            raise InputError(f"{src}: [initial] `phi3`: the vehicle has no free joint phi3; its joints: "
+                             f"{list(desc.joint_names)}")
+    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts, vehicle_kind=vkind,
+                           description=desc)
+
+
+WHEEL_KEYS = ("mount", "shape", "r1", "r2", "r", "spin", "tilt", "steer", "axle", "steer0", "trail")
+
+
+def _custom_description(v: Section, src: str) -> VehicleDescription:
+    """A ``kind = "custom"`` vehicle: ``[[vehicle.wheels]]`` tables (see :class:`Wheel`)."""
+    raw = v.raw("wheels", None)
+    if not isinstance(raw, list) or not raw or not all(isinstance(w, dict) for w in raw):
+        raise InputError(f"{src}: [vehicle] kind 'custom' needs `wheels`, a list of [[vehicle.wheels]] tables "
+                         f"(keys {', '.join(WHEEL_KEYS)}), got {raw!r}")
+    wheels = []
+    for k, w in enumerate(raw):
+        sec = Section(w, f"vehicle.wheels[{k}]", src)
+        shape = sec.string("shape", "torus", allowed=("torus", "disk"))
+        kw = {"mount": sec.vector("mount", 3, required=True), "shape": shape}
+        if shape == "disk":
+            kw["r2"] = sec.number("r", required=True, positive=True)
+        else:
+            kw["r1"] = sec.number("r1", required=True, positive=True)
+            kw["r2"] = sec.number("r2", required=True, positive=True)
+        for joint, default in (("spin", "actuated"), ("tilt", "locked"), ("steer", "locked"), ("axle", "locked")):
+            kw[joint] = sec.string(joint, default, allowed=JOINT_MODES)
+        kw["steer0"] = sec.number("steer0", 0.0)
+        kw["trail"] = sec.number("trail", 0.0, minimum=0.0)
+        sec.done()
+        wheels.append(Wheel(**kw))
+    slip = v.string("slip", "none", allowed=("none", "least"))
+    try:
+        return VehicleDescription(wheels, gamma=v.number("gamma", 5.0, positive=True), name=v.string("name", "custom"),
+                                  slip=slip)
+    except WmrError as exc:
+        raise type(exc)(f"{src}: [vehicle] {exc}") from None
