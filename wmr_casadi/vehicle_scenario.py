@@ -10,7 +10,7 @@ from .integrate import IntegratorOptions
 from .scenario import Section, _check_sections, build_terrain, simulation_section
 from .terrain import Terrain
 from .description import JOINT_MODES, VehicleDescription, Wheel
-from .vehicle import INPUT_NAMES, Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
+from .vehicle import Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
 
 __all__ = ["VehicleScenario", "vehicle_scenario"]
 
@@ -84,26 +84,17 @@ def vehicle_scenario(data: dict, path: Path):
     terrain = build_terrain(Section(data["terrain"], "terrain", src), path.parent)
     ini = Section(data["initial"], "initial", src)
     initial = {"x": ini.number("x", required=True), "y": ini.number("y", required=True),
-               "heading": ini.number("heading", math.pi / 2), "delta1": ini.number("delta1", 0.0),
-               "delta2": ini.number("delta2", 0.0)}
-    if vkind == "6dof":
-        for key in ("delta3", "phi1", "phi2"):
-            initial[key] = ini.number(key, 0.0)
-    if desc is not None:
-        # the free non-spin joints of the description, by name (0 unless given)
-        for name, kind, _, _ in desc.joints:
-            if kind != "spin" and name not in initial and name != "phi3":
-                initial[name] = ini.number(name, 0.0)
-        for key in ("delta1", "delta2"):
-            if key not in desc.joint_names:
-                initial.pop(key)
-                ini.used.discard(key)
+               "heading": ini.number("heading", math.pi / 2)}
+    joints_of = desc if desc is not None else params.description(vkind)
+    # the free non-spin joints by name (0 unless given); phi3 may also be "coordinated" (below)
+    for name, kind, _, _ in joints_of.joints:
+        if kind != "spin" and name != "phi3":
+            initial[name] = ini.number(name, 0.0)
     phi3 = ini.raw("phi3", 0.0)
     inputs = None
     if not planning:
         s = Section(data["inputs"], "inputs", src)
-        names = (INPUT_NAMES if vkind == "3dof" else
-                 desc.input_names if desc is not None else params.description("6dof").input_names)
+        names = joints_of.input_names
         inputs = [s.signal(n, required=True) for n in names]
         s.done()
     if phi3 == "coordinated":
