@@ -38,6 +38,17 @@ def _number(value, name: str) -> float:
     return float(value)
 
 
+def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
+    """Raise unless the grid axis ``arr`` (shape (n,), float) is finite and strictly increasing."""
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{source}: `{key}` must be finite, got {arr[~np.isfinite(arr)][0]!r}")
+    steps = np.diff(arr)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0))
+        raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {arr[k]!r} "
+                         f"and {key}[{k + 1}] = {arr[k + 1]!r}")
+
+
 def _vector(value, n: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float) if isinstance(value, (list, tuple, np.ndarray)) else None
     if arr is None or arr.shape != (n,):
@@ -584,13 +595,7 @@ class DEMTerrain(Terrain):
         if len(arr) < degree + 1:
             raise InputError(f"{source}: `{key}` needs at least {degree + 1} points for a degree-{degree} "
                              f"spline, got {len(arr)}")
-        if not np.all(np.isfinite(arr)):
-            raise InputError(f"{source}: `{key}` must be finite, got {arr[~np.isfinite(arr)][0]!r}")
-        steps = np.diff(arr)
-        if np.any(steps <= 0):
-            k = int(np.argmax(steps <= 0))
-            raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {arr[k]!r} "
-                             f"and {key}[{k + 1}] = {arr[k + 1]!r}")
+        check_axis_values(arr, key, source)
         return arr
 
     @classmethod

@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, InputTypeError, describe
-from .terrain import _not_a_knot, bspline_basis, load_dem
+from .terrain import _not_a_knot, bspline_basis, check_axis_values, load_dem
 
 __all__ = ["read_grid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
 
@@ -349,14 +349,8 @@ def _as_grid(x, y, z, src: str):
         raise InputError(f"{src}: `z` must have shape (len(x), len(y)) = ({len(x)}, {len(y)}), got {z.shape}")
     if z.size == 0:
         raise InputError(f"{src}: the grid is empty")
-    for name, a in (("x", x), ("y", y)):
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{src}: `{name}` must be finite, got {a[~np.isfinite(a)][0]!r}")
-        steps = np.diff(a)
-        if np.any(steps <= 0):
-            k = int(np.argmax(steps <= 0))
-            raise InputError(f"{src}: `{name}` must be strictly increasing, but {name}[{k}] = {a[k]!r} and "
-                             f"{name}[{k + 1}] = {a[k + 1]!r}")
+    check_axis_values(x, "x", src)
+    check_axis_values(y, "y", src)
     return x, y, z
 
 
