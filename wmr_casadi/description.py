@@ -239,6 +239,17 @@ class VehicleDescription:
         """Indices (among the joint values) of the free joints of one kind."""
         return [k for k, j in enumerate(self.joints) if j[1] == kind]
 
+    def per_wheel(self, values, rates: bool = False) -> dict:
+        """Joint values (or rates) by kind and wheel, ``{kind: [W items]}``, from ``values`` in joint
+        order.  Locked joints are at their value (``steer0`` for steering, else 0), or at rate 0."""
+        W = self.n_wheels
+        out = {k: [0.0] * W for k in JOINT_KINDS}
+        if not rates:
+            out["steer"] = [w.steer0 for w in self.wheels]
+        for k, (_, kind, i, _) in enumerate(self.joints):
+            out[kind][i] = values[k]
+        return out
+
     def mounts(self) -> np.ndarray:
         """Mount points, shape (W, 3)."""
         return np.stack([np.asarray(w.mount, float) for w in self.wheels])

@@ -59,7 +59,7 @@ import casadi as ca
 import numpy as np
 
 from .contact import ContactModel
-from .description import JOINT_KINDS, VehicleDescription, Wheel
+from .description import VehicleDescription, Wheel
 from .errors import InputError, PlacementError, SimulationError
 from .integrate import IntegratorOptions, eliminate_linear, run_grid, spline_dae
 from .results import Trajectory
@@ -298,6 +298,12 @@ class Vehicle:
                                            "closure", "kmin"])
         self.closure_residual = ca.Function("vehicle_closure", [x], [e["closure"]], ["x"], ["closure"])
 
+    def _mount_point(self, i: int, axle, steer):
+        """Wheel i's centre relative to P in the platform frame: ``mount + s e_x + Rz(phi) (0, -trail, 0)``."""
+        w = self.description.wheels[i]
+        return (ca.DM(w.mount) + axle * ca.DM([1.0, 0.0, 0.0])
+                + ca.mtimes(Rz(steer), ca.DM([0.0, -w.trail, 0.0])))
+
     def kinematics(self, x, z, u, jets=None) -> dict:
         """The vehicle's kinematic relations as expressions of ``x`` (nx,), ``z`` (nz,), ``u`` (nu,).
 
@@ -309,32 +315,23 @@ class Vehicle:
         W = self.nw
         q = [x[5 * i:5 * i + 5] for i in range(W)]
         jv = x[5 * W:]
-        val = {k: [0] * W for k in JOINT_KINDS}
-        rate = {k: [0] * W for k in JOINT_KINDS}
-        for i, w in enumerate(desc.wheels):
-            val["steer"][i] = w.steer0
-        ia = ip = 0
-        for k, (_, kind, i, mode) in enumerate(desc.joints):
-            val[kind][i] = jv[k]
-            if mode == "actuated":
-                rate[kind][i] = u[ia]
-                ia += 1
-            else:
-                rate[kind][i] = z[6 + ip]
-                ip += 1
+        ia, ip, jrate = iter(range(self.nu)), iter(range(self.np)), []
+        for (_, _, _, mode) in desc.joints:
+            jrate.append(u[next(ia)] if mode == "actuated" else z[6 + next(ip)])
+        val = desc.per_wheel([jv[k] for k in range(self.nj)])
+        rate = desc.per_wheel(jrate, rates=True)
         Om, V = z[0:3], z[3:6]
         M = ca.DM(MOUNT)
         ex = ca.DM([1.0, 0.0, 0.0])
-        mounts = desc.mounts()
         e = [self.contacts[i].pose_expressions(q[i], None if jets is None else jets[i]) for i in range(W)]
         R = [ei["R"] for ei in e]
         c = [ei["centre"] for ei in e]
         Rj = [ca.mtimes([M, Rz(val["steer"][i]), Ry(val["tilt"][i]), Rx(val["spin"][i])]) for i in range(W)]
-        trail = [ca.DM([0.0, -w.trail, 0.0]) for w in desc.wheels]
-        mnt = [ca.DM(mounts[i]) + val["axle"][i] * ex + ca.mtimes(Rz(val["steer"][i]), trail[i]) for i in range(W)]
+        mnt = [self._mount_point(i, val["axle"][i], val["steer"][i]) for i in range(W)]
         # rate of the mount point in the platform: the axle joint and the caster trail swinging with phi
         mnt_dot = [ex * rate["axle"][i] + ca.cross(ca.DM([0.0, 0.0, 1.0]) * rate["steer"][i],
-                                                   ca.mtimes(Rz(val["steer"][i]), trail[i])) for i in range(W)]
+                                                   ca.mtimes(Rz(val["steer"][i]), ca.DM([0.0, -w.trail, 0.0])))
+                   for i, w in enumerate(desc.wheels)]
         # the platform pose from wheel 1
         Rp = ca.mtimes(R[0], Rj[0].T)
         P = c[0] - ca.mtimes(Rp, mnt[0])
@@ -434,18 +431,12 @@ class Vehicle:
         tic = time.perf_counter()
         W = self.nw
         jval = np.array([float(given.get(n, 0.0)) if kind != "spin" else 0.0 for n, kind, _, _ in desc.joints])
-        per = {k: np.zeros(W) for k in JOINT_KINDS}
-        for i, w in enumerate(desc.wheels):
-            per["steer"][i] = w.steer0
-        for k, (_, kind, i, _) in enumerate(desc.joints):
-            per[kind][i] = jval[k]
+        per = desc.per_wheel(jval)
         yaw = heading - math.pi / 2
         cz, sz = math.cos(yaw), math.sin(yaw)
         Rz0 = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-        mounts = desc.mounts() + per["axle"][:, None] * np.array([1.0, 0.0, 0.0])
-        for i, wh in enumerate(desc.wheels):
-            a = per["steer"][i]
-            mounts[i] += wh.trail * np.array([math.sin(a), -math.cos(a), 0.0])  # Rz(a) (0, -trail, 0)
+        mounts = np.stack([np.array(self._mount_point(i, per["axle"][i], per["steer"][i])).ravel()
+                           for i in range(W)])
         xy = np.array([x, y]) + (Rz0 @ mounts.T).T[:, :2]
         inside = self.terrain.contains(xy[:, 0], xy[:, 1])
         if not self.terrain.contains(x, y):
