@@ -82,13 +82,13 @@ class Limits:
     """Joint and actuator limits (all symmetric about zero)."""
 
     tilt: float = 0.05
-    """|delta1|, |delta2| <= tilt (rad)."""
+    """|delta_i| <= tilt (rad) for every tilt joint (delta1, delta2 on the 3-DOF vehicle)."""
     steering: float = 0.7
-    """|phi3| <= steering (rad)."""
+    """|phi_i| <= steering (rad) for every free steering joint (phi3 on the 3-DOF vehicle)."""
     wheel_rate: float = 2.0
-    """|theta1'|, |theta2'| <= wheel_rate (rad/s)."""
+    """|theta_i'| <= wheel_rate (rad/s) for every actuated wheel spin."""
     steering_rate: float = 0.5
-    """|phi3'| <= steering_rate (rad/s)."""
+    """|phi_i'| <= steering_rate (rad/s) for every actuated steering joint."""
 
 
 @dataclass
