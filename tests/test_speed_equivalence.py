@@ -5,8 +5,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wmr_casadi import jit
+from wmr_casadi import jit, lookups
 from wmr_casadi.integrate import IntegratorOptions
+from wmr_casadi.signals import as_signal
 from wmr_casadi.terrain import DEMTerrain
 from wmr_casadi.vehicle import Vehicle, VehicleSimulator
 
@@ -168,3 +169,58 @@ def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
         ode = np.array(res(0.0, pl.x0, z, 0.0)[0]).ravel()
         ref = np.array(veh.ode(pl.x0, z, u)).ravel()
         assert np.allclose(ode, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+@pytest.mark.parametrize("uniform", [True, False])
+@pytest.mark.parametrize("degree", [3, 5])
+def test_compiled_span_lookup_returns_the_rows_of_span_table(uniform, degree):
+    """The C lookup the compiled model calls against DEMTerrain.span_table (MX): inside, on
+    knots, on and outside the edges, and two DEMs registered with one library."""
+    dems = [_dem(uniform, degree), _dem(uniform, degree)]
+    dems[1] = DEMTerrain(dems[1].x + 0.3, dems[1].y - 0.2, dems[1].z, degree=degree)  # another table, shifted
+    m, ns = dems[0].span_arrays()["table"].shape[1], 4
+    rows, _ = lookups.externals(m, ns, 1)
+    Q, tid = ca.MX.sym("q", 2, ns), ca.MX.sym("id")
+    fun, lib = jit.compiled_library([ca.Function("rows", [Q, tid], [rows(Q, tid)])], "wmr_test_lookup",
+                                    lookups.source(m, ns, 1))
+    assert lib is not None, jit.LAST_FALLBACK
+    inner = np.c_[RNG.uniform(-1, 2, 200), RNG.uniform(-1.5, 3, 200)]
+    on_knots = np.c_[dems[0].x, np.full(len(dems[0].x), 0.37)]
+    outside = np.array([[-7.0, 0.0], [9.0, 0.1], [0.2, -8.0], [0.3, 8.0], [-1.0, -1.5], [2.0, 3.0]])
+    P = np.r_[inner, on_knots, outside]
+    P = P[: len(P) // ns * ns]
+    for dem in dems + dems[::-1]:  # registering again gives the same id
+        tab = lookups.register_span_table(lib, dem.span_arrays())
+        want = np.array(dem.span_table().map(len(P))(P.T))
+        got = np.hstack([np.array(fun[0](P[k:k + ns].T, tab)) for k in range(0, len(P), ns)])
+        assert np.array_equal(got, want)
+    with pytest.raises(RuntimeError):
+        fun[0](P[:ns].T, 10_000)  # an id never registered: the call fails, nothing is read
+
+
+@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
+    """The C signals the compiled model calls against Signal.expr (SX) and its time derivative."""
+    sigs = [as_signal(0.7), as_signal({"poly": [0.1, -0.4, 0.25, 0.03]}),
+            as_signal({"t": [0.0, 0.5, 1.25, 3.0], "value": [0.2, -0.1, 0.4, 0.4]}), as_signal({"poly": [2.0]})]
+    nu = len(sigs)
+    _, sig = lookups.externals(20, 1, nu)
+    T, sid = ca.MX.sym("T"), ca.MX.sym("id")
+    fun, lib = jit.compiled_library([ca.Function("sig", [T, sid], list(sig(T, sid)))], "wmr_test_signals",
+                                    lookups.source(20, 1, nu))
+    assert lib is not None, jit.LAST_FALLBACK
+    sid = lookups.register_signals(lib, sigs)
+    assert lookups.register_signals(lib, list(sigs)) == sid
+    ts = ca.SX.sym("t")
+    e = ca.vertcat(*[s.expr(ts) for s in sigs])
+    ref = ca.Function("ref", [ts], [e, ca.jacobian(e, ts)])
+    # off the table's knots (where the derivative jumps) and beyond both ends
+    for t in np.r_[-0.7, RNG.uniform(0.01, 2.99, 40), 3.5, 12.0]:
+        if np.min(np.abs(t - np.array(sigs[2].t))) < 1e-9:
+            continue
+        u, du = (np.array(v).ravel() for v in fun[0](t, sid))
+        u_ref, du_ref = (np.array(v).ravel() for v in ref(t))
+        assert np.allclose(u, u_ref, rtol=1e-14, atol=1e-15) and np.allclose(du, du_ref, rtol=1e-13, atol=1e-15)
+    with pytest.raises(RuntimeError):
+        fun[0](0.5, sid + 1000)

@@ -385,30 +385,36 @@ def eliminate_linear(x, z, u, ode, alg):
     return f, fx, fu, zs
 
 
-def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, jit: bool = False,
+def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, signals=(), jit: bool = False,
                eliminate: bool = False) -> dict:
     """A DAE on a spline terrain whose Jacobian is handed to the integrator explicitly.
 
     ``ode`` and ``alg`` are SX expressions of ``x``, ``z``, ``t``, ``p``, of
-    the inputs ``u`` (if given; their values are ``u_expr``, an expression of
-    ``t`` and ``p``) and of the terrain's height jets ``jets`` (6, ns) at ``ns``
-    contact sites; site ``k`` sits at ``(x[sites[k]], x[sites[k] + 1])``.
+    the inputs ``u`` (if given; their values are the ``signals``, a sequence of
+    :class:`~wmr_casadi.signals.Signal`, at time ``t + p[0]``) and of the
+    terrain's height jets ``jets`` (6, ns) at ``ns`` contact sites; site ``k``
+    sits at ``(x[sites[k]], x[sites[k] + 1])``.
 
     On each knot span the spline is one polynomial, so each site costs one
-    table lookup (:meth:`~wmr_casadi.terrain.DEMTerrain.span_rows`, outside SX)
-    that returns the span's coefficients; the jets are written in SX from them
-    (:meth:`~wmr_casadi.terrain.DEMTerrain.span_jet`) and the Jacobian is the
-    SX Jacobian with the coefficients held constant, exact inside a span.
-    (Evaluating six derivative B-splines per site, and up to twenty for the
-    Jacobian, cost more than the rest of the model.)  With ``jit`` the model's
-    SX Functions are compiled to C (:func:`wmr_casadi.jit.compiled`: cached,
-    and left to CasADi's virtual machine if there is no compiler); keeping the
-    inputs out of them lets one library serve any inputs and any DEM.
+    table lookup that returns the span's coefficients; the jets are written in
+    SX from them (:meth:`~wmr_casadi.terrain.DEMTerrain.span_jet`) and the
+    Jacobian is the SX Jacobian with the coefficients held constant, exact
+    inside a span.  (Evaluating six derivative B-splines per site, and up to
+    twenty for the Jacobian, cost more than the rest of the model.)
+
+    With ``jit`` and a C compiler the residual and its Jacobian are each one
+    compiled function that the integrator calls directly, the span lookup and
+    the input signals included (:mod:`wmr_casadi.lookups`: the DEM's table and
+    the signals' numbers are read in place, so one library serves any DEM and
+    any inputs).  This keeps CasADi's virtual machine out of the integrator's
+    loop, where it took a sixth of a run.  Otherwise the lookup is an
+    interpolant call (:meth:`~wmr_casadi.terrain.DEMTerrain.span_rows`) and
+    the model runs in the virtual machine: the same numbers, slower.
 
     With ``eliminate`` (``alg`` linear in ``z``), ``z`` is solved for inside the
-    compiled code (:func:`eliminate_linear`) and the result is an ODE in ``x``
-    alone, its Jacobian ``df/dx + df/dz dz/dx`` taken through the span
-    polynomials as above.
+    model (:func:`eliminate_linear`) and the result is an ODE in ``x`` alone,
+    its Jacobian ``df/dx + df/dz dz/dx`` taken through the span polynomials as
+    above.
 
     Returns
     -------
@@ -416,13 +422,15 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, 
         An MX DAE (``x``, ``z``, ``p``, ``t``, ``ode``, ``alg``) for
         :func:`casadi.integrator` (with ``expand`` False).
     """
-    from .jit import compiled
+    from . import lookups
 
     nx, nz, ns = x.numel(), z.numel(), len(sites)
     if u is None:
-        u, u_expr = ca.SX.sym("u", 0), ca.SX(0, 1)
+        u = ca.SX.sym("u", 0)
     nu = u.numel()
-    m = terrain.span_rows().size1_out(0)
+    if len(signals) != nu:
+        raise InputError(f"spline_dae: {len(signals)} signals for {nu} inputs")
+    m = terrain.span_arrays()["table"].shape[1]
     C = ca.SX.sym("c", m, ns)
     local = ca.horzcat(*[terrain.span_jet(x[i:i + 2], C[:, k]) for k, i in enumerate(sites)])
     ode, alg = ca.substitute([ode, alg], [ca.vec(jets)], [ca.vec(local)])
@@ -440,40 +448,89 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, u_expr=None, 
                            (o, "t"): ca.mtimes(Ju, dudt), (o, "p"): ca.mtimes(Ju, dudp)})
     keys = sorted(blocks)
     name = "ode_spans" if eliminate else "dae_spans"
-    funs = [ca.Function(name, [x, z, u, C], [ode, alg], {"cse": True}),
-            ca.Function(name + "_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})]
-    if jit:
-        funs = compiled(funs, "wmr_dae")
-    f_res, f_jac = funs
-    # the inputs and, on a uniform grid, the span numbers in one (small, uncompiled) Function:
-    # they hold the inputs' and the grid's numbers; each Function call costs about as much
-    # as a hundred SX operations
-    uniform = terrain.spans_uniform
-    idx = [ca.horzcat(*[terrain.span_index(x[i:i + 2]) for i in sites])] if uniform else []
-    f_pre = ca.Function("dae_inputs", [t, p, x], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)] + idx)
-    tm, xm, zm, pm, um = (ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel()),
-                          ca.MX.sym("u", 0))
-    pre = f_pre(tm, pm, xm)
-    uv, du_dt, du_dp = pre[:3]
-    k = pre[3] if uniform else ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
-    Cm = terrain.span_rows().map(ns)(k)  # one Map node: cheaper than ns calls
-    o_ode, o_alg = f_res(xm, zm, uv, Cm)
-    blocks = dict(zip(keys, f_jac(xm, zm, uv, du_dt, du_dp, Cm)))
-    ins, size = ["t", "x", "z", "p", "u"], {"t": 1, "x": nx, "z": nz, "p": p.numel(), "u": 0}
-    rows = {"ode": nx, "alg": nz, "quad": 0, "zero": 0}
+    f_res = ca.Function(name, [x, z, u, C], [ode, alg], {"cse": True})
+    f_jac = ca.Function(name + "_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})
+    tm, xm, zm, pm = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel())
+    ins, size = ["t", "x", "z", "p"], {"t": 1, "x": nx, "z": nz, "p": p.numel()}
+    rows = {"ode": nx, "alg": nz}
+    parts = (terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows)
+    ext = lookups.externals(m, ns, nu) if jit else None
+    out = None if ext is None else _compiled_spline_dae(*parts, ext, signals, (m, ns, nu))
+    if out is None:
+        u_expr = ca.vertcat(*[s.expr(t + p[0]) for s in signals]) if nu else ca.SX(0, 1)
+        f_pre = ca.Function("dae_inputs", [t, p], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)])
+        out = _vm_spline_dae(*parts, f_pre(tm, pm), jit)
+    if not nz:
+        out.pop("z")
+        out.pop("alg")
+    return out
+
+
+def _jac_outputs(blocks: dict, ins, size, rows) -> tuple[list, list]:
+    """The Jacobian's outputs in CasADi's order (output-major), structural zeros where there is no block."""
     outs, names = [], []
-    for o in ("ode", "alg", "quad", "zero"):
+    for o in rows:
         for i in ins:
             outs.append(blocks.get((o, i), ca.MX(rows[o], size[i])))
             names.append(f"jac_{o}_{i}")
-    seeds = [ca.MX.sym("o_ode", nx), ca.MX.sym("o_alg", nz), ca.MX.sym("o_quad", 0), ca.MX.sym("o_zero", 0)]
+    return outs, names
+
+
+def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, ext, signals,
+                         dims):
+    """The DAE as one compiled external ``wmr_dae(t, x, z, p, dem, sig)``, its library holding ``jac_wmr_dae``
+    (CasADi's rule for an external's Jacobian); None if compiling failed."""
+    from . import jit, lookups
+
+    rows_of, signals_at = ext
+    dem, sig = ca.MX.sym("dem"), ca.MX.sym("sig")
+    nu = dims[2]
+    T = tm + pm[0]
+    if nu:
+        uv, du = signals_at(T, sig)
+    else:
+        uv, du = ca.MX(0, 1), ca.MX(0, 1)
+    Cm = rows_of(ca.horzcat(*[xm[i:i + 2] for i in sites]), dem)
+    o_ode, o_alg = f_res(xm, zm, uv, Cm)
+    blocks = dict(zip(keys, f_jac(xm, zm, uv, du, ca.mtimes(du, ca.jacobian(T, pm)), Cm)))
+    # the nominal outputs are not used: declared structurally empty, so that CasADi need not
+    # evaluate the residual before each Jacobian
+    seeds = [ca.MX.sym("out_ode", ca.Sparsity(rows["ode"], 1)), ca.MX.sym("out_alg", ca.Sparsity(rows["alg"], 1))]
+    ins6, size6 = ins + ["dem", "sig"], dict(size, dem=1, sig=1)
+    outs, names = _jac_outputs(blocks, ins6, size6, rows)
+    name = "wmr_dae" if rows["alg"] else "wmr_ode"
+    res = ca.Function(name, [tm, xm, zm, pm, dem, sig], [o_ode, o_alg], ins6, ["ode", "alg"])
+    jac = ca.Function("jac_" + name, [tm, xm, zm, pm, dem, sig] + seeds, outs, ins6 + ["out_ode", "out_alg"],
+                      names)
+    funs, lib = jit.compiled_library([res, jac], "wmr_dae", lookups.source(*dims))
+    if lib is None:
+        return None
+    o = funs[0](tm, xm, zm, pm, lookups.register_span_table(lib, terrain.span_arrays()),
+                lookups.register_signals(lib, signals))
+    return {"x": xm, "p": pm, "t": tm, "ode": o[0], "z": zm, "alg": o[1]}
+
+
+def _vm_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, pre, jit):
+    """The DAE with the lookup an interpolant call and a custom Jacobian, in CasADi's virtual machine
+    (its SX parts compiled if ``jit``)."""
+    from .jit import compiled
+
+    if jit:
+        f_res, f_jac = compiled([f_res, f_jac], "wmr_dae")
+    uv, du_dt, du_dp = pre
+    k = ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
+    Cm = terrain.span_rows().map(len(sites))(k)  # one Map node: cheaper than ns calls
+    o_ode, o_alg = f_res(xm, zm, uv, Cm)
+    blocks = dict(zip(keys, f_jac(xm, zm, uv, du_dt, du_dp, Cm)))
+    um = ca.MX.sym("u", 0)
+    ins5, size5 = ins + ["u"], dict(size, u=0)
+    rows4 = dict(rows, quad=0, zero=0)
+    outs, names = _jac_outputs(blocks, ins5, size5, rows4)
+    seeds = [ca.MX.sym("o_" + o, n) for o, n in rows4.items()]
     jac = ca.Function("jac_dae", [tm, xm, zm, pm, um] + seeds, outs,
-                      ins + ["out_ode", "out_alg", "out_quad", "out_zero"], names)
-    inner = ca.Function("dae", [tm, xm, zm, pm, um], [o_ode, o_alg, ca.MX(0, 1), ca.MX(0, 1)], ins,
+                      ins5 + ["out_ode", "out_alg", "out_quad", "out_zero"], names)
+    inner = ca.Function("dae", [tm, xm, zm, pm, um], [o_ode, o_alg, ca.MX(0, 1), ca.MX(0, 1)], ins5,
                         ["ode", "alg", "quad", "zero"],
                         {"never_inline": True, "custom_jacobian": jac, "jac_penalty": 0})
     res = inner(tm, xm, zm, pm, um)
-    out = {"x": xm, "p": pm, "t": tm, "ode": res[0]}
-    if nz:
-        out.update(z=zm, alg=res[1])
-    return out
+    return {"x": xm, "p": pm, "t": tm, "ode": res[0], "z": zm, "alg": res[1]}

@@ -33,7 +33,8 @@ from typing import Sequence
 
 import casadi as ca
 
-__all__ = ["compiled", "jit_enabled", "cache_dir", "LAST_FALLBACK", "STATS"]
+__all__ = ["compiled", "compiled_library", "jit_enabled", "cache_dir", "compiler", "build_library", "LAST_FALLBACK",
+           "STATS"]
 
 #: Flags for the C compiler: -O1 compiled the vehicle model in half the time of -O2 and ran as fast.
 CFLAGS = ["-O1", "-fPIC", "-shared"]
@@ -61,6 +62,28 @@ def cache_dir() -> Path:
     return Path(base) / "wmr_casadi" / "jit"
 
 
+def compiler() -> str | None:
+    """The C compiler's path (``CC``, else ``cc``, else ``gcc``), or None; None too with ``WMR_JIT=0``."""
+    return _compiler() if jit_enabled() else None
+
+
+def build_library(source: str, tag: str) -> Path:
+    """The shared library built from C ``source``, cached by a hash of the source and the compiler command.
+
+    Raises RuntimeError (or OSError) if there is no compiler or the build fails.
+    """
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC), or WMR_JIT=0")
+    key = hashlib.sha256((" ".join([cc, *CFLAGS, ca.__version__]) + "\n" + source).encode()).hexdigest()[:24]
+    lib = cache_dir() / f"{tag}_{key}.so"
+    if lib.exists():
+        STATS["cached"] += 1
+    else:
+        _build(cc, source, lib)
+    return lib
+
+
 def _compiler() -> str | None:
     for cand in (os.environ.get("CC"), "cc", "gcc"):
         if cand and shutil.which(cand):
@@ -85,36 +108,44 @@ def compiled(functions: Sequence[ca.Function], tag: str = "wmr") -> list:
     list of casadi.Function
         Same names, inputs and outputs, in the same order.
     """
+    return compiled_library(functions, tag)[0]
+
+
+def compiled_library(functions: Sequence[ca.Function], tag: str = "wmr",
+                     extra_source: str = "") -> tuple[list, str | None]:
+    """Like :func:`compiled`, and the library's path (None when the Functions came back uncompiled).
+
+    ``extra_source`` is C appended to the generated code, for the
+    definitions of external functions that the Functions call (see
+    :mod:`wmr_casadi.lookups`).  A Function ``f`` whose library also defines
+    ``jac_f`` gets its Jacobian from there (CasADi's rule for externals).
+    """
     global LAST_FALLBACK
     LAST_FALLBACK = None
     functions = list(functions)
     if not jit_enabled():
         LAST_FALLBACK = "WMR_JIT=0"
-        return functions
-    cc = _compiler()
-    if cc is None:
+        return functions, None
+    if _compiler() is None:
         LAST_FALLBACK = "no C compiler found (set CC)"
-        return functions
+        return functions, None
     # the generator prefixes its helpers with the file name (tag_sq, tag_fmin, ...)
     cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
     for f in functions:
         cg.add(f)
-    source = cg.dump()
-    key = hashlib.sha256((" ".join([cc, *CFLAGS, ca.__version__]) + "\n" + source).encode()).hexdigest()[:24]
+    source = cg.dump() + extra_source
+    key = hashlib.sha256(source.encode()).hexdigest()
     if key in _loaded:
-        return list(_loaded[key])
-    lib = cache_dir() / f"{tag}_{key}.so"
+        out, lib = _loaded[key]
+        return list(out), lib
     try:
-        if lib.exists():
-            STATS["cached"] += 1
-        else:
-            _build(cc, source, lib)
-        out = [ca.external(f.name(), str(lib)) for f in functions]
+        lib = str(build_library(source, tag))
+        out = [ca.external(f.name(), lib) for f in functions]
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         LAST_FALLBACK = f"compiling failed: {' '.join(str(exc).split())[:400] or repr(exc)}"
-        return functions
-    _loaded[key] = out
-    return list(out)
+        return functions, None
+    _loaded[key] = (out, lib)
+    return list(out), lib
 
 
 def _build(cc: str, source: str, lib: Path) -> None:

@@ -532,10 +532,25 @@ class DEMTerrain(Terrain):
         columns.
         """
         if not hasattr(self, "_span_rows"):
-            tab = self._span_data().pop("table")  # CasADi keeps its own copy
+            tab = self._span_data()["table"]  # CasADi keeps its own copy (the compiled path reads this one)
             self._span_rows = ca.interpolant("dem_span_rows", "linear", [np.arange(len(tab), dtype=float)],
                                              tab.ravel(), {"lookup_mode": ["exact"]})
         return self._span_rows
+
+    def span_arrays(self) -> dict:
+        """The span table and how a point finds its span, as arrays (for compiled lookups).
+
+        Keys: ``table`` (nx * ny, (k + 1)**2 + 4), row ``i * ny + j`` for span
+        ``(i, j)`` as in :meth:`span_table`; ``nx``, ``ny``; ``uniform``; on a
+        uniform grid ``origin``, ``step`` and ``off`` (``i = floor((x - x0) /
+        hx) - off``, clamped); otherwise ``knots`` (the distinct knots of each
+        axis: ``i`` is the last with ``knot[i] <= x``, clamped).  This is the
+        rule of :meth:`span_index`, which :func:`wmr_casadi.jit.span_lookup`
+        repeats in C.
+        """
+        d = self._span_data()
+        return {"table": d["table"], "nx": d["nx"], "ny": d["ny"], "uniform": d["uniform"],
+                "origin": d["origin"], "step": d["step"], "off": (self.degree + 1) // 2 - 1, "knots": d["knots"]}
 
     def span_table(self) -> ca.Function:
         """``span(q) -> c``: the polynomial piece of the spline on the knot span holding ``q``.

@@ -559,7 +559,7 @@ class VehicleSimulator:
         t0 = ca.SX.sym("t0")
         u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
         if hasattr(veh.terrain, "span_jet"):
-            prob = self._spline_dae(x, z, t, t0, u, form == "ode")
+            prob = self._spline_dae(x, z, t, t0, form == "ode")
         elif form == "ode":
             us = ca.SX.sym("u", veh.nu)
             kin = veh.kinematics(x, z, us)
@@ -570,7 +570,7 @@ class VehicleSimulator:
         self._problems[form] = prob
         return prob
 
-    def _spline_dae(self, x, z, t, t0, u, eliminate: bool = False) -> dict:
+    def _spline_dae(self, x, z, t, t0, eliminate: bool = False) -> dict:
         """The same DAE (or with ``eliminate`` the ODE) for a spline terrain, with its Jacobian given to
         the integrator explicitly (see :func:`wmr_casadi.integrate.spline_dae`); the jets are those at
         the contacts."""
@@ -579,7 +579,7 @@ class VehicleSimulator:
         us = ca.SX.sym("u", veh.nu)
         kin = veh.kinematics(x, z, us, [Js[:, i] for i in range(veh.nw)])
         return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.contact_sites(),
-                          us, u, self.options.jit, eliminate)
+                          us, self.inputs, self.options.jit, eliminate)
 
     def u_at(self, t) -> np.ndarray:
         """Input values at times ``t``, shape (len(t), nu)."""

@@ -125,7 +125,7 @@ class WheelSimulator:
             jet = ca.SX.sym("jet", 6, 1)
             ws = ca.SX.sym("w", 3)
             qdot_j = self.contact.expressions(q, ws, None, jet)["qdot"]
-            self.dae = spline_dae(terrain, q, ca.SX(0, 1), t, t0, qdot_j, ca.SX(0, 1), jet, [2], ws, w,
+            self.dae = spline_dae(terrain, q, ca.SX(0, 1), t, t0, qdot_j, ca.SX(0, 1), jet, [2], ws, self.omega,
                                   self.options.jit)
             self.options = dataclasses.replace(self.options, expand=False)
         else:
