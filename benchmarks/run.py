@@ -1,7 +1,7 @@
 """Benchmarks: wall time, integrator steps and real-time factor of the shipped cases.
 
 Run with ``make bench`` (or ``python benchmarks/run.py``).  Times are the best of
-``REPEAT`` runs on one process (7 for case 3 over 20 s, the target); "integrate" is the
+``REPEAT`` runs on one process (10 for case 3 over 20 s, the target); "integrate" is the
 fastest integrator call, "total" the fastest whole run, which includes building the IDAS/CVODES
 integrator for the output grid (a few ms) but not the model graphs.
 """
@@ -26,6 +26,10 @@ from wmr_casadi.vehicle import Vehicle, VehicleSimulator  # noqa: E402
 REPEAT = 3
 
 
+def _integrate(res) -> float:
+    return getattr(res, "stats", {}).get("wall_time", 0.0)
+
+
 def best(fn, repeat=REPEAT):
     """The run whose integrator call was fastest, and the best total wall time."""
     out, times = None, []
@@ -33,7 +37,7 @@ def best(fn, repeat=REPEAT):
         tic = time.perf_counter()
         res = fn()
         times.append(time.perf_counter() - tic)
-        if out is None or getattr(res, "stats", {}).get("wall_time", 0.0) < out.stats.get("wall_time", 0.0):
+        if out is None or _integrate(res) < _integrate(out):
             out = res
     return out, min(times)
 
@@ -61,8 +65,8 @@ def main():
         traj, wall = best(lambda: sim.simulate(pl, scen.t_end, scen.dt_out))
         row(name, traj, wall, f"placement {1e3 * t_place:.1f} ms")
         if name == "vehicle_case3_bumps":
-            traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out), 7)
-            row(name + " (20 s)", traj, wall, "best of 7")
+            traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out), 10)
+            row(name + " (20 s)", traj, wall, "best of 10")
             # the same run as an ODE in the 21 differential states (velocities solved in the RHS)
             ode = VehicleSimulator(veh, scen.inputs, dataclasses.replace(scen.options, form="ode"))
             traj, wall = best(lambda: ode.simulate(pl, 20.0, scen.dt_out))

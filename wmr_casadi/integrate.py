@@ -124,9 +124,31 @@ def captured_stderr(sink: list):
                 sink.append(text)
 
 
-def _call(F, args: dict, sink: list):
+def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Run the integrator ``F`` on ``args`` (``x0``, ``z0``, ``p``; the rest zero).
+
+    Returns the samples ``xf`` (N, nx) and ``zf`` (N, nz) and the run's stats.  The
+    results are written straight into numpy arrays (a CasADi function buffer): converting
+    the returned matrices took 3 ms of a 50 ms run.  What SUNDIALS prints goes to ``sink``.
+    """
+    buf, trigger = F.buffer()
+    arrays = []  # the buffer reads and writes these: keep them alive until it has run
+    for i, name in enumerate(F.name_in()):
+        a = np.ascontiguousarray(np.ravel(args.get(name, np.zeros(F.nnz_in(i)))), dtype=float)
+        if a.size != F.nnz_in(i):
+            raise InputError(f"integrator input `{name}` has {a.size} values, expected {F.nnz_in(i)}")
+        arrays.append(a)
+        buf.set_arg(i, memoryview(a))
+    out = {}
+    for i, name in enumerate(F.name_out()):
+        out[name] = np.zeros(F.nnz_out(i))
+        buf.set_res(i, memoryview(out[name]))
     with captured_stderr(sink):
-        return F(**args)
+        trigger()
+    shape = {name: F.size1_out(name) for name in ("xf", "zf")}
+    xs = out["xf"].reshape(-1, shape["xf"])  # column-major nx x N: sample k is row k
+    zs = out["zf"].reshape(-1, shape["zf"]) if shape["zf"] else np.zeros((len(xs), 0))
+    return xs, zs, buf.stats()
 
 
 def clean_message(exc: BaseException, printed: list | None = None) -> str:
@@ -209,10 +231,7 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
         args["z0"] = z0v
     printed: list = []
     try:
-        out = _call(F, args, printed)
-        xs = np.array(out["xf"]).T
-        zs = np.array(out["zf"]).T if algebraic else np.zeros((len(times) - 1, 0))
-        stats = F.stats()
+        xs, zs, stats = _call(F, args, printed)
         run = GridRun(times, np.vstack([x0, xs]), np.vstack([z0v, zs]),
                       None, {"steps": _steps(stats)})
         if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
@@ -270,9 +289,7 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
             printed: list = []
             message = None
             try:
-                out = _call(F, args, printed)
-                cx = np.array(out["xf"]).T
-                cz = np.array(out["zf"]).T if algebraic else np.zeros((b - a, 0))
+                cx, cz, chunk_stats = _call(F, args, printed)
                 if not (np.all(np.isfinite(cx)) and np.all(np.isfinite(cz))):
                     message = "the solution became NaN or inf"
             except RuntimeError as exc:
@@ -293,7 +310,7 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
             elif wall > 2 * PROGRESS_WALL and size > 1:
                 size //= 2
             a = b
-            k_steps = _steps(F.stats())
+            k_steps = _steps(chunk_stats)
             steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
             progress.update(f"t = {chunk[-1]:.4g} / {times[-1]:.4g} s "
                             f"({100 * (chunk[-1] - times[0]) / span:.0f}%), {steps} integrator steps")
@@ -324,12 +341,11 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
             args["z0"] = zs[-1]
         printed = []
         try:
-            out = _call(F, args, printed)
+            x, z, _ = _call(F, args, printed)
         except RuntimeError as exc:
             failed = clean_message(exc, printed)
             break
-        x = np.array(out["xf"]).ravel()
-        z = np.array(out["zf"]).ravel() if algebraic else np.zeros(0)
+        x, z = x.ravel(), z.ravel()
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
             failed = "the solution became NaN or inf"
             break
