@@ -45,12 +45,12 @@ def best(fn, repeat=REPEAT):
 def row(name, traj, wall, extra=""):
     span = traj.t[-1] - traj.t[0]
     integ = traj.stats.get("wall_time", float("nan"))
-    print(f"{name:30s} {span:6.1f} s {1e3 * integ:9.1f} ms {1e3 * wall:9.1f} ms {traj.stats.get('steps', -1):7d} "
+    print(f"{name:32s} {span:6.1f} s {1e3 * integ:9.1f} ms {1e3 * wall:9.1f} ms {traj.stats.get('steps', -1):7d} "
           f"{span / integ:9.0f}  {extra}")
 
 
 def main():
-    print(f"{'case':30s} {'motion':>8s} {'integrate':>12s} {'total':>12s} {'steps':>7s} {'RT factor':>9s}")
+    print(f"{'case':32s} {'motion':>8s} {'integrate':>12s} {'total':>12s} {'steps':>7s} {'RT factor':>9s}")
     print("(integrate: the integrator call; total: with the checks and outputs; RT factor from integrate)")
     for name in ("wheel_flat", "wheel_bumps"):
         scen = load_scenario(ROOT / "problems" / f"{name}.toml")
@@ -71,20 +71,24 @@ def main():
             ode = VehicleSimulator(veh, scen.inputs, dataclasses.replace(scen.options, form="ode"))
             traj, wall = best(lambda: ode.simulate(pl, 20.0, scen.dt_out))
             row(name + " (20 s, ode)", traj, wall, f"closure {traj.max_closure_residual():.1e}")
-    print("\ncase 3 inputs on DEMs of the bumps terrain with n x n points (same domain), 10 s of motion:")
+    print("\ncase 3 inputs on DEMs of the bumps terrain with n x n points (same domain), 20 s of motion, best of 3;")
+    print("the bicubic spline (the paper's) and the biquintic ([terrain] degree = 5) through the same points:")
     scen = load_scenario(ROOT / "problems" / "vehicle_case3_bumps.toml")
-    for n in (100, 400, 1000):
-        x, y = np.linspace(-3, 3, n), np.linspace(-2, 6, n)
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        tic = time.perf_counter()
-        dem = DEMTerrain(x, y, bumps(X, Y))
-        t_fit = time.perf_counter() - tic
-        veh = Vehicle(dem, scen.params)
-        pl, t_place = best(lambda: veh.place(**scen.initial), 1)
-        sim = VehicleSimulator(veh, scen.inputs, scen.options)
-        traj, wall = best(lambda: sim.simulate(pl, scen.t_end, scen.dt_out), 1)
-        row(f"case 3, DEM {n}x{n}", traj, wall, f"fit {t_fit:.2f} s, placement {1e3 * t_place:.1f} ms")
-
+    for degree in (3, 5):
+        for n in (100, 400, 1000):
+            x, y = np.linspace(-3, 3, n), np.linspace(-2, 6, n)
+            X, Y = np.meshgrid(x, y, indexing="ij")
+            tic = time.perf_counter()
+            dem = DEMTerrain(x, y, bumps(X, Y), degree=degree)
+            dem.span_arrays()  # the span table is part of the fit
+            t_fit = time.perf_counter() - tic
+            veh = Vehicle(dem, scen.params)
+            pl, t_place = best(lambda: veh.place(**scen.initial), 1)
+            sim = VehicleSimulator(veh, scen.inputs, scen.options)
+            traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out))
+            row(f"case 3, DEM {n}x{n}, degree {degree}", traj, wall,
+                f"fit {t_fit:.2f} s, placement {1e3 * t_place:.1f} ms")
+            del dem, veh, sim, traj  # the 1000x1000 tables are large
 
 if __name__ == "__main__":
     main()

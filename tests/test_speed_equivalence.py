@@ -1,6 +1,8 @@
 """The fast DEM path (span polynomials, compiled model) against the B-spline model it replaces."""
 from __future__ import annotations
 
+import gc
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -197,6 +199,14 @@ def test_compiled_span_lookup_returns_the_rows_of_span_table(uniform, degree):
         assert np.array_equal(got, want)
     with pytest.raises(RuntimeError):
         fun[0](P[:ns].T, 10_000)  # an id never registered: the call fails, nothing is read
+    # a table registered with its terrain as owner goes with the terrain
+    dem = _dem(uniform, degree)
+    tab = lookups.register_span_table(lib, dem.span_arrays(), owner=dem)
+    assert np.array_equal(np.array(fun[0](P[:ns].T, tab)), np.array(dem.span_table().map(ns)(P[:ns].T)))
+    del dem
+    gc.collect()
+    with pytest.raises(RuntimeError):
+        fun[0](P[:ns].T, tab)
 
 
 @pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
@@ -224,3 +234,14 @@ def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
         assert np.allclose(u, u_ref, rtol=1e-14, atol=1e-15) and np.allclose(du, du_ref, rtol=1e-13, atol=1e-15)
     with pytest.raises(RuntimeError):
         fun[0](0.5, sid + 1000)
+
+
+@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+def test_with_a_compiler_the_dem_model_is_one_compiled_call():
+    """What the integrator evaluates on a DEM: one call of the compiled model (no interpolant
+    or wrapper in CasADi's virtual machine), and the interpolant path without jit."""
+    veh, _, sim = _vehicle_and_state(True)
+    graph = str(sim.dae["ode"]) + str(sim.dae["alg"])
+    assert "wmr_dae(" in graph and "dem_span_rows" not in graph and "dae_inputs" not in graph
+    graph = str(VehicleSimulator(veh, [0.5, 0.4, 0.1], IntegratorOptions(jit=False)).dae["ode"])
+    assert "wmr_dae(" not in graph and "dae(" in graph

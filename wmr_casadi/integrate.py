@@ -52,20 +52,19 @@ class IntegratorOptions:
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
     jit: bool = True
     """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
-    :mod:`wmr_casadi.jit`; about 3x faster); without a compiler, or with ``WMR_JIT=0``, CasADi's
-    virtual machine runs the same model."""
+    :mod:`wmr_casadi.jit` and :func:`spline_dae`; about 4x faster); without a compiler, or with
+    ``WMR_JIT=0``, CasADi's virtual machine runs the same model."""
     form: str = "dae"
     """How a vehicle's velocity unknowns ``z`` (platform twist, passive rates and, in least-slip
     mode, the contact multipliers) are integrated; the algebraic equations are linear in them,
     ``A(x) z = b(x, u)``.  ``'dae'``: as algebraic states of a semi-explicit index-1 DAE (IDAS).
     ``'ode'``: ``z = A^-1 b`` is solved inside the compiled right-hand side
     (:func:`eliminate_linear`) and only the differential states are integrated, as an ODE
-    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 the ODE form takes about a
-    quarter less time per step (20 s: 50 ms against 66 ms), but at equal ``rtol`` CVODES's global
-    error is 2-3 times IDAS's (closure up to 1.2e-9 against 4e-10 at the default tolerances;
-    the largest pose errors in the fast transient near 13 s), so at equal accuracy it saves
-    about 18 %.  The velocities exported with an ODE run solve ``A z = b`` exactly at each
-    sample."""
+    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 both forms take about as long
+    (20 s: about 50 ms), and at equal ``rtol`` CVODES's global error is 2-3 times IDAS's (closure
+    up to 1.2e-9 against 4e-10 at the default tolerances; the largest pose errors in the fast
+    transient near 13 s).  The velocities exported with an ODE run solve ``A z = b`` exactly at
+    each sample."""
 
     def validate(self) -> None:
         if self.method not in ("auto", *METHODS):
@@ -521,7 +520,7 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
     funs, lib = jit.compiled_library([res, jac], "wmr_dae", lookups.source(*dims))
     if lib is None:
         return None
-    o = funs[0](tm, xm, zm, pm, lookups.register_span_table(lib, terrain.span_arrays()),
+    o = funs[0](tm, xm, zm, pm, lookups.register_span_table(lib, terrain.span_arrays(), owner=terrain),
                 lookups.register_signals(lib, signals))
     return {"x": xm, "p": pm, "t": tm, "ode": o[0], "z": zm, "alg": o[1]}
 

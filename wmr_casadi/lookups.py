@@ -19,13 +19,15 @@ library holds the registries.  :func:`externals` gives the same functions as
 CasADi externals of a small library of their own, for building the graphs
 (CasADi needs their signatures).
 
-The registered arrays stay referenced for the life of the process (the
-libraries hold their addresses).  Registration is not thread-safe.
+A registered DEM table stays referenced (the library holds its address) until
+its terrain is garbage collected; signal sets, which are small, stay for the
+life of the process.  Registration is not thread-safe.
 """
 from __future__ import annotations
 
 import ctypes
 import subprocess
+import weakref
 from typing import Sequence
 
 import casadi as ca
@@ -80,6 +82,11 @@ long long wmr_span_register(const double *tab, long long nrow, long long ncol, l
   return wmr_nspans++;
 }
 
+/* forget table id: later lookups in it fail instead of reading freed memory */
+void wmr_span_release(long long id) {
+  if (id >= 0 && id < wmr_nspans) wmr_spans[id].tab = 0;
+}
+
 /* a span number clamped to [0, n - 1] as DEMTerrain.span_index clamps it (NaN goes to 0) */
 static long long wmr_clamp(double f, long long n) {
   if (!(f >= 0.0)) return 0;
@@ -116,7 +123,7 @@ static int wmr_span_rows(const casadi_real **arg, casadi_real **res, long long m
   if (!res[0]) return 0;
   if (!arg[1]) return 1;
   id = (long long) arg[1][0];
-  if (id < 0 || id >= wmr_nspans || wmr_spans[id].ncol != m) return 1;
+  if (id < 0 || id >= wmr_nspans || !wmr_spans[id].tab || wmr_spans[id].ncol != m) return 1;
   for (j = 0; j < ns; ++j) {
     double qx = arg[0] ? arg[0][2 * j] : 0.0, qy = arg[0] ? arg[0][2 * j + 1] : 0.0;
     long long k = wmr_span_number(wmr_spans + id, qx, qy);
@@ -248,11 +255,14 @@ def _dll(lib: str):
     return ctypes.CDLL(lib)  # the handle CasADi opened for this path: the same statics
 
 
-def register_span_table(lib: str, spans: dict) -> int:
+def register_span_table(lib: str, spans: dict, owner=None) -> int:
     """Register a DEM's span table with the compiled library ``lib``; returns its id there.
 
     ``spans`` is :meth:`wmr_casadi.terrain.DEMTerrain.span_arrays`.  Registering the same
-    table again returns the same id.
+    table again returns the same id.  With ``owner`` (the terrain), the table is released
+    when the owner is garbage collected: its arrays are freed, and a model still calling
+    the lookup for it fails (an integrator error) instead of reading freed memory.
+    Without, the table stays for the life of the process.
     """
     key = (lib, "span", id(spans["table"]))
     if key in _REGISTERED:
@@ -269,7 +279,16 @@ def register_span_table(lib: str, spans: dict) -> int:
     if slot < 0:
         raise MemoryError("could not register the DEM's span table with the compiled model")
     _REGISTERED[key] = (slot, (tab, kx, ky, spans["table"]))
+    if owner is not None:
+        weakref.finalize(owner, _release_span_table, lib, key, slot)
     return slot
+
+
+def _release_span_table(lib: str, key, slot: int) -> None:
+    f = _dll(lib).wmr_span_release
+    f.argtypes = [_LL]
+    f(slot)
+    _REGISTERED.pop(key, None)
 
 
 def register_signals(lib: str, signals: Sequence) -> int:
