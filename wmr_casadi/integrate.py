@@ -179,6 +179,10 @@ def _build(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool
     # dense LU (LAPACK): a third fewer instructions per step than the default sparse QR on the
     # 30-state vehicle DAE (the Jacobian is a third full, too dense for CSparse to win)
     o["linear_solver"] = "lapacklu"
+    # without row and column equilibration, as SUNDIALS's own dense solver: the Newton matrix's
+    # scale is set by cj = alpha / h on the differential rows alone, which partial pivoting
+    # handles; the equilibration cost 5 % of a case-3 run
+    o["linear_solver_options"] = {"equilibration": False}
     if method == "idas":
         o["calc_ic"] = True
         # z = z(x) for an index-1 DAE: its error is controlled through x.  Including

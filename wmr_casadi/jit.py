@@ -9,6 +9,9 @@ a shared library with the system C compiler and loads it back with
 later runs, and other processes, load it in milliseconds.  If no compiler is
 found or compiling fails, the Functions are returned unchanged (the virtual
 machine gives the same numbers, only slower) and :data:`LAST_FALLBACK` says why.
+:func:`compiled_library` also appends hand-written C (the lookups of
+:mod:`wmr_casadi.lookups`) and returns the library's path; :func:`build_library`
+builds a library from C alone.
 
 Environment
 -----------

@@ -26,6 +26,7 @@ life of the process.  Registration is not thread-safe.
 from __future__ import annotations
 
 import ctypes
+import functools
 import subprocess
 import weakref
 from typing import Sequence
@@ -251,6 +252,7 @@ _REGISTERED: dict = {}
 _LL, _DBL, _PTR = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p
 
 
+@functools.lru_cache(maxsize=None)
 def _dll(lib: str):
     return ctypes.CDLL(lib)  # the handle CasADi opened for this path: the same statics
 
