@@ -52,7 +52,7 @@ class IntegratorOptions:
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
     jit: bool = True
     """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
-    :mod:`wmr_casadi.jit` and :func:`spline_dae`; about 4x faster); without a compiler, or with
+    :mod:`wmr_casadi.jit` and :func:`spline_dae`; about 3x faster); without a compiler, or with
     ``WMR_JIT=0``, CasADi's virtual machine runs the same model."""
     form: str = "dae"
     """How a vehicle's velocity unknowns ``z`` (platform twist, passive rates and, in least-slip
@@ -476,9 +476,15 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, signals=(), j
     ext = lookups.externals(m, ns, nu) if jit else None
     out = None if ext is None else _compiled_spline_dae(*parts, ext, signals, (m, ns, nu))
     if out is None:
+        # the inputs and, on a uniform grid, the span numbers in one small SX Function: each node
+        # of the MX graph costs about as much as a hundred SX operations
         u_expr = ca.vertcat(*[s.expr(t + p[0]) for s in signals]) if nu else ca.SX(0, 1)
-        f_pre = ca.Function("dae_inputs", [t, p], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)])
-        out = _vm_spline_dae(*parts, f_pre(tm, pm), jit)
+        idx = [ca.horzcat(*[terrain.span_index(x[i:i + 2]) for i in sites])] if terrain.spans_uniform else []
+        f_pre = ca.Function("dae_inputs", [t, p, x], [u_expr, ca.jacobian(u_expr, t), ca.jacobian(u_expr, p)] + idx)
+        pre = f_pre(tm, pm, xm)
+        if not idx:
+            pre.append(ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites]))
+        out = _vm_spline_dae(*parts, pre, jit)
     if not nz:
         out.pop("z")
         out.pop("alg")
@@ -531,13 +537,12 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
 
 def _vm_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, pre, jit):
     """The DAE with the lookup an interpolant call and a custom Jacobian, in CasADi's virtual machine
-    (its SX parts compiled if ``jit``)."""
+    (its SX parts compiled if ``jit``); ``pre`` holds the inputs, their derivatives and the span numbers."""
     from .jit import compiled
 
     if jit:
         f_res, f_jac = compiled([f_res, f_jac], "wmr_dae")
-    uv, du_dt, du_dp = pre
-    k = ca.horzcat(*[terrain.span_index(xm[i:i + 2]) for i in sites])
+    uv, du_dt, du_dp, k = pre
     Cm = terrain.span_rows().map(len(sites))(k)  # one Map node: cheaper than ns calls
     o_ode, o_alg = f_res(xm, zm, uv, Cm)
     blocks = dict(zip(keys, f_jac(xm, zm, uv, du_dt, du_dp, Cm)))
