@@ -1,6 +1,6 @@
 """Benchmarks: wall time, integrator steps and real-time factor of the shipped cases.
 
-Run with ``make bench`` (or ``python benchmarks/run.py``).  Times are the best of
+Run with ``make bench`` (or ``python benchmarks/run.py``); it runs on one core.  Times are the best of
 ``REPEAT`` runs on one process (10 for case 3 over 20 s, the target); "integrate" is the
 fastest integrator call, "total" the fastest whole run, which includes building the IDAS/CVODES
 integrator for the output grid (a few ms) but not the model graphs.
@@ -8,11 +8,18 @@ integrator for the output grid (a few ms) but not the model graphs.
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# The target is for one core: run on one, with no BLAS worker threads to compete for it (they
+# must be turned off before numpy and CasADi load their BLAS libraries).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if hasattr(os, "sched_setaffinity"):
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -50,6 +57,8 @@ def row(name, traj, wall, extra=""):
 
 
 def main():
+    if hasattr(os, "sched_getaffinity"):
+        print(f"on CPU {sorted(os.sched_getaffinity(0))}, OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
     print(f"{'case':32s} {'motion':>8s} {'integrate':>12s} {'total':>12s} {'steps':>7s} {'RT factor':>9s}")
     print("(integrate: the integrator call; total: with the checks and outputs; RT factor from integrate)")
     for name in ("wheel_flat", "wheel_bumps"):

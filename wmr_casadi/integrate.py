@@ -60,11 +60,11 @@ class IntegratorOptions:
     ``A(x) z = b(x, u)``.  ``'dae'``: as algebraic states of a semi-explicit index-1 DAE (IDAS).
     ``'ode'``: ``z = A^-1 b`` is solved inside the compiled right-hand side
     (:func:`eliminate_linear`) and only the differential states are integrated, as an ODE
-    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 both forms take about as long
-    (20 s: about 50 ms), and at equal ``rtol`` CVODES's global error is 2-3 times IDAS's (closure
-    up to 1.2e-9 against 4e-10 at the default tolerances; the largest pose errors in the fast
-    transient near 13 s).  The velocities exported with an ODE run solve ``A z = b`` exactly at
-    each sample."""
+    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 the ODE form is about 15 %
+    faster (20 s: 42 against 48.5 ms), but at equal ``rtol`` CVODES's global error is 2-3 times
+    IDAS's (closure up to 1.2e-9 against 4e-10 at the default tolerances; the largest pose
+    errors in the fast transient near 13 s).  The velocities exported with an ODE run solve
+    ``A z = b`` exactly at each sample."""
 
     def validate(self) -> None:
         if self.method not in ("auto", *METHODS):
