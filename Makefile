@@ -21,8 +21,10 @@ install: $(STAMP)
 test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
+# no BLAS worker threads for the demo: the 30x30 systems gain nothing from them, and they slow
+# the process-CPU-clock calls with which CasADi times every model call
 demo: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/wmr simulate $(DEMO_SCENARIO) --out $(DEMO_OUT)
+	MPLBACKEND=Agg OPENBLAS_NUM_THREADS=1 $(BIN)/wmr simulate $(DEMO_SCENARIO) --out $(DEMO_OUT)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
