@@ -73,7 +73,21 @@ def compiler() -> str | None:
 def build_library(source: str, tag: str) -> Path:
     """The shared library built from C ``source``, cached by a hash of the source and the compiler command.
 
-    Raises RuntimeError (or OSError) if there is no compiler or the build fails.
+    Parameters
+    ----------
+    source : str
+        C source.
+    tag : str
+        Prefix of the library's file name.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    RuntimeError, OSError
+        If there is no compiler (or ``WMR_JIT=0``) or the build fails.
     """
     cc = compiler()
     if cc is None:
@@ -116,12 +130,25 @@ def compiled(functions: Sequence[ca.Function], tag: str = "wmr") -> list:
 
 def compiled_library(functions: Sequence[ca.Function], tag: str = "wmr",
                      extra_source: str = "") -> tuple[list, str | None]:
-    """Like :func:`compiled`, and the library's path (None when the Functions came back uncompiled).
+    """Like :func:`compiled`, and the library's path.
 
-    ``extra_source`` is C appended to the generated code, for the
-    definitions of external functions that the Functions call (see
-    :mod:`wmr_casadi.lookups`).  A Function ``f`` whose library also defines
-    ``jac_f`` gets its Jacobian from there (CasADi's rule for externals).
+    Parameters
+    ----------
+    functions : sequence of casadi.Function
+        As for :func:`compiled`.  A Function ``f`` whose library also defines
+        ``jac_f`` gets its Jacobian from there (CasADi's rule for externals).
+    tag : str
+        Prefix of the library's file name.
+    extra_source : str
+        C appended to the generated code: the definitions of external
+        functions that the Functions call (see :mod:`wmr_casadi.lookups`).
+
+    Returns
+    -------
+    functions : list of casadi.Function
+        Compiled, or unchanged if that was not possible (:data:`LAST_FALLBACK` says why).
+    lib : str or None
+        The library's path; None when the Functions came back uncompiled.
     """
     global LAST_FALLBACK
     LAST_FALLBACK = None

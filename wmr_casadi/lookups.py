@@ -225,7 +225,23 @@ def _signal_name(nu: int) -> str:
 
 
 def source(m: int, ns: int, nu: int) -> str:
-    """C of the registries, of the span lookup for ``m`` coefficients at ``ns`` points and of ``nu`` signals."""
+    """C of the registries, of the span lookup for ``m`` coefficients at ``ns`` points and of ``nu`` signals.
+
+    Parameters
+    ----------
+    m : int
+        Numbers per span-table row: ``(k + 1)**2 + 4`` for a spline of degree ``k``.
+    ns : int
+        Contact points looked up per call.
+    nu : int
+        Input signals.
+
+    Returns
+    -------
+    str
+        C source to append to generated code (``extra_source`` of
+        :func:`wmr_casadi.jit.compiled_library`).
+    """
     span = _SPAN_C.replace("@NAME@", _span_name(m, ns)).replace("@NS@", str(ns)).replace("@M@", str(m))
     sig = _SIGNAL_C.replace("@NAME@", _signal_name(nu)).replace("@NU@", str(nu))
     return _REGISTRY_C + span + sig
@@ -234,11 +250,22 @@ def source(m: int, ns: int, nu: int) -> str:
 def externals(m: int, ns: int, nu: int) -> tuple[ca.Function, ca.Function] | None:
     """The lookups as CasADi externals, or None without a compiler (or with ``WMR_JIT=0``).
 
-    ``rows(q, id) -> c`` (``q`` 2 x ns, ``c`` m x ns): column ``j`` of ``c`` is the row of
-    table ``id`` (:func:`register_span_table`) for the knot span holding ``q[:, j]``.
-    ``signals(T, id) -> (u, du/dT)``: the ``nu`` signals of set ``id`` (:func:`register_signals`).
     Only for building graphs of Functions compiled by :func:`wmr_casadi.jit.compiled_library`
     with ``extra_source=source(m, ns, nu)``: the data are registered with that library.
+
+    Parameters
+    ----------
+    m, ns, nu : int
+        As for :func:`source`.
+
+    Returns
+    -------
+    rows : casadi.Function
+        ``rows(q, id) -> c``, ``q`` (2, ns), ``c`` (m, ns): column ``j`` of ``c`` is the row of
+        table ``id`` (:func:`register_span_table`) for the knot span holding ``q[:, j]``.
+    signals : casadi.Function
+        ``signals(T, id) -> (u, du/dT)``, each (nu,): the signals of set ``id``
+        (:func:`register_signals`) at time ``T``.
     """
     try:
         lib = str(jit.build_library(source(m, ns, nu), "wmr_lookups"))
@@ -257,14 +284,25 @@ def _dll(lib: str):
     return ctypes.CDLL(lib)  # the handle CasADi opened for this path: the same statics
 
 
-def register_span_table(lib: str, spans: dict, owner=None) -> int:
-    """Register a DEM's span table with the compiled library ``lib``; returns its id there.
+def register_span_table(lib: str, spans: dict, owner: object | None = None) -> int:
+    """Register a DEM's span table with the compiled library ``lib``.
 
-    ``spans`` is :meth:`wmr_casadi.terrain.DEMTerrain.span_arrays`.  Registering the same
-    table again returns the same id.  With ``owner`` (the terrain), the table is released
-    when the owner is garbage collected: its arrays are freed, and a model still calling
-    the lookup for it fails (an integrator error) instead of reading freed memory.
-    Without, the table stays for the life of the process.
+    Parameters
+    ----------
+    lib : str
+        Path of a library built with :func:`source` appended.
+    spans : dict
+        :meth:`wmr_casadi.terrain.DEMTerrain.span_arrays`.
+    owner : object, optional
+        The terrain.  The table is released when the owner is garbage collected: its
+        arrays are freed, and a model still calling the lookup for it fails (an
+        integrator error) instead of reading freed memory.  Without an owner the table
+        stays for the life of the process.
+
+    Returns
+    -------
+    int
+        The table's id in ``lib``; registering the same table again returns the same id.
     """
     key = (lib, "span", id(spans["table"]))
     if key in _REGISTERED:
@@ -294,7 +332,20 @@ def _release_span_table(lib: str, key, slot: int) -> None:
 
 
 def register_signals(lib: str, signals: Sequence) -> int:
-    """Register input signals (:class:`~wmr_casadi.signals.Signal`) with the library ``lib``; returns their id."""
+    """Register input signals with the compiled library ``lib``.
+
+    Parameters
+    ----------
+    lib : str
+        Path of a library built with :func:`source` appended.
+    signals : sequence of Signal
+        :class:`~wmr_casadi.signals.Signal`, in input order.
+
+    Returns
+    -------
+    int
+        The set's id in ``lib``; the same numbers again give the same id.
+    """
     kinds = np.array([SIGNAL_KINDS[s.kind] for s in signals], dtype=np.int64)
     numbers = [tuple(s.t) + tuple(s.value) if s.kind == "table" else tuple(s.value) for s in signals]
     off = np.cumsum([0] + [len(n) for n in numbers]).astype(np.int64)

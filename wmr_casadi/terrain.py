@@ -540,13 +540,18 @@ class DEMTerrain(Terrain):
     def span_arrays(self) -> dict:
         """The span table and how a point finds its span, as arrays (for compiled lookups).
 
-        Keys: ``table`` (nx * ny, (k + 1)**2 + 4), row ``i * ny + j`` for span
-        ``(i, j)`` as in :meth:`span_table`; ``nx``, ``ny``; ``uniform``; on a
-        uniform grid ``origin``, ``step`` and ``off`` (``i = floor((x - x0) /
-        hx) - off``, clamped); otherwise ``knots`` (the distinct knots of each
-        axis: ``i`` is the last with ``knot[i] <= x``, clamped).  This is the
-        rule of :meth:`span_index`, which :func:`wmr_casadi.jit.span_lookup`
+        The rule is that of :meth:`span_index`, which :mod:`wmr_casadi.lookups`
         repeats in C.
+
+        Returns
+        -------
+        dict
+            ``table`` (nx * ny, (k + 1)**2 + 4): row ``i * ny + j`` for span
+            ``(i, j)``, as :meth:`span_table` gives it; ``nx``, ``ny``;
+            ``uniform``; on a uniform grid ``origin``, ``step`` and ``off``
+            (``i = floor((x - x0) / hx) - off``, clamped); otherwise ``knots``
+            (the distinct knots of each axis: ``i`` is the last with
+            ``knot[i] <= x``, clamped).
         """
         d = self._span_data()
         return {"table": d["table"], "nx": d["nx"], "ny": d["ny"], "uniform": d["uniform"],
