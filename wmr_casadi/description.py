@@ -30,13 +30,12 @@ A wheel's centre may trail its steering axis (a caster): then
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
+from .errors import InputError, InputTypeError, describe, finite_number
 
 __all__ = ["Wheel", "VehicleDescription", "JOINT_KINDS", "JOINT_MODES", "DISK_TUBE"]
 
@@ -46,14 +45,6 @@ JOINT_MODES = ("actuated", "passive", "locked")
 SYMBOLS = {"spin": "theta", "tilt": "delta", "steer": "phi", "axle": "s"}
 #: Tube radius of a thin disk, relative to its radius.
 DISK_TUBE = 1e-6
-
-
-def _finite(val, name: str) -> float:
-    if not isinstance(val, (int, float, np.integer, np.floating)) or isinstance(val, bool):
-        raise InputTypeError(f"{name} must be a number, got {describe(val)}")
-    if not math.isfinite(val):
-        raise InputError(f"{name} must be finite, got {val!r}")
-    return float(val)
 
 
 @dataclass
@@ -100,11 +91,11 @@ class Wheel:
         self.mount = m
         if self.shape not in ("torus", "disk"):
             raise InputError(f"{where}: `shape` must be 'torus' or 'disk', got {self.shape!r}")
-        self.r2 = _finite(self.r2, f"{where}: `r2`" if self.shape == "torus" else f"{where}: `r` (disk radius)")
+        self.r2 = finite_number(self.r2, f"{where}: `r2`" if self.shape == "torus" else f"{where}: `r` (disk radius)")
         if self.r2 <= 0:
             raise InputError(f"{where}: the wheel radius must be > 0, got {self.r2!r}")
         if self.shape == "torus":
-            self.r1 = _finite(self.r1, f"{where}: `r1`")
+            self.r1 = finite_number(self.r1, f"{where}: `r1`")
             if not 0 < self.r1 < self.r2:
                 raise InputError(f"{where}: torus needs 0 < r1 < r2, got r1 = {self.r1!r}, r2 = {self.r2!r}")
         for kind in JOINT_KINDS:
@@ -114,8 +105,8 @@ class Wheel:
         if self.spin == "locked":
             raise InputError(f"{where}: joint `spin` cannot be locked (the wheel could not roll); "
                              f"make it 'actuated' or 'passive'")
-        self.steer0 = _finite(self.steer0, f"{where}: `steer0`")
-        self.trail = _finite(self.trail, f"{where}: `trail`")
+        self.steer0 = finite_number(self.steer0, f"{where}: `steer0`")
+        self.trail = finite_number(self.trail, f"{where}: `trail`")
         if self.trail < 0:
             raise InputError(f"{where}: `trail` must be >= 0 (m behind the steering axis), got {self.trail!r}")
         if self.steer == "passive" and self.trail == 0:
@@ -169,7 +160,7 @@ class VehicleDescription:
             if not isinstance(w, Wheel):
                 raise InputTypeError(f"wheel {k + 1} must be a Wheel, got {describe(w)}")
             w.validate(k)
-        self.gamma = _finite(self.gamma, "vehicle `gamma`")
+        self.gamma = finite_number(self.gamma, "vehicle `gamma`")
         if self.gamma <= 0:
             raise InputError(f"vehicle `gamma` must be > 0, got {self.gamma!r}")
         if self.slip not in ("none", "least"):

@@ -7,7 +7,10 @@ to the failure.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
+
+import numpy as np
 
 
 class WmrError(Exception):
@@ -53,3 +56,21 @@ def describe(value: Any) -> str:
     if len(text) > 60:
         text = text[:57] + "..."
     return f"{text} ({type(value).__name__})"
+
+
+def finite_number(value: Any, label: str) -> float:
+    """``value`` as a float, or an error naming ``label`` if it is not a finite real number (bools refused).
+
+    Raises
+    ------
+    InputTypeError
+        ``value`` is not a number.
+    InputError
+        ``value`` is NaN or infinite.
+    """
+    if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
+        raise InputTypeError(f"{label} must be a number, got {describe(value)}")
+    if not math.isfinite(value):
+        raise InputError(f"{label} must be finite, got {value!r}")
+    return float(value)
+

@@ -21,7 +21,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
+from .errors import InputError, InputTypeError, describe, finite_number
 from .surfaces import Surface, geometry_expressions
 
 __all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
@@ -31,11 +31,7 @@ INF = float("inf")
 
 
 def _number(value, name: str) -> float:
-    if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
-        raise InputTypeError(f"`{name}` must be a number, got {describe(value)}")
-    if not np.isfinite(value):
-        raise InputError(f"`{name}` must be finite, got {value!r}")
-    return float(value)
+    return finite_number(value, f"`{name}`")
 
 
 def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
