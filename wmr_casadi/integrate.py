@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from . import lookups
 from .errors import InputError
+from .jit import compiled, compiled_library
 from .progress import as_progress
 
 __all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "spline_dae", "eliminate_linear"]
@@ -441,8 +443,6 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, signals=(), j
         An MX DAE (``x``, ``z``, ``p``, ``t``, ``ode``, ``alg``) for
         :func:`casadi.integrator` (with ``expand`` False).
     """
-    from . import lookups
-
     nx, nz, ns = x.numel(), z.numel(), len(sites)
     if u is None:
         u = ca.SX.sym("u", 0)
@@ -505,8 +505,6 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
                          dims):
     """The DAE as one compiled external ``wmr_dae(t, x, z, p, dem, sig)``, its library holding ``jac_wmr_dae``
     (CasADi's rule for an external's Jacobian); None if compiling failed."""
-    from . import jit, lookups
-
     rows_of, signals_at = ext
     dem, sig = ca.MX.sym("dem"), ca.MX.sym("sig")
     nu = dims[2]
@@ -527,7 +525,7 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
     res = ca.Function(name, [tm, xm, zm, pm, dem, sig], [o_ode, o_alg], ins6, ["ode", "alg"])
     jac = ca.Function("jac_" + name, [tm, xm, zm, pm, dem, sig] + seeds, outs, ins6 + ["out_ode", "out_alg"],
                       names)
-    funs, lib = jit.compiled_library([res, jac], "wmr_dae", lookups.source(*dims))
+    funs, lib = compiled_library([res, jac], "wmr_dae", lookups.source(*dims))
     if lib is None:
         return None
     o = funs[0](tm, xm, zm, pm, lookups.register_span_table(lib, terrain.span_arrays(), owner=terrain),
@@ -535,12 +533,10 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
     return {"x": xm, "p": pm, "t": tm, "ode": o[0], "z": zm, "alg": o[1]}
 
 
-def _vm_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, pre, jit):
+def _vm_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, pre, compile_model):
     """The DAE with the lookup an interpolant call and a custom Jacobian, in CasADi's virtual machine
-    (its SX parts compiled if ``jit``); ``pre`` holds the inputs, their derivatives and the span numbers."""
-    from .jit import compiled
-
-    if jit:
+    (its SX parts compiled if ``compile_model``); ``pre`` holds the inputs, their derivatives and the span numbers."""
+    if compile_model:
         f_res, f_jac = compiled([f_res, f_jac], "wmr_dae")
     uv, du_dt, du_dp, k = pre
     Cm = terrain.span_rows().map(len(sites))(k)  # one Map node: cheaper than ns calls

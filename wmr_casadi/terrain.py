@@ -489,7 +489,8 @@ class DEMTerrain(Terrain):
             table[..., n], table[..., n + 1] = ax[:, None], ix[:, None]
             table[..., n + 2], table[..., n + 3] = ay[None, :], iy[None, :]
             self._spans = {"table": table.reshape(nx * ny, n + 4), "nx": nx, "ny": ny, "knots": (ux, uy),
-                           "uniform": unx and uny, "origin": (x0, y0), "step": (hx, hy)}
+                           "uniform": unx and uny, "origin": (x0, y0), "step": (hx, hy),
+                           "off": (k + 1) // 2 - 1}  # on a uniform grid the first span covers off + 1 cells
         return self._spans
 
     @property
@@ -504,7 +505,7 @@ class DEMTerrain(Terrain):
         be MX (a binary search through interpolants).
         """
         d = self._span_data()
-        off = (self.degree + 1) // 2 - 1  # the first span covers off + 1 grid cells
+        off = d["off"]
         if d["uniform"]:
             (x0, y0), (hx, hy) = d["origin"], d["step"]
             fi, fj = ca.floor((q[0] - x0) * (1.0 / hx)) - off, ca.floor((q[1] - y0) * (1.0 / hy)) - off
@@ -551,7 +552,7 @@ class DEMTerrain(Terrain):
         """
         d = self._span_data()
         return {"table": d["table"], "nx": d["nx"], "ny": d["ny"], "uniform": d["uniform"],
-                "origin": d["origin"], "step": d["step"], "off": (self.degree + 1) // 2 - 1, "knots": d["knots"]}
+                "origin": d["origin"], "step": d["step"], "off": d["off"], "knots": d["knots"]}
 
     def span_table(self) -> ca.Function:
         """``span(q) -> c``: the polynomial piece of the spline on the knot span holding ``q``.
