@@ -14,8 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from wmr_casadi.planner import Planner  # noqa: E402
-from wmr_casadi.scenario import load_scenario  # noqa: E402
+from wmr_casadi.planning.planner import Planner  # noqa: E402
+from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
 
 
 def main(sizes=(25, 50, 100)):

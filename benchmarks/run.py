@@ -26,9 +26,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "problems"))
 
 from make_bumps import bumps  # noqa: E402
-from wmr_casadi.scenario import load_scenario  # noqa: E402
-from wmr_casadi.terrain import DEMTerrain  # noqa: E402
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator  # noqa: E402
+from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
+from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.models.vehicle import Vehicle
+from wmr_casadi.simulation.vehicle import VehicleSimulator  # noqa: E402
 
 REPEAT = 3
 

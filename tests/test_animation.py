@@ -14,15 +14,16 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wmr_casadi import animation
-from wmr_casadi.animation import animate, frame_indices, torus_mesh
-from wmr_casadi.cli import main
+from wmr_casadi.viz import animation
+from wmr_casadi.viz.animation import animate, frame_indices, torus_mesh
+from wmr_casadi.apps.cli import main
 from wmr_casadi.errors import InputError, InputTypeError
-from wmr_casadi.results import NPZ_KEYS, Trajectory
-from wmr_casadi.surfaces import Torus
-from wmr_casadi.terrain import FlatTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator, steering_for_rates
-from wmr_casadi.wheel import WheelSimulator
+from wmr_casadi.results.trajectory import NPZ_KEYS, Trajectory
+from wmr_casadi.geometry.surfaces import Torus
+from wmr_casadi.geometry.terrain import FlatTerrain
+from wmr_casadi.models.vehicle import Vehicle, steering_for_rates
+from wmr_casadi.simulation.vehicle import VehicleSimulator
+from wmr_casadi.simulation.wheel import WheelSimulator
 
 R1, R2 = 0.05, 0.25
 SMALL = dict(figsize=(2.5, 2.0), dpi=40, mesh=(6, 12))   # cheap frames

@@ -16,13 +16,15 @@ import numpy as np
 import pytest
 
 from test_vehicle import M, Rx, Ry, Rz, rodrigues, tol_unit, vee_skew
-from wmr_casadi import cli
-from wmr_casadi.description import VehicleDescription, Wheel
-from wmr_casadi.designs import DESIGNS, compare_designs, design
+from wmr_casadi.apps import cli
+from wmr_casadi.models.description import VehicleDescription, Wheel
+from wmr_casadi.models.designs import DESIGNS, design
+from wmr_casadi.apps.compare import compare_designs
 from wmr_casadi.errors import InputError
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.terrain import DEMTerrain, FlatTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.models.vehicle import Vehicle, VehicleParams, steering_for_rates
+from wmr_casadi.simulation.vehicle import VehicleSimulator
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -291,7 +293,7 @@ def test_six_dof_repeats_the_three_dof_motion():
     # the 3-DOF vehicle's motion is a motion of the 6-DOF mechanism (phi1 = phi2 = 0, delta3 = 0):
     # driving the 6-DOF vehicle with the 3-DOF run's joint rates (theta3' from the velocity
     # solution, as a table) must reproduce it
-    from wmr_casadi.signals import Signal
+    from wmr_casadi.models.signals import Signal
     scen = load_scenario(PROBLEMS / "compare_bumps.toml")
     T = 4.0
     v3 = scen.vehicle()
@@ -351,7 +353,8 @@ def test_planner_on_the_vla_caster_straight_goal_is_full_speed():
     # with both rear rates at the limit, so as for the paper's vehicle the fastest plan to a goal
     # straight ahead drives straight and stops at the backed-off goal disc:
     #     T* = (D - tol_eff) / (rho * wheel_rate),  tol_eff = 0.9 tol
-    from wmr_casadi.planner import Goal, Limits, PlannerSettings, Planner
+    from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
+    from wmr_casadi.planning.planner import Planner
     veh = Vehicle(FlatTerrain(), design("disk_vla_caster", PRM))
     start = veh.place(0.0, 0.5, math.pi / 2)
     D, tol, rate = 2.0, 0.02, 2.0

@@ -17,12 +17,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wmr_casadi.designs import design
+from wmr_casadi.models.designs import design
 from wmr_casadi.errors import InputError, SimulationError
-from wmr_casadi.integrate import IntegratorOptions
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.terrain import DEMTerrain, FlatTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator
+from wmr_casadi.simulation.integrators import IntegratorOptions
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.models.vehicle import Vehicle
+from wmr_casadi.simulation.vehicle import VehicleSimulator
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 RNG = np.random.default_rng(7)

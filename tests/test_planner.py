@@ -29,10 +29,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi.planner import Goal, Limits, Planner, PlannerSettings
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.terrain import FlatTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator
+from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
+from wmr_casadi.planning.planner import Planner
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import FlatTerrain
+from wmr_casadi.models.vehicle import Vehicle
+from wmr_casadi.simulation.vehicle import VehicleSimulator
 from toml_files import dump_toml
 
 ROOT = Path(__file__).resolve().parents[1]

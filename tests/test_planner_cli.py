@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi.audit import audit_poses
-from wmr_casadi.terrain import FlatTerrain
+from wmr_casadi.results.audit import audit_poses
+from wmr_casadi.geometry.terrain import FlatTerrain
 from toml_files import write_toml
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -36,7 +36,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 def run_cli(*args):
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
                           text=True, env=env, timeout=300)
 
 

@@ -15,9 +15,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wmr_casadi.planner import Goal, Limits, Planner, PlannerSettings
-from wmr_casadi.terrain import DEMTerrain, ExpressionTerrain
-from wmr_casadi.vehicle import Vehicle
+from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
+from wmr_casadi.planning.planner import Planner
+from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain
+from wmr_casadi.models.vehicle import Vehicle
 
 BUMPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 

@@ -21,13 +21,14 @@ import numpy as np
 import pytest
 
 import wmr_casadi.progress as progress_mod
-from wmr_casadi.cli import main
+from wmr_casadi.apps.cli import main
 from wmr_casadi.progress import Progress, as_progress
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.surfaces import Torus
-from wmr_casadi.terrain import DEMTerrain, FlatTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator, steering_for_rates
-from wmr_casadi.wheel import WheelSimulator
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.surfaces import Torus
+from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.models.vehicle import Vehicle, steering_for_rates
+from wmr_casadi.simulation.vehicle import VehicleSimulator
+from wmr_casadi.simulation.wheel import WheelSimulator
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 LINE = re.compile(r"t = ([0-9.e+-]+) / ([0-9.e+-]+) s \((\d+)%\), (\d+) integrator steps")

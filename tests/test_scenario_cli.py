@@ -14,17 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi.audit import audit_poses
+from wmr_casadi.results.audit import audit_poses
 from wmr_casadi.errors import InputError, InputTypeError
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
 def run_cli(*args, cwd=None):
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
                           text=True, env=env, cwd=cwd, timeout=120)
 
 

@@ -7,11 +7,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wmr_casadi import jit, lookups
-from wmr_casadi.integrate import IntegratorOptions
-from wmr_casadi.signals import as_signal
-from wmr_casadi.terrain import DEMTerrain
-from wmr_casadi.vehicle import Vehicle, VehicleSimulator
+from wmr_casadi.simulation import jit
+from wmr_casadi.simulation import lookups
+from wmr_casadi.simulation.integrators import IntegratorOptions
+from wmr_casadi.models.signals import as_signal
+from wmr_casadi.geometry.terrain import DEMTerrain
+from wmr_casadi.models.vehicle import Vehicle
+from wmr_casadi.simulation.vehicle import VehicleSimulator
 
 RNG = np.random.default_rng(7)
 
@@ -143,7 +145,7 @@ def test_jit_option_is_checked():
 
 
 def test_closed_form_torus_geometry_equals_the_general_formulas():
-    from wmr_casadi.surfaces import Torus, geometry_expressions
+    from wmr_casadi.geometry.surfaces import Torus, geometry_expressions
 
     r1, r2 = 0.07, 0.31
     torus = Torus(r1, r2)
@@ -159,7 +161,7 @@ def test_closed_form_torus_geometry_equals_the_general_formulas():
 
 
 def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
-    from wmr_casadi.vehicle import VehicleParams
+    from wmr_casadi.models.vehicle import VehicleParams
 
     dem = _dem(True)
     u = np.array([0.5, 0.4, 0.1])

@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from wmr_casadi.errors import InputError, InputTypeError
-from wmr_casadi.surfaces import Surface, Torus
-from wmr_casadi.terrain import ExpressionTerrain
+from wmr_casadi.geometry.surfaces import Surface, Torus
+from wmr_casadi.geometry.terrain import ExpressionTerrain
 
 RTOL = 1e-12  # round-off of an exact AD graph in double precision (see module docstring)
 

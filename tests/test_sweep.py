@@ -24,8 +24,8 @@ import pytest
 
 from toml_files import write_toml
 from wmr_casadi.errors import InputError
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.sweep import FIGURES, Sweep, parse_set, parse_value, run_sweep, split_values
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.apps.sweep import FIGURES, Sweep, parse_set, parse_value, run_sweep, split_values
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 T_END = 1.0
@@ -47,7 +47,7 @@ def case1(tmp_path):
 
 def run_cli(*args, **kw):
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
                           text=True, env=env, timeout=120, **kw)
 
 
@@ -259,7 +259,7 @@ def test_dask_gives_the_same_table(case1, tmp_path):
 
 
 def test_unreachable_scheduler_is_a_clear_error(case1, tmp_path, monkeypatch):
-    monkeypatch.setattr("wmr_casadi.sweep.DASK_CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr("wmr_casadi.apps.sweep.DASK_CONNECT_TIMEOUT", 1.0)
     with pytest.raises(InputError, match="^--scheduler 'tcp://127.0.0.1:1': cannot connect to a Dask scheduler"):
         Sweep(case1, ["vehicle.r1=0.04"]).run(tmp_path / "o", scheduler="tcp://127.0.0.1:1")
     assert not (tmp_path / "o").exists()
@@ -291,7 +291,7 @@ def test_ctrl_c_stops_the_cli_cleanly(tmp_path):
     out = tmp_path / "o"
     values = ",".join(f"{0.4 + 0.02 * k:.2f}" for k in range(40))
     env = dict(os.environ, MPLBACKEND="Agg")
-    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.cli", "sweep", wheel, "--set",
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "sweep", wheel, "--set",
                              f"simulation.t_end={values}", "--out", out, "--workers", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                             start_new_session=True)

@@ -18,12 +18,14 @@ import pytest
 
 import tifffile
 from toml_files import write_toml
-from wmr_casadi import cli
+from wmr_casadi.apps import cli
 from wmr_casadi.errors import InputError, InputTypeError
-from wmr_casadi.scenario import Section, build_terrain, load_scenario
-from wmr_casadi.terrain import DEMTerrain
-from wmr_casadi.terrain_files import read_grid, resample_grid, write_grid
-from wmr_casadi.terrain_generate import generate_terrain
+from wmr_casadi.scenarios.schema import Section
+from wmr_casadi.scenarios.sections import build_terrain
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import DEMTerrain
+from wmr_casadi.grids.files import read_grid, resample_grid, write_grid
+from wmr_casadi.grids.generate import generate_terrain
 
 
 X = 1.0 + 0.25 * np.arange(9)        # 1.0 .. 3.0

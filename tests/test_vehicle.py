@@ -26,10 +26,11 @@ import numpy as np
 import pytest
 
 from wmr_casadi.errors import PlacementError, SimulationError
-from wmr_casadi.integrate import IntegratorOptions
-from wmr_casadi.scenario import load_scenario
-from wmr_casadi.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane
-from wmr_casadi.vehicle import Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
+from wmr_casadi.simulation.integrators import IntegratorOptions
+from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane
+from wmr_casadi.models.vehicle import Vehicle, VehicleParams, steering_for_rates
+from wmr_casadi.simulation.vehicle import VehicleSimulator
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -715,7 +716,7 @@ def test_case3_over_the_papers_20_s_is_slip_free_through_its_fast_transient():
     # differences at 0.01 s cannot follow that (their error grows like dt^4 times the fifth
     # derivative); at 1e-4 s they resolve it.  Slip-free means: <= 1e-6 everywhere at a grid
     # fine enough for the motion.
-    from wmr_casadi.audit import audit_poses
+    from wmr_casadi.results.audit import audit_poses
     scen = load_scenario(PROBLEMS / "vehicle_case3_bumps.toml")
     veh = scen.vehicle()
     pl = veh.place(**scen.initial)

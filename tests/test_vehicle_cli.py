@@ -47,7 +47,7 @@ T_CROSS = 1.0 / 0.15
 
 def run_cli(*args):
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
                           text=True, env=env, timeout=120)
 
 

@@ -19,13 +19,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wmr_casadi.audit import audit_poses
-from wmr_casadi.contact import ContactModel
+from wmr_casadi.results.audit import audit_poses
+from wmr_casadi.geometry.contact import ContactModel
 from wmr_casadi.errors import InputError, InputTypeError, SimulationError
-from wmr_casadi.integrate import IntegratorOptions
-from wmr_casadi.surfaces import Torus
-from wmr_casadi.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain
-from wmr_casadi.wheel import WheelSimulator
+from wmr_casadi.simulation.integrators import IntegratorOptions
+from wmr_casadi.geometry.surfaces import Torus
+from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain
+from wmr_casadi.simulation.wheel import WheelSimulator
 
 BUMPS = Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 

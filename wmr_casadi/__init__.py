@@ -1,26 +1,45 @@
 """wmr-casadi: kinematics of wheeled mobile robots with toroidal wheels on uneven terrain.
 
-The main entry points, one module per concept:
+The package is built in layers; each imports only from the layers below it (README, "Layout"):
 
-* :mod:`wmr_casadi.surfaces` -- :class:`Surface` (contact geometry by AD), :class:`Torus`
-* :mod:`wmr_casadi.terrain` -- flat, incline, ramp, bicubic patch, DEM spline, expression terrains
-* :mod:`wmr_casadi.contact` -- Montana's contact equations
-* :mod:`wmr_casadi.wheel` -- single-wheel simulation
-* :mod:`wmr_casadi.vehicle` -- the three-wheeled vehicle: DAE, placement, IDAS simulation
-* :mod:`wmr_casadi.planner` -- slip-free planning under tilt limits (direct collocation)
-* :mod:`wmr_casadi.audit` -- independent slip audit of exported poses
-* :mod:`wmr_casadi.scenario` -- TOML scenario files; :mod:`wmr_casadi.cli` -- the ``wmr`` command
+* :mod:`wmr_casadi.errors`, :mod:`wmr_casadi.progress`, :mod:`wmr_casadi.layout` -- the base
+* :mod:`wmr_casadi.grids` -- DEM files and numpy splines; :mod:`wmr_casadi.viz` -- figures, animations
+* :mod:`wmr_casadi.geometry` -- surfaces, terrains, contact; :mod:`wmr_casadi.results` -- trajectories, audit
+* :mod:`wmr_casadi.models` -- vehicle descriptions, signals, the kinematics graph, placement
+* :mod:`wmr_casadi.simulation` -- integrators, the compiled model, the wheel and vehicle simulators
+* :mod:`wmr_casadi.planning` -- slip-free planning under joint limits
+* :mod:`wmr_casadi.scenarios` -- TOML scenario files
+* :mod:`wmr_casadi.apps` -- the ``wmr`` command, sweeps, the design comparison
+
+This module is the facade: the names a user needs, from any layer.
 """
 __version__ = "0.1.0"
 
-from .surfaces import Surface, Torus  # noqa: E402,F401
-from .terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane,  # noqa: E402,F401
-                      RampTerrain)
-from .vehicle import Vehicle, VehicleParams, VehicleSimulator, simulate_vehicle  # noqa: E402,F401
-from .wheel import WheelSimulator, simulate_wheel  # noqa: E402,F401
-from .planner import Goal, Limits, Planner, PlannerSettings, plan_motion  # noqa: E402,F401
-from .scenario import load_scenario  # noqa: E402,F401
+from .errors import InputError, InputTypeError, PlacementError, SimulationError, WmrError
+from .geometry.surfaces import Surface, Torus
+from .geometry.terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane,
+                               RampTerrain, Terrain)
+from .grids.files import read_grid, write_grid
+from .grids.generate import generate_terrain
+from .results.audit import audit_poses
+from .results.trajectory import Trajectory
+from .models.description import VehicleDescription, Wheel
+from .models.designs import DESIGNS, design
+from .models.vehicle import Placement, Vehicle, VehicleParams, steering_for_rates
+from .simulation.integrators import IntegratorOptions
+from .simulation.vehicle import VehicleSimulator, simulate_vehicle
+from .simulation.wheel import WheelSimulator, simulate_wheel
+from .planning.planner import Plan, Planner, plan_motion
+from .planning.settings import Goal, Limits, PlannerSettings
+from .scenarios.loader import load_scenario, scenario_from_dict
+from .apps.compare import compare_designs
+from .apps.sweep import run_sweep
 
-__all__ = ["Surface", "Torus", "BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain", "InclinedPlane",
-           "RampTerrain", "Vehicle", "VehicleParams", "VehicleSimulator", "simulate_vehicle", "WheelSimulator",
-           "simulate_wheel", "Goal", "Limits", "Planner", "PlannerSettings", "plan_motion", "load_scenario"]
+__all__ = ["WmrError", "InputError", "InputTypeError", "PlacementError", "SimulationError",
+           "Surface", "Torus", "Terrain", "BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain",
+           "InclinedPlane", "RampTerrain", "read_grid", "write_grid", "generate_terrain",
+           "Trajectory", "audit_poses", "VehicleDescription", "Wheel", "DESIGNS", "design",
+           "Placement", "Vehicle", "VehicleParams", "steering_for_rates", "IntegratorOptions",
+           "VehicleSimulator", "simulate_vehicle", "WheelSimulator", "simulate_wheel",
+           "Plan", "Planner", "plan_motion", "Goal", "Limits", "PlannerSettings",
+           "load_scenario", "scenario_from_dict", "compare_designs", "run_sweep"]

@@ -21,8 +21,10 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe, finite_number
+from ..errors import InputError, InputTypeError, describe, finite_number
 from .surfaces import Surface, geometry_expressions
+from ..grids.files import read_grid
+from ..grids.splines import bspline_basis, check_axis_values, diff_coeffs, not_a_knot
 
 __all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
            "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
@@ -32,17 +34,6 @@ INF = float("inf")
 
 def _number(value, name: str) -> float:
     return finite_number(value, f"`{name}`")
-
-
-def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
-    """Raise unless the grid axis ``arr`` (shape (n,), float) is finite and strictly increasing."""
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{source}: `{key}` must be finite, got {arr[~np.isfinite(arr)][0]!r}")
-    steps = np.diff(arr)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0))
-        raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {arr[k]!r} "
-                         f"and {key}[{k + 1}] = {arr[k + 1]!r}")
 
 
 def _vector(value, n: int, name: str) -> np.ndarray:
@@ -271,51 +262,6 @@ class BicubicPatch(Terrain):
         return cls(a, x_range, y_range)
 
 
-def bspline_basis(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
-    """B-spline basis matrix ``B[i, j] = N_j(x_i)`` by the Cox-de Boor recursion.
-
-    Parameters
-    ----------
-    knots : ndarray, shape (m,)
-        Non-decreasing knots with ``degree + 1`` repeated end knots.
-    degree : int
-    x : ndarray, shape (n,)
-        Points inside ``[knots[0], knots[-1]]``.
-
-    Returns
-    -------
-    ndarray, shape (n, m - degree - 1)
-    """
-    t = np.asarray(knots, float)
-    x = np.asarray(x, float)
-    B = ((t[:-1] <= x[:, None]) & (x[:, None] < t[1:])).astype(float)
-    last = np.nonzero(t[:-1] < t[1:])[0].max()
-    at_end = x >= t[-1]
-    B[at_end, :] = 0.0
-    B[at_end, last] = 1.0
-    for d in range(1, degree + 1):
-        left = t[d:-1] - t[:-d - 1]
-        right = t[d + 1:] - t[1:-d]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            wl = np.where(left > 0, (x[:, None] - t[:-d - 1]) / left, 0.0)
-            wr = np.where(right > 0, (t[d + 1:] - x[:, None]) / right, 0.0)
-        B = wl * B[:, :-1] + wr * B[:, 1:]
-    return B
-
-
-def _diff_coeffs(C: np.ndarray, t: np.ndarray, k: int, axis: int):
-    """Coefficients, knots and degree of the derivative of a B-spline along ``axis``."""
-    C = np.moveaxis(C, axis, 0)
-    span = (t[k + 1:-1] - t[1:-k - 1]).reshape(-1, *[1] * (C.ndim - 1))
-    D = k * (C[1:] - C[:-1]) / span
-    return np.moveaxis(D, 0, axis), t[1:-1], k - 1
-
-
-def _not_a_knot(x: np.ndarray, k: int) -> np.ndarray:
-    h = (k + 1) // 2
-    return np.r_[[x[0]] * (k + 1), x[h:len(x) - h], [x[-1]] * (k + 1)]
-
-
 class DEMTerrain(Terrain):
     """Terrain from a digital elevation model, interpolated by a tensor B-spline.
 
@@ -363,7 +309,7 @@ class DEMTerrain(Terrain):
             raise InputError(f"{source}: `z` must be finite, got {z[i, j]!r} at index ({i}, {j}) "
                              f"and {len(bad) - 1} more")
         self.x, self.y, self.z, self.degree = x, y, z, degree
-        kx, ky = _not_a_knot(x, degree), _not_a_knot(y, degree)
+        kx, ky = not_a_knot(x, degree), not_a_knot(y, degree)
         C = np.linalg.solve(bspline_basis(kx, degree, x), z)
         C = np.linalg.solve(bspline_basis(ky, degree, y), C.T).T
         self._coeffs, self._knots = C, (kx, ky)
@@ -386,9 +332,9 @@ class DEMTerrain(Terrain):
         C, (tx, ty) = self._coeffs, self._knots
         dx = dy = k
         for _ in range(a):
-            C, tx, dx = _diff_coeffs(C, tx, dx, 0)
+            C, tx, dx = diff_coeffs(C, tx, dx, 0)
         for _ in range(b):
-            C, ty, dy = _diff_coeffs(C, ty, dy, 1)
+            C, ty, dy = diff_coeffs(C, ty, dy, 1)
         return ca.Function.bspline(f"dem_d{a}{b}", [tx.tolist(), ty.tolist()], C.ravel(order="F").tolist(),
                                    [dx, dy], 1, {"lookup_mode": ["binary", "binary"]})
 
@@ -624,30 +570,8 @@ class DEMTerrain(Terrain):
         ``options`` (``origin``, ``spacing``, ``x``, ``y``, ``crop``,
         ``resample``, ``z_scale``, ``xy_scale``) are passed to ``read_grid``.
         """
-        from .terrain_files import read_grid  # terrain_files imports this module
         x, y, z = read_grid(path, **options)
         return cls(x, y, z, degree=degree, source=str(path))
-
-
-def load_dem(path: str | Path):
-    """Read arrays ``x``, ``y``, ``z`` from an ``.npz`` DEM file, with clear errors."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"DEM file {str(path)!r} does not exist")
-    try:
-        data = np.load(path, allow_pickle=False)
-    except Exception as exc:  # numpy raises OSError, ValueError, BadZipFile... for bad files
-        raise InputError(f"DEM file {str(path)!r} is not a readable .npz file: {exc}") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise InputError(f"DEM file {str(path)!r} holds a single array; it must be an .npz with arrays x, y, z")
-    with data:
-        missing = [k for k in ("x", "y", "z") if k not in data.files]
-        if missing:
-            raise InputError(f"DEM file {str(path)!r} lacks the array(s) {missing}; it has {data.files}")
-        try:
-            return data["x"], data["y"], data["z"]
-        except Exception as exc:
-            raise InputError(f"DEM file {str(path)!r}: cannot read its arrays: {exc}") from None
 
 
 # Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).

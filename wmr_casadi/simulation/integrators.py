@@ -19,9 +19,9 @@ import casadi as ca
 import numpy as np
 
 from . import lookups
-from .errors import InputError
+from ..errors import InputError
 from .jit import compiled, compiled_library
-from .progress import as_progress
+from ..progress import as_progress
 
 __all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "spline_dae", "eliminate_linear"]
 
@@ -62,10 +62,9 @@ class IntegratorOptions:
     ``A(x) z = b(x, u)``.  ``'dae'``: as algebraic states of a semi-explicit index-1 DAE (IDAS).
     ``'ode'``: ``z = A^-1 b`` is solved inside the compiled right-hand side
     (:func:`eliminate_linear`) and only the differential states are integrated, as an ODE
-    (CVODES unless ``method`` says otherwise).  On the DEM of case 3 the ODE form is about 15 %
-    faster (20 s: 42 against 48.5 ms), but at equal ``rtol`` CVODES's global error is 2-3 times
-    IDAS's (closure up to 1.2e-9 against 4e-10 at the default tolerances; the largest pose
-    errors in the fast transient near 13 s).  The velocities exported with an ODE run solve
+    (CVODES unless ``method`` says otherwise).  The ODE form is a little faster, but at equal
+    ``rtol`` CVODES's global error is larger than IDAS's (the README's benchmarks give both), so
+    the DAE is the default.  The velocities exported with an ODE run solve
     ``A z = b`` exactly at each sample."""
 
     def validate(self) -> None:
@@ -130,7 +129,7 @@ def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict]:
 
     Returns the samples ``xf`` (N, nx) and ``zf`` (N, nz) and the run's stats.  The
     results are written straight into numpy arrays (a CasADi function buffer): converting
-    the returned matrices took 3 ms of a 50 ms run.  What SUNDIALS prints goes to ``sink``.
+    the returned matrices cost a noticeable share of a run.  What SUNDIALS prints goes to ``sink``.
     """
     buf, trigger = F.buffer()
     arrays = []  # the buffer reads and writes these: keep them alive until it has run

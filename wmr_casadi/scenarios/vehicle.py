@@ -5,12 +5,14 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import InputError, WmrError
-from .integrate import IntegratorOptions
-from .scenario import Section, _check_sections, build_terrain, simulation_section
-from .terrain import Terrain
-from .description import JOINT_MODES, VehicleDescription, Wheel
-from .vehicle import Vehicle, VehicleParams, VehicleSimulator, steering_for_rates
+from ..errors import InputError, WmrError
+from ..simulation.integrators import IntegratorOptions
+from .schema import Section, check_sections
+from .sections import build_terrain, simulation_section
+from ..geometry.terrain import Terrain
+from ..models.description import JOINT_MODES, VehicleDescription, Wheel
+from ..models.vehicle import Vehicle, VehicleParams, steering_for_rates
+from ..simulation.vehicle import VehicleSimulator
 
 __all__ = ["VehicleScenario", "vehicle_scenario"]
 
@@ -27,7 +29,6 @@ class VehicleScenario:
     t_end: float
     dt_out: float
     options: IntegratorOptions = field(default_factory=IntegratorOptions)
-    kind: str = "vehicle"
     vehicle_kind: str = "3dof"
     """``[vehicle] kind``: '3dof' (the paper's vehicle), '6dof' (all wheels steered and tilted) or
     'custom' (``[[vehicle.wheels]]`` tables)."""
@@ -52,13 +53,45 @@ class VehicleScenario:
                                                                   progress=progress)
 
 
-def vehicle_scenario(data: dict, path: Path):
+@dataclass
+class VehicleParts:
+    """What vehicle simulation files and planning files share: the vehicle, the terrain, the start."""
+
+    params: VehicleParams
+    description: VehicleDescription | None
+    vehicle_kind: str
+    terrain: Terrain
+    initial: dict
+    inputs: list | None
+    t_end: float
+    dt_out: float
+    options: IntegratorOptions
+
+
+def is_planning(data: dict) -> bool:
+    """Whether a vehicle file is a planning problem (it has a [goal], [limits] or [planner] section)."""
+    return any(k in data for k in PLANNING_SECTIONS)
+
+
+PLANNING_SECTIONS = ("goal", "limits", "planner")
+
+
+def vehicle_scenario(data: dict, path: Path) -> "VehicleScenario":
+    """A vehicle simulation file (``[vehicle]``, ``[terrain]``, ``[inputs]``, ``[initial]``, ``[simulation]``)."""
+    parts = read_vehicle_parts(data, path)
+    return VehicleScenario(path, parts.params, parts.terrain, parts.inputs, parts.initial, parts.t_end,
+                           parts.dt_out, parts.options, vehicle_kind=parts.vehicle_kind,
+                           description=parts.description)
+
+
+def read_vehicle_parts(data: dict, path: Path) -> VehicleParts:
+    """Read the sections of a vehicle file that simulation and planning files share (checked key by key)."""
     src = str(path)
-    planning = any(k in data for k in ("goal", "limits", "planner"))
+    planning = is_planning(data)
     allowed = ("vehicle", "terrain", "inputs", "initial", "simulation")
     if planning:
         allowed = ("vehicle", "terrain", "initial", "goal", "limits", "planner", "simulation")
-    _check_sections(data, allowed, src)
+    check_sections(data, allowed, src)
     for req in ("terrain", "initial") + (("inputs",) if not planning else ("goal",)):
         if req not in data:
             raise InputError(f"{src}: missing section [{req}]")
@@ -108,15 +141,11 @@ def vehicle_scenario(data: dict, path: Path):
     initial["phi3"] = float(phi3)
     ini.done()
     t_end, dt_out, opts = simulation_section(data, src, 20.0)
-    if planning:
-        from .planner import plan_scenario
-        return plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts)
     if desc is not None and "phi3" not in desc.joint_names:
         if initial.pop("phi3") != 0.0:
             raise InputError(f"{src}: [initial] `phi3`: the vehicle has no free joint phi3; its joints: "
                              f"{list(desc.joint_names)}")
-    return VehicleScenario(path, params, terrain, inputs, initial, t_end, dt_out, opts, vehicle_kind=vkind,
-                           description=desc)
+    return VehicleParts(params, desc, vkind, terrain, initial, inputs, t_end, dt_out, opts)
 
 
 WHEEL_KEYS = ("mount", "shape", "r1", "r2", "r", "spin", "tilt", "steer", "axle", "steer0", "trail")

@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
-from .terrain_files import _regular_axis
+from ..errors import InputError, InputTypeError, describe
+from .splines import regular_axis
 
 __all__ = ["generate_terrain", "MAX_CELLS"]
 
@@ -93,7 +93,7 @@ def generate_terrain(extent, spacing: float, roughness: float, correlation: floa
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise InputTypeError(f"`seed` must be a non-negative integer, got {describe(seed)}")
     x0, x1, y0, y1 = map(float, arr)
-    x, y = _regular_axis(x0, x1, d), _regular_axis(y0, y1, d)
+    x, y = regular_axis(x0, x1, d), regular_axis(y0, y1, d)
     for name, a, lo, hi in (("x", x, x0, x1), ("y", y, y0, y1)):
         if len(a) < 4:
             raise InputError(f"`spacing` = {d:g} m gives {len(a)} grid point(s) along {name} in "

@@ -8,7 +8,8 @@ from typing import Any, Optional
 import numpy as np
 
 from .audit import SlipAudit, audit_poses
-from .errors import InputError
+from ..errors import InputError
+from ..layout import StateLayout
 
 __all__ = ["Trajectory"]
 
@@ -132,6 +133,21 @@ class Trajectory:
             return pos[:, "xyz".index(name)]
         raise KeyError(f"no signal {name!r}; available: {', '.join(self.signal_names())}")
 
+    @property
+    def layout(self) -> StateLayout:
+        """Which joint is which (by the names of the exported joints; vehicle runs only)."""
+        if self.joints is None:
+            raise AttributeError("a single-wheel trajectory has no joints")
+        return StateLayout.from_joint_names(self.n_wheels, self.joint_names)
+
+    def joint_values(self, kind: str) -> np.ndarray:
+        """The joints of one kind (``'spin'``, ``'tilt'``, ``'steer'``, ``'axle'``) over time, shape (N, k)."""
+        return self.joints[:, self.layout.joint_columns(kind)]
+
+    def max_tilt(self) -> float:
+        """Largest ``|delta_i|`` of any tilt joint over the run (rad; 0 without tilt joints)."""
+        return float(np.max(np.abs(self.joint_values("tilt")), initial=0.0))
+
     def signal_names(self) -> list:
         names = ["x", "y", "z"]
         for i in range(self.n_wheels):
@@ -173,14 +189,14 @@ class Trajectory:
             lines.append("model slip speed (max, m/s): " + ", ".join(
                 f"wheel {i + 1} {v:.2e}" for i, v in enumerate(np.max(self.slip_speed, axis=0))))
         if self.joints is not None:
-            tilts = [k for k, n in enumerate(self.joint_names) if n.startswith("delta")]
+            tilts = self.layout.joint_columns("tilt")
             if tilts:
                 lines.append("max |tilt| " + ", ".join(f"{self.joint_names[k]} {np.max(np.abs(self.joints[:, k])):.4f}"
                                                        for k in tilts) + " rad")
             P = self.platform_p[-1]
             y = self.platform_R[-1][:, 1]
-            steer = ", ".join(f"{n} {self.joints[-1, k]:.4f}" for k, n in enumerate(self.joint_names)
-                              if n.startswith("phi"))
+            steer = ", ".join(f"{self.joint_names[k]} {self.joints[-1, k]:.4f}"
+                              for k in self.layout.joint_columns("steer"))
             lines.append(f"final pose: P = ({P[0]:.4f}, {P[1]:.4f}, {P[2]:.4f}) m, "
                          f"heading {np.degrees(np.arctan2(y[1], y[0])):.2f} deg" + (f", {steer} rad" if steer else ""))
         if "wall_time" in self.stats:
@@ -333,7 +349,7 @@ class Trajectory:
         matplotlib.animation.FuncAnimation
             In Jupyter, ``IPython.display.HTML(anim.to_jshtml())`` shows it inline.
         """
-        from .animation import animate
+        from ..viz.animation import animate
         return animate(self, out, **options)
 
     def plot(self, out_dir: str | Path | None = None, show_terrain: bool = True) -> dict:
@@ -343,7 +359,7 @@ class Trajectory:
         -------
         dict of matplotlib Figures
         """
-        from . import plots
+        from ..viz import plots
         figs = plots.plot_wheel(self) if self.n_wheels == 1 else plots.plot_vehicle(self)
         if out_dir is not None:
             plots.save_figures(figs, out_dir)

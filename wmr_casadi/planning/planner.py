@@ -32,9 +32,7 @@ re-simulation misses the goal or breaks a limit is reported as a failure.
 """
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,112 +41,17 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, SimulationError, WmrError
-from .integrate import IntegratorOptions
-from .progress import as_progress
-from .results import Trajectory
-from .signals import Signal
-from .vehicle import INPUT_NAMES, JOINT_NAMES, Placement, Vehicle, VehicleSimulator
+from ..errors import InputError, SimulationError
+from ..simulation.integrators import IntegratorOptions
+from ..progress import as_progress
+from ..results.trajectory import Trajectory
+from ..models.signals import Signal
+from ..models.vehicle import Placement, Vehicle
+from ..simulation.vehicle import VehicleSimulator
+from .settings import Goal, Limits, PlannerSettings
 
-__all__ = ["Goal", "Limits", "PlannerSettings", "Plan", "Planner", "plan_motion", "PlanScenario",
-           "plan_scenario", "run_plan_scenario", "STATE_NAMES"]
+__all__ = ["Plan", "Planner", "plan_motion"]
 
-STATE_NAMES = tuple(f"{c}{i}" for i in (1, 2, 3) for c in ("u", "v", "ug", "vg", "psi")) + JOINT_NAMES
-
-
-def _state_names(vehicle: Vehicle) -> tuple:
-    return tuple(f"{c}{i + 1}" for i in range(vehicle.nw) for c in ("u", "v", "ug", "vg", "psi")) + \
-        tuple(vehicle.joint_names)
-
-
-@dataclass
-class Goal:
-    """Where P must end."""
-
-    x: float
-    """Goal x of P (m)."""
-    y: float
-    """Goal y of P (m)."""
-    tolerance: float = 0.02
-    """Largest horizontal distance of P from (x, y) at the end (m)."""
-    heading: Optional[float] = None
-    """Final heading (rad), or None for any."""
-    heading_tolerance: float = 0.02
-    """Largest heading error (rad) when a heading is given."""
-
-
-@dataclass
-class Limits:
-    """Joint and actuator limits (all symmetric about zero)."""
-
-    tilt: float = 0.05
-    """|delta_i| <= tilt (rad) for every tilt joint (delta1, delta2 on the 3-DOF vehicle)."""
-    steering: float = 0.7
-    """|phi_i| <= steering (rad) for every free steering joint (phi3 on the 3-DOF vehicle)."""
-    wheel_rate: float = 2.0
-    """|theta_i'| <= wheel_rate (rad/s) for every actuated wheel spin."""
-    steering_rate: float = 0.5
-    """|phi_i'| <= steering_rate (rad/s) for every actuated steering joint."""
-
-
-@dataclass
-class PlannerSettings:
-    """Transcription and solver settings."""
-
-    intervals: int = 40
-    """Number of collocation intervals N."""
-    degree: int = 3
-    """Collocation degree d (Radau points)."""
-    objective: str = "time"
-    """'time' (free final time up to t_max) or 'effort' (fixed final time)."""
-    t_max: float = 60.0
-    """Largest final time (s); the fixed final time for 'effort'."""
-    backoff: float = 0.1
-    """Fraction by which the plan tightens the tilt limit and the goal tolerance, so that the
-    re-simulation (which differs from the plan by the collocation error) stays inside."""
-    smoothing: float = 1e-3
-    """Weight of the squared input changes (normalised by the limits) added to the objective."""
-    check_points: int = 4
-    """Extra points per interval where the tilt limit is imposed on the collocation polynomial."""
-    max_iter: int = 500
-    """IPOPT iteration limit."""
-    refinements: int = 2
-    """Re-solves with tightened bounds when the re-simulation overshoots a limit between check points."""
-    tol: float = 1e-8
-    """IPOPT tolerance."""
-    hessian: str = "exact"
-    """'exact' or 'limited-memory' (IPOPT's hessian_approximation)."""
-    print_level: int = 0
-    """IPOPT print level (0 = silent)."""
-    threads: int = min(2, os.cpu_count() or 1)
-    """Threads that evaluate the interval blocks (residuals and their derivatives) in parallel."""
-    mu_init: float = 1e-3
-    """IPOPT's initial barrier parameter; the initial guess is a simulated, consistent motion, so a
-    small value (IPOPT's default is 0.1) saves a third of the iterations."""
-
-    def validate(self) -> None:
-        if not isinstance(self.intervals, int) or self.intervals < 2:
-            raise InputError(f"planner `intervals` must be an integer >= 2, got {self.intervals!r}")
-        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
-            raise InputError(f"planner `degree` must be an integer in 1..9, got {self.degree!r}")
-        if self.objective not in ("time", "effort"):
-            raise InputError(f"planner `objective` must be 'time' or 'effort', got {self.objective!r}")
-        if not (isinstance(self.t_max, (int, float)) and self.t_max > 0 and math.isfinite(self.t_max)):
-            raise InputError(f"planner `t_max` must be a positive number, got {self.t_max!r}")
-        if not 0 <= self.backoff < 1:
-            raise InputError(f"planner `backoff` must be in [0, 1), got {self.backoff!r}")
-        for key, low in (("max_iter", 1), ("check_points", 1), ("threads", 1), ("refinements", 0)):
-            val = getattr(self, key)
-            if not isinstance(val, int) or isinstance(val, bool) or val < low:
-                raise InputError(f"planner `{key}` must be an integer >= {low}, got {val!r}")
-        for key in ("tol", "smoothing", "mu_init"):
-            val = getattr(self, key)
-            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val < 0 \
-                    or (key != "smoothing" and val == 0):
-                raise InputError(f"planner `{key}` must be a {'non-negative' if key == 'smoothing' else 'positive'} "
-                                 f"number, got {val!r}")
-        if self.hessian not in ("exact", "limited-memory"):
-            raise InputError(f"planner `hessian` must be 'exact' or 'limited-memory', got {self.hessian!r}")
 
 
 @dataclass
@@ -203,9 +106,9 @@ class Plan:
     simulation: Optional[Trajectory] = None
     violations: dict = field(default_factory=dict)
     solver_converged: bool = False
-    input_names: tuple = INPUT_NAMES
-    state_names: tuple = STATE_NAMES
-    _warm: dict = field(default_factory=dict, repr=False)
+    input_names: tuple = ()
+    state_names: tuple = ()
+    warm_start: dict = field(default_factory=dict, repr=False)
 
     def input_signals(self) -> list:
         """The inputs as table Signals (piecewise linear with the plan's knots)."""
@@ -232,7 +135,7 @@ class Plan:
 
     def plot(self, out_dir=None, compare: Optional[Trajectory] = None) -> dict:
         """Inputs over time, tilts with the limit lines, the path over the terrain."""
-        from . import plots
+        from ..viz import plots
         figs = plots.plot_plan(self, compare)
         if out_dir is not None:
             plots.save_figures(figs, out_dir)
@@ -303,7 +206,8 @@ class Planner:
         Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
         Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
         Uk, Uk1 = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu)
-        W, nmu = veh.nw, 6 * (veh.nw - 1)
+        lay = veh.layout
+        W, nmu = veh.nw, lay.n_rigid_closure
         mu = ca.SX.sym("mu", nmu)
         h = T_s / N
         Zall = ca.horzcat(Xk, Xc)
@@ -315,8 +219,8 @@ class Planner:
         w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
         nw = int(w.numel())
         off_xc, off_xk1 = 1 + nx, 1 + nx + nx * d + nz * d + 2 * nu
-        sites = [off_xc + j * nx + k for j in range(d) for k in veh.contact_sites()] + \
-                [off_xk1 + k for k in veh.contact_sites()]  # local index of ug; vg follows
+        sites = [off_xc + j * nx + k for j in range(d) for k in lay.contact_sites] + \
+                [off_xk1 + k for k in lay.contact_sites]  # local index of ug; vg follows
         ns = len(sites) if use_jets else 0
         Js = ca.SX.sym("jets", 6, ns)
         jet_at = (lambda k: [Js[:, k * W + i] for i in range(W)]) if use_jets else (lambda k: None)
@@ -327,11 +231,11 @@ class Planner:
             kin = veh.kinematics(Xc[:, j], Zc[:, j], uj, jet_at(j))
             coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * kin["xdot"])
             alg.append(kin["alg"])
-        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][W * (W - 1) // 2:]
+        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][lay.n_distance_closure:]
         G = ca.jacobian(clos, Xk1)
         cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
-        tilt_extra = ca.vec(ca.mtimes(Zall[veh.tilt_index, :], ca.DM(L)))
-        steer_extra = ca.vec(ca.mtimes(Zall[veh.steer_index, :], ca.DM(L)))
+        tilt_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("tilt"), :], ca.DM(L)))
+        steer_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("steer"), :], ca.DM(L)))
         blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
                   ("closure", clos), ("tilt", tilt_extra), ("steering", steer_extra)]
         c = ca.vertcat(*[e for _, e in blocks])
@@ -520,20 +424,22 @@ class Planner:
         lbx_state = -np.inf * np.ones(nx)
         ubx_state = np.inf * np.ones(nx)
         (x0, x1), (y0, y1) = veh.terrain.domain
+        lay = veh.layout
         for i in range(veh.nw):
-            lbx_state[5 * i + 2], ubx_state[5 * i + 2] = x0, x1
-            lbx_state[5 * i + 3], ubx_state[5 * i + 3] = y0, y1
-            lbx_state[5 * i] , ubx_state[5 * i] = 0.05, math.pi - 0.05  # outer side of the torus
-        lbx_state[veh.tilt_index], ubx_state[veh.tilt_index] = -self._tilt_eff, self._tilt_eff
-        lbx_state[veh.steer_index], ubx_state[veh.steer_index] = -self._steer_eff, self._steer_eff
+            ground = lay.ground_point(i)
+            lbx_state[ground], ubx_state[ground] = (x0, y0), (x1, y1)
+            lbx_state[lay.torus_u(i)], ubx_state[lay.torus_u(i)] = 0.05, math.pi - 0.05  # outer side of the torus
+        tilts, steers = lay.joint_states("tilt"), lay.joint_states("steer")
+        lbx_state[tilts], ubx_state[tilts] = -self._tilt_eff, self._tilt_eff
+        lbx_state[steers], ubx_state[steers] = -self._steer_eff, self._steer_eff
         T_lo = 1e-2 if s.objective == "time" else s.t_max
         lb = {"T": [T_lo], "X": np.tile(lbx_state[:, None], (1, N + 1)),
               "XC": np.tile(lbx_state[:, None], (1, N * d)), "ZC": -np.inf * np.ones((veh.nz, N * d)),
               "U": np.tile(-np.array(self._rate_limits())[:, None], (1, N + 1)),
-              "MU": -np.inf * np.ones((6 * (veh.nw - 1), N))}
+              "MU": -np.inf * np.ones((lay.n_rigid_closure, N))}
         ub = {"T": [s.t_max], "X": np.tile(ubx_state[:, None], (1, N + 1)),
               "XC": np.tile(ubx_state[:, None], (1, N * d)), "ZC": np.inf * np.ones((veh.nz, N * d)),
-              "U": -lb["U"], "MU": np.inf * np.ones((6 * (veh.nw - 1), N))}
+              "U": -lb["U"], "MU": np.inf * np.ones((lay.n_rigid_closure, N))}
         lb["X"][:, 0] = placement.x0
         ub["X"][:, 0] = placement.x0
         return self._pack(lb), self._pack(ub)
@@ -566,10 +472,10 @@ class Planner:
         sim = VehicleSimulator(veh, u_straight, self.sim_options)
         try:
             traj = sim.simulate(placement, times=times)
-            xs = np.c_[traj.contact_coords.reshape(len(traj.t), 5 * veh.nw), traj.joints]
+            xs = np.c_[traj.contact_coords.reshape(len(traj.t), veh.layout.n_contact), traj.joints]
         except SimulationError as exc:
             part = exc.result
-            xs = np.c_[part.contact_coords.reshape(len(part.t), 5 * veh.nw), part.joints] if part is not None and len(part.t) \
+            xs = np.c_[part.contact_coords.reshape(len(part.t), veh.layout.n_contact), part.joints] if part is not None and len(part.t) \
                 else placement.x0[None, :]
         def at(tq):
             k = min(int(np.searchsorted(times, tq - 1e-12)), len(xs) - 1)
@@ -580,7 +486,7 @@ class Planner:
         A = np.array(A).reshape(veh.nz, N * d, veh.nz).transpose(1, 0, 2)
         ZC = np.linalg.solve(A, np.array(b).T[..., None])[..., 0].T
         U = np.tile(np.array(u_straight)[:, None], (1, N + 1))
-        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((6 * (veh.nw - 1), N))})
+        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((veh.layout.n_rigid_closure, N))})
 
     # solve ------------------------------------------------------------------
     def solve(self, placement: Placement, warm: Optional[Plan] = None, progress=None) -> Plan:
@@ -661,11 +567,11 @@ class Planner:
                 self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, self._variant_options("robust"))
             solver, kind = self._robust_solver, "robust"
         args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
-        if warm is not None and warm._warm.get("x") is not None and len(warm._warm["x"]) == len(lbx):
+        if warm is not None and warm.warm_start.get("x") is not None and len(warm.warm_start["x"]) == len(lbx):
             if self._warm_solver is None:
                 self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, self._variant_options("warm"))
             solver, kind = self._warm_solver, "warm"
-            args.update(x0=warm._warm["x"], lam_g0=warm._warm["lam_g"], lam_x0=warm._warm["lam_x"])
+            args.update(x0=warm.warm_start["x"], lam_g0=warm.warm_start["lam_g"], lam_x0=warm.warm_start["lam_x"])
         else:
             args["x0"] = np.clip(self.initial_guess(placement), lbx, ubx)
         if progress is not None and progress.enabled:
@@ -701,8 +607,8 @@ class Planner:
                     platform_p=P, final_time=T, objective=float(sol["f"]), iterations=int(st.get("iter_count", -1)),
                     solve_time=solve_time, goal=self.goal, limits=self.limits, goal_error_plan=goal_err,
                     violations=viol, solver_converged=converged, input_names=self.vehicle.input_names,
-                    state_names=_state_names(self.vehicle),
-                    _warm={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
+                    state_names=self.vehicle.layout.state_names,
+                    warm_start={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
         if not converged:
             worst = max(viol, key=viol.get)
             kind = "not converged" if "Maximum" in status or "Time" in status else "infeasible"
@@ -731,8 +637,8 @@ class Planner:
         plan.deviation = float(np.max(np.linalg.norm(traj.platform_p[idx] - plan.platform_p[:len(idx)], axis=1)))
         Pf = traj.platform_p[-1]
         plan.goal_error_sim = float(math.hypot(Pf[0] - self.goal.x, Pf[1] - self.goal.y))
-        tilt_cols = [k - 5 * self.vehicle.nw for k in self.vehicle.tilt_index]
-        steer_cols = [k - 5 * self.vehicle.nw for k in self.vehicle.steer_index]
+        tilt_cols = self.vehicle.layout.joint_columns("tilt")
+        steer_cols = self.vehicle.layout.joint_columns("steer")
         plan.max_tilt_sim = float(np.max(np.abs(traj.joints[:, tilt_cols]), initial=0.0))
         # the re-simulation may exceed a limit only by round-off, never by a fraction of it
         slack = lambda limit: 1e-9 * max(1.0, limit)
@@ -820,104 +726,3 @@ def plan_motion(vehicle: Vehicle, placement: Placement, goal: Goal, limits: Limi
     return Planner(vehicle, goal, limits, settings, **kw).solve(placement)
 
 
-# scenario files -----------------------------------------------------------------
-@dataclass
-class PlanScenario:
-    """A planning problem read from a file (``[goal]``, ``[limits]``, ``[planner]`` sections)."""
-
-    path: Path
-    params: object
-    terrain: object
-    initial: dict
-    goal: Goal
-    limits: Limits
-    settings: PlannerSettings
-    dt_out: float
-    options: IntegratorOptions
-    compare_inputs: Optional[list] = None
-    kind: str = "plan"
-
-    def vehicle(self) -> Vehicle:
-        return Vehicle(self.terrain, self.params)
-
-    def planner(self, vehicle: Vehicle | None = None) -> Planner:
-        return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out)
-
-
-def plan_scenario(data, path, params, terrain, initial, t_end, dt_out, opts) -> PlanScenario:
-    from .scenario import Section
-    src = str(path)
-    g = Section(data["goal"], "goal", src)
-    heading = g.number("heading", None)
-    goal = Goal(x=g.number("x", required=True), y=g.number("y", required=True),
-                tolerance=g.number("tolerance", 0.02, positive=True), heading=heading,
-                heading_tolerance=g.number("heading_tolerance", 0.02, positive=True))
-    g.done()
-    lsec = Section(data.get("limits", {}), "limits", src)
-    limits = Limits(**{k: lsec.number(k, getattr(Limits, k), positive=True)
-                       for k in ("tilt", "steering", "wheel_rate", "steering_rate")})
-    lsec.done()
-    p = Section(data.get("planner", {}), "planner", src)
-    d = PlannerSettings()
-    settings = PlannerSettings(intervals=p.integer("intervals", d.intervals), degree=p.integer("degree", d.degree),
-                               objective=p.string("objective", d.objective, allowed=("time", "effort")),
-                               t_max=p.number("t_max", d.t_max, positive=True),
-                               backoff=p.number("backoff", d.backoff, minimum=0.0),
-                               max_iter=p.integer("max_iter", d.max_iter),
-                               hessian=p.string("hessian", d.hessian, allowed=("exact", "limited-memory")))
-    compare = p.signals("compare_inputs", INPUT_NAMES)
-    p.done()
-    try:
-        settings.validate()
-    except InputError as exc:
-        raise InputError(f"{src}: [planner] {exc}") from None
-    if not terrain.contains(goal.x, goal.y):
-        raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
-                         f"({terrain.describe_domain()})")
-    return PlanScenario(path, params, terrain, initial, goal, limits, settings, dt_out, opts, compare)
-
-
-def run_plan_scenario(scen: PlanScenario, out: Path, progress=None) -> int:
-    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures.
-
-    ``progress`` reports IPOPT's iterations and the simulations (see :mod:`wmr_casadi.progress`)."""
-    out.mkdir(parents=True, exist_ok=True)
-    veh = scen.vehicle()
-    try:
-        placement = veh.place(**scen.initial)
-    except WmrError as exc:
-        raise type(exc)(f"{scen.path}: [initial] {exc}") from None
-    planner = scen.planner(veh)
-    plan = planner.solve(placement, progress=progress)
-    compare = None
-    if scen.compare_inputs is not None:
-        try:
-            compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
-                placement, max(plan.final_time, 1e-3), scen.dt_out, progress=progress)
-        except SimulationError as exc:
-            compare = exc.result
-    plan.to_npz(out / "plan.npz")
-    if plan.simulation is not None:
-        plan.simulation.to_npz(out / "trajectory.npz")
-    summary = plan.summary_dict()
-    if compare is not None:
-        summary["compare_max_tilt"] = float(np.max(np.abs(compare.joints[:, 3:5])))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    plan.plot(out, compare)
-    print(f"scenario {scen.path}")
-    print(f"{plan.message}")
-    print(f"solver: {plan.status}, {plan.iterations} iterations, {plan.solve_time:.2f} s; final time "
-          f"{plan.final_time:.4g} s; objective {plan.objective:.6g}")
-    if plan.simulation is not None:
-        print(f"goal error: plan {plan.goal_error_plan:.2e} m, re-simulation {plan.goal_error_sim:.2e} m "
-              f"(tolerance {plan.goal.tolerance:g}); largest tilt {plan.max_tilt_sim:.4g} rad "
-              f"(limit {plan.limits.tilt:g}); plan/simulation deviation {plan.deviation:.2e} m")
-    if compare is not None:
-        print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
-    written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
-    print(f"wrote {', '.join(written)} and figures in {out}/")
-    if not plan.success:
-        from .cli import _say_error
-        _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
-        return 1
-    return 0

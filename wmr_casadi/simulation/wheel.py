@@ -10,80 +10,24 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
 from typing import Sequence
 
 import casadi as ca
 import numpy as np
 
-from .contact import ContactModel
-from .errors import InputError, SimulationError
-from .integrate import IntegratorOptions, run_grid, spline_dae
-from .results import Trajectory
-from .signals import as_signal, breakpoints
-from .surfaces import Torus
-from .terrain import Terrain
+from ..geometry.contact import ContactModel
+from ..errors import InputError
+from .integrators import IntegratorOptions, run_grid, spline_dae
+from ..results.trajectory import Trajectory
+from ..models.signals import as_signal, breakpoints
+from ..geometry.surfaces import Torus
+from ..geometry.terrain import Terrain
+from .stops import StopChecks, first_stop, output_grid, stop_run
 
 __all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
 
 #: The paper's single-wheel initial contact coordinates (u, v, ug, vg, psi).
 PAPER_WHEEL_Q0 = (np.pi / 2, 3 * np.pi / 2, 0.0, 0.0, -np.pi)
-
-
-def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
-    """Output times ``t0, t0 + dt_out, ...`` ending exactly at ``t0 + t_end``.
-
-    Raises
-    ------
-    InputError
-        If ``t_end`` or ``dt_out`` is not positive and finite, or ``dt_out > t_end``.
-    """
-    for key, val in (("t_end", t_end), ("dt_out", dt_out)):
-        if not isinstance(val, (int, float)) or isinstance(val, bool) or not np.isfinite(val) or val <= 0:
-            raise InputError(f"`{key}` must be a positive number, got {val!r}")
-    if dt_out > t_end:
-        raise InputError(f"`dt_out` = {dt_out!r} must not exceed `t_end` = {t_end!r}")
-    n = t_end / dt_out
-    if n > 1e6:
-        raise InputError(f"`t_end / dt_out` = {n:.3g} samples is too many (at most 1e6)")
-    steps = int(round(n))
-    if abs(steps - n) < 1e-9 * max(1.0, n):
-        return t0 + np.linspace(0.0, t_end, steps + 1)
-    grid = np.arange(0.0, t_end, dt_out)
-    return t0 + np.append(grid, t_end)
-
-
-@dataclass
-class StopChecks:
-    """Limits that stop a run with an error (shared by wheel and vehicle)."""
-
-    kmin_floor: float = 1e-3
-    """Smallest eigenvalue of K1 + K* (1/m) below which a contact counts as singular."""
-    kmin_drop: float = 0.02
-    """On an integrator failure, a fall of kmin below this fraction of its start value names the cause."""
-
-
-def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels):
-    """First sample at which a wheel is off the terrain or its contact is singular.
-
-    Returns ``(index, cause, message)`` or ``None``.
-    """
-    N, W = kmin.shape
-    inside = terrain.contains(contact_xy[..., 0], contact_xy[..., 1])
-    bad_dom = ~inside
-    bad_k = kmin <= checks.kmin_floor
-    bad = bad_dom | bad_k
-    if not bad.any():
-        return None
-    k = int(np.argmax(bad.any(axis=1)))
-    i = int(np.argmax(bad[k]))
-    if bad_dom[k, i]:
-        x, y = contact_xy[k, i]
-        return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
-                             f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
-    return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
-                                   f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
-                                   f"the wheel's, and Montana's equations do not hold there")
 
 
 class WheelSimulator:
@@ -213,24 +157,6 @@ class WheelSimulator:
             wheel_R=R[:, None], wheel_center=np.array(c).T[:, None], contact_point=np.array(p).T[:, None],
             ground_normal=np.array(n).T[:, None], contact_coords=Q[:, None, :], kmin=kmin,
             terrain=self.terrain)
-
-
-def stop_run(traj: Trajectory, k: int, cause: str, message: str):
-    """Raise :class:`SimulationError` carrying the first ``k`` samples of ``traj``."""
-    part = _truncate(traj, k)
-    part.success, part.message = False, message
-    raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
-                          result=part)
-
-
-def _truncate(traj: Trajectory, k: int) -> Trajectory:
-    """The trajectory's first ``k`` samples (all arrays cut along time)."""
-    kw = {}
-    for f in dataclasses.fields(traj):
-        val = getattr(traj, f.name)
-        if isinstance(val, np.ndarray) and val.ndim >= 1 and len(val) == len(traj.t) and f.name != "joint_names":
-            kw[f.name] = val[:k]
-    return dataclasses.replace(traj, **kw, _audit=None)
 
 
 def simulate_wheel(wheel: Torus, terrain: Terrain, omega: Sequence, q0: Sequence[float] = PAPER_WHEEL_Q0,

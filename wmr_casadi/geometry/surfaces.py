@@ -20,7 +20,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe
 
 __all__ = ["Surface", "Torus", "geometry_expressions"]
 

@@ -13,7 +13,7 @@ from typing import Any, Sequence
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe
 
 __all__ = ["Signal", "as_signal", "breakpoints"]
 

@@ -78,19 +78,15 @@ def plot_wheel(traj) -> dict:
     return figs
 
 
-def _tilt_columns(names) -> list:
-    return [k for k, n in enumerate(names) if str(n).startswith("delta")]
-
-
 def plot_vehicle(traj) -> dict:
     """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17)."""
     figs = {}
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    for k in _tilt_columns(traj.joint_names):
+    for k in traj.layout.joint_columns("tilt"):
         ax.plot(traj.t, traj.joints[:, k], label=traj.joint_names[k])
     ax.set_xlabel("t (s)")
     ax.set_ylabel("lateral tilt (rad)")
-    if _tilt_columns(traj.joint_names):
+    if traj.layout.joint_columns("tilt"):
         ax.legend()
     ax.grid(True, alpha=0.3)
     ax.set_title("Lateral tilts of the wheels")
@@ -197,12 +193,12 @@ def plot_plan(plan, compare=None) -> dict:
     sim = plan.simulation
     tilts = [k for k, n in enumerate(plan.state_names) if n.startswith("delta")]
     if sim is not None:
-        for k in _tilt_columns(sim.joint_names):
+        for k in sim.layout.joint_columns("tilt"):
             ax.plot(sim.t, sim.joints[:, k], label=f"{sim.joint_names[k]} (plan, re-simulated)")
     for j, k in enumerate(tilts):
         ax.plot(plan.t, plan.states[:, k], "k.", ms=3, label="plan nodes" if j == 0 else None)
     if compare is not None:
-        for k in _tilt_columns(compare.joint_names):
+        for k in compare.layout.joint_columns("tilt"):
             ax.plot(compare.t, compare.joints[:, k], ls=":", label=f"{compare.joint_names[k]} (straight drive)")
     ax.axhline(plan.limits.tilt, color="r", ls="--", lw=0.8, label="tilt limit")
     ax.axhline(-plan.limits.tilt, color="r", ls="--", lw=0.8)
@@ -264,3 +260,73 @@ def plot_comparison(comparison) -> dict:
     ax.legend(fontsize=8)
     fig.tight_layout()
     return {"compare_slip": fig}
+
+
+def plot_sweep(rows: list, axes: list, interrupted: bool = False):
+    """Max slip and max tilt of a sweep's rows against the first numeric swept key, one line per value
+    of the others (failed runs left out, their number in the title).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The sweep's rows (``run``, the swept keys, ``success``, ``max_slip``, ``max_tilt``...).
+    axes : list
+        The swept axes, each with ``key``, ``values`` and ``labels``.
+    interrupted : bool
+        Whether the sweep was interrupted (said in the title).
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    ok = [r for r in rows if r["success"]]
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    xaxis = next((a for a in axes if all(_is_number(v) for v in a.values)), None)
+    if xaxis is None and axes:
+        xaxis = axes[0]
+    others = [a for a in axes if a is not xaxis]
+    numeric = xaxis is not None and all(_is_number(v) for v in xaxis.values)
+
+    def xpos(row):
+        # by index where the values are not all numbers (a row holds a number or its label)
+        if xaxis is None:
+            return row["run"]
+        val = row[xaxis.key]
+        if numeric:
+            return val
+        for k, (v, label) in enumerate(zip(xaxis.values, xaxis.labels)):
+            if val == label or (_is_number(val) and _is_number(v) and val == v):
+                return k
+        return row["run"]
+
+    groups: dict = {}
+    for r in ok:
+        groups.setdefault(tuple(r[a.key] for a in others), []).append(r)
+    for name, ax, unit in (("max_slip", axs[0], "relative slip"), ("max_tilt", axs[1], "rad")):
+        for label, rows in groups.items():
+            pts = sorted((xpos(r), r[name]) for r in rows if r[name] is not None)
+            if not pts:
+                continue
+            text = ", ".join(f"{a.key}={v}" for a, v in zip(others, label)) or None
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=text)
+        vals = [r[name] for r in ok if r[name] is not None]
+        if name == "max_slip" and vals and min(vals) > 0:
+            ax.set_yscale("log")
+        ax.set_ylabel(f"{name.replace('_', ' ')} ({unit})")
+        ax.set_xlabel(xaxis.key if xaxis is not None else "run")
+        if numeric and len(set(xaxis.values)) <= 10:
+            ax.set_xticks(sorted(set(xaxis.values)))
+        if xaxis is not None and not numeric:
+            ax.set_xticks(range(len(xaxis.labels)), xaxis.labels, rotation=20, fontsize=8)
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    n_failed = len(rows) - len(ok)
+    fig.suptitle(f"sweep: {len(ok)} runs" + (f" ({n_failed} failed, not shown)" if n_failed else "")
+                 + (" - interrupted" if interrupted else ""))
+    fig.tight_layout()
+    return fig
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)

@@ -35,14 +35,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe, finite_number
+from ..errors import InputError, InputTypeError, describe, finite_number
+from ..layout import JOINT_KINDS, JOINT_MODES, StateLayout, joint_name
 
 __all__ = ["Wheel", "VehicleDescription", "JOINT_KINDS", "JOINT_MODES", "DISK_TUBE"]
 
-#: Joint kinds in the order their values are stored (per kind, wheels in order).
-JOINT_KINDS = ("spin", "tilt", "steer", "axle")
-JOINT_MODES = ("actuated", "passive", "locked")
-SYMBOLS = {"spin": "theta", "tilt": "delta", "steer": "phi", "axle": "s"}
 #: Tube radius of a thin disk, relative to its radius.
 DISK_TUBE = 1e-6
 
@@ -170,9 +167,11 @@ class VehicleDescription:
             for i, w in enumerate(self.wheels):
                 mode = getattr(w, kind)
                 if mode != "locked":
-                    joints.append((f"{SYMBOLS[kind]}{i + 1}", kind, i, mode))
+                    joints.append((joint_name(kind, i), kind, i, mode))
         self.joints = joints
         self.joint_names = tuple(j[0] for j in joints)
+        #: Where each quantity sits in the state vectors (see :mod:`wmr_casadi.layout`)
+        self.layout = StateLayout(len(self.wheels), tuple(joints), self.slip == "least")
         self.check_dof()
 
     # counts ------------------------------------------------------------------
@@ -183,11 +182,12 @@ class VehicleDescription:
     @property
     def actuated(self) -> tuple:
         """Names of the actuated joints, in state order."""
-        return tuple(j[0] for j in self.joints if j[3] == "actuated")
+        return self.layout.actuated
 
     @property
     def passive(self) -> tuple:
-        return tuple(j[0] for j in self.joints if j[3] == "passive")
+        """Names of the passive joints, in state order."""
+        return self.layout.passive
 
     @property
     def input_names(self) -> tuple:
@@ -228,7 +228,7 @@ class VehicleDescription:
 
     def joints_of(self, kind: str) -> list:
         """Indices (among the joint values) of the free joints of one kind."""
-        return [k for k, j in enumerate(self.joints) if j[1] == kind]
+        return self.layout.joint_columns(kind)
 
     def per_wheel(self, values, rates: bool = False) -> dict:
         """Joint values (or rates) by kind and wheel, ``{kind: [W items]}``, from ``values`` in joint

@@ -11,7 +11,20 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SimulationError, WmrError
+import json
+
+
+from ..errors import InputError, SimulationError, WmrError
+from ..grids.files import write_grid
+from ..grids.generate import generate_terrain
+from ..progress import Progress
+from ..results.trajectory import Trajectory
+from ..scenarios.loader import load_scenario
+from ..scenarios.plan import PlanScenario
+from ..scenarios.vehicle import VehicleScenario
+from ..simulation.vehicle import VehicleSimulator
+from .compare import compare_designs
+from .sweep import Sweep
 
 __all__ = ["main"]
 
@@ -22,15 +35,13 @@ def _say_error(msg: str) -> None:
 
 def _progress(args):
     """The progress reporter of a command: on stderr if it is a terminal, off with ``--quiet``."""
-    from .progress import Progress
     return Progress(label=f"wmr {args.command}", quiet=getattr(args, "quiet", False))
 
 
 def cmd_simulate(args) -> int:
-    from .scenario import load_scenario
     out = Path(args.out)
     scen = load_scenario(args.file)
-    if getattr(scen, "kind", "") == "plan":
+    if isinstance(scen, PlanScenario):
         _say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
         return 2
     tic = time.perf_counter()
@@ -58,20 +69,59 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .scenario import load_scenario
     scen = load_scenario(args.file)
-    if getattr(scen, "kind", "") != "plan":
+    if not isinstance(scen, PlanScenario):
         _say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
         return 2
-    from .planner import run_plan_scenario
     return run_plan_scenario(scen, Path(args.out), progress=_progress(args))
 
 
+def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None = None) -> int:
+    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures."""
+    out.mkdir(parents=True, exist_ok=True)
+    veh = scen.vehicle()
+    try:
+        placement = veh.place(**scen.initial)
+    except WmrError as exc:
+        raise type(exc)(f"{scen.path}: [initial] {exc}") from None
+    planner = scen.planner(veh)
+    plan = planner.solve(placement, progress=progress)
+    compare = None
+    if scen.compare_inputs is not None:
+        try:
+            compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
+                placement, max(plan.final_time, 1e-3), scen.dt_out, progress=progress)
+        except SimulationError as exc:
+            compare = exc.result
+    plan.to_npz(out / "plan.npz")
+    if plan.simulation is not None:
+        plan.simulation.to_npz(out / "trajectory.npz")
+    summary = plan.summary_dict()
+    if compare is not None:
+        summary["compare_max_tilt"] = compare.max_tilt()
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    plan.plot(out, compare)
+    print(f"scenario {scen.path}")
+    print(f"{plan.message}")
+    print(f"solver: {plan.status}, {plan.iterations} iterations, {plan.solve_time:.2f} s; final time "
+          f"{plan.final_time:.4g} s; objective {plan.objective:.6g}")
+    if plan.simulation is not None:
+        print(f"goal error: plan {plan.goal_error_plan:.2e} m, re-simulation {plan.goal_error_sim:.2e} m "
+              f"(tolerance {plan.goal.tolerance:g}); largest tilt {plan.max_tilt_sim:.4g} rad "
+              f"(limit {plan.limits.tilt:g}); plan/simulation deviation {plan.deviation:.2e} m")
+    if compare is not None:
+        print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
+    written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
+    print(f"wrote {', '.join(written)} and figures in {out}/")
+    if not plan.success:
+        _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
+        return 1
+    return 0
+
+
 def cmd_compare(args) -> int:
-    from .designs import compare_designs
-    from .scenario import load_scenario
     scen = load_scenario(args.file)
-    if getattr(scen, "kind", "") != "vehicle" or getattr(scen, "vehicle_kind", "") != "3dof":
+    if not isinstance(scen, VehicleScenario) or scen.vehicle_kind != "3dof":
         _say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
         return 2
     out = Path(args.out)
@@ -88,9 +138,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    from .animation import animate
-    from .results import Trajectory
-    from .errors import InputError
+    from ..viz.animation import animate
     if args.frames is not None and args.frames < 2:
         raise InputError(f"--frames must be at least 2, got {args.frames}")
     out = Path(args.out) if args.out is not None else Path(args.file).with_suffix(".gif")
@@ -103,8 +151,6 @@ def cmd_animate(args) -> int:
 
 
 def cmd_terrain_generate(args) -> int:
-    from .terrain_files import write_grid
-    from .terrain_generate import generate_terrain
     x, y, z = generate_terrain(args.extent, args.spacing, args.roughness, args.correlation, seed=args.seed)
     out = write_grid(args.out, x, y, z)
     print(f"wrote {out}: {len(x)} x {len(y)} grid, x in [{x[0]:g}, {x[-1]:g}], y in [{y[0]:g}, {y[-1]:g}] m, "
@@ -128,7 +174,6 @@ def _add_terrain_parser(sub) -> None:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import Sweep
     if args.workers is not None and args.workers < 1:
         _say_error(f"--workers must be >= 1, got {args.workers}")
         return 2

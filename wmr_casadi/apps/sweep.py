@@ -34,8 +34,11 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, SimulationError, WmrError, describe
-from .scenario import UnknownKeyError, _read, scenario_from_dict
+from ..viz import plots
+from ..errors import InputError, InputTypeError, SimulationError, WmrError, describe
+from ..scenarios.plan import PlanScenario
+from ..scenarios.schema import UnknownKeyError, read_toml
+from ..scenarios.loader import scenario_from_dict
 
 __all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "parse_set", "split_values", "parse_value",
            "run_case", "FIGURES"]
@@ -222,7 +225,7 @@ def trajectory_figures(traj) -> dict:
     """The summary figures of a (possibly partial) trajectory, as in a sweep row.
 
     ``max_slip`` is the largest relative slip of any wheel from the independent
-    audit of the exported poses, ``max_tilt`` the largest ``|delta1|, |delta2|``
+    audit of the exported poses, ``max_tilt`` the largest ``|delta_i|`` of any tilt joint
     of a vehicle or ``|u - pi/2|`` of a single wheel (its lean against the
     ground normal), the final pose that of P (vehicle) or of the wheel centre,
     ``final_heading`` the vehicle's heading (rad; none for a single wheel).
@@ -237,7 +240,7 @@ def trajectory_figures(traj) -> dict:
     if traj.closure is not None and n:
         fig["max_closure_residual"] = traj.max_closure_residual()
     if n and traj.joints is not None:
-        fig["max_tilt"] = float(np.max(np.abs(traj.joints[:, 3:5])))
+        fig["max_tilt"] = traj.max_tilt()
         P, fwd = traj.platform_p[-1], traj.platform_R[-1][:, 1]
         fig.update(final_x=float(P[0]), final_y=float(P[1]), final_z=float(P[2]),
                    final_heading=float(np.arctan2(fwd[1], fwd[0])))
@@ -271,7 +274,7 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dic
     tic = time.perf_counter()
     try:
         scen = scenario_from_dict(apply_overrides(data, overrides, path), path)
-        if getattr(scen, "kind", "") == "plan":
+        if isinstance(scen, PlanScenario):
             raise InputError(f"{path}: a planning problem ([goal] section); sweeps run simulations only")
         traj = scen.run()
         row.update(trajectory_figures(traj), success=True, error="")
@@ -354,48 +357,7 @@ class SweepResult:
         -------
         matplotlib Figure
         """
-        from . import plots  # noqa: F401 - selects a backend that needs no display
-        import matplotlib.pyplot as plt
-
-        ok = [r for r in self.rows if r["success"]]
-        fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-        xaxis = next((a for a in self.axes if all(_is_number(v) for v in a.values)), None)
-        if xaxis is None and self.axes:
-            xaxis = self.axes[0]
-        others = [a for a in self.axes if a is not xaxis]
-        numeric = xaxis is not None and all(_is_number(v) for v in xaxis.values)
-
-        def xpos(row):
-            if xaxis is None:
-                return row["run"]
-            return row[xaxis.key] if numeric else xaxis.labels.index(row[xaxis.key])
-
-        groups: dict = {}
-        for r in ok:
-            groups.setdefault(tuple(r[a.key] for a in others), []).append(r)
-        for name, ax, unit in (("max_slip", axs[0], "relative slip"), ("max_tilt", axs[1], "rad")):
-            for label, rows in groups.items():
-                pts = sorted((xpos(r), r[name]) for r in rows if r[name] is not None)
-                if not pts:
-                    continue
-                text = ", ".join(f"{a.key}={v}" for a, v in zip(others, label)) or None
-                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=text)
-            vals = [r[name] for r in ok if r[name] is not None]
-            if name == "max_slip" and vals and min(vals) > 0:
-                ax.set_yscale("log")
-            ax.set_ylabel(f"{name.replace('_', ' ')} ({unit})")
-            ax.set_xlabel(xaxis.key if xaxis is not None else "run")
-            if numeric and len(set(xaxis.values)) <= 10:
-                ax.set_xticks(sorted(set(xaxis.values)))
-            if xaxis is not None and not numeric:
-                ax.set_xticks(range(len(xaxis.labels)), xaxis.labels, rotation=20, fontsize=8)
-            if len(groups) > 1:
-                ax.legend(fontsize=7)
-            ax.grid(alpha=0.3)
-        n_failed = len(self.rows) - len(ok)
-        fig.suptitle(f"sweep: {len(ok)} runs" + (f" ({n_failed} failed, not shown)" if n_failed else "")
-                     + (" - interrupted" if self.interrupted else ""))
-        fig.tight_layout()
+        fig = plots.plot_sweep(self.rows, self.axes, self.interrupted)
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             fig.savefig(path, dpi=110)
@@ -430,7 +392,7 @@ class Sweep:
     def __init__(self, file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (),
                  terrain: Sequence[str | Path] = ()):
         self.path = Path(file).resolve()  # workers elsewhere (Dask) resolve relative terrain files from it
-        self.data = _read(Path(file))
+        self.data = read_toml(Path(file))
         items = list(sets.items()) if isinstance(sets, Mapping) else [parse_set(s) for s in sets]
         self.axes: list[Axis] = []
         for key, values in items:
@@ -485,7 +447,7 @@ class Sweep:
             except (WmrError, ValueError, TypeError, OSError) as exc:
                 errors[i] = _one_line(exc)
                 continue
-            if getattr(scen, "kind", "") == "plan":
+            if isinstance(scen, PlanScenario):
                 raise InputError(f"{self.path}: a planning problem ([goal] section); `wmr sweep` runs wheel "
                                  f"and vehicle simulations only")
         return errors

@@ -53,8 +53,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
-from .terrain import _not_a_knot, bspline_basis, check_axis_values, load_dem
+from ..errors import InputError, InputTypeError, describe
+from .splines import bspline_basis, check_axis_values, not_a_knot, regular_axis
 
 __all__ = ["read_grid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
 
@@ -234,12 +234,12 @@ def resample_grid(x, y, z, spacing, *, source: str = "DEM"):
         if len(a) < 4:
             raise InputError(f"{source}: resampling needs at least 4 grid points along {name} "
                              f"(a cubic spline), got {len(a)}")
-    xn, yn = _regular_axis(x[0], x[-1], d[0]), _regular_axis(y[0], y[-1], d[1])
+    xn, yn = regular_axis(x[0], x[-1], d[0]), regular_axis(y[0], y[-1], d[1])
     for name, a, dd in (("x", xn, d[0]), ("y", yn, d[1])):
         if len(a) > 20000:
             raise InputError(f"{source}: `resample` = {dd:g} m gives {len(a)} points along {name}; "
                              f"the limit is 20000")
-    kx, ky = _not_a_knot(x, 3), _not_a_knot(y, 3)
+    kx, ky = not_a_knot(x, 3), not_a_knot(y, 3)
     C = np.linalg.solve(bspline_basis(kx, 3, x), z)
     C = np.linalg.solve(bspline_basis(ky, 3, y), C.T).T
     zn = bspline_basis(kx, 3, xn) @ C @ bspline_basis(ky, 3, yn).T
@@ -361,11 +361,6 @@ def _increasing(x, y, z):
     if len(y) > 1 and y[1] < y[0]:
         y, z = y[::-1], z[:, ::-1]
     return x, y, z
-
-
-def _regular_axis(a0: float, a1: float, d: float) -> np.ndarray:
-    n = int(math.floor((a1 - a0) / d * (1 + 1e-12) + 1e-9)) + 1
-    return a0 + d * np.arange(n)
 
 
 def _crop(x, y, z, crop, src):
@@ -665,3 +660,24 @@ def _raster_type(keys) -> int:
         if keys[k] == 1025 and keys[k + 1] == 0:
             return int(keys[k + 3])
     return 1
+
+
+def load_dem(path: str | Path):
+    """Read arrays ``x``, ``y``, ``z`` from an ``.npz`` DEM file, with clear errors."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"DEM file {str(path)!r} does not exist")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:  # numpy raises OSError, ValueError, BadZipFile... for bad files
+        raise InputError(f"DEM file {str(path)!r} is not a readable .npz file: {exc}") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise InputError(f"DEM file {str(path)!r} holds a single array; it must be an .npz with arrays x, y, z")
+    with data:
+        missing = [k for k in ("x", "y", "z") if k not in data.files]
+        if missing:
+            raise InputError(f"DEM file {str(path)!r} lacks the array(s) {missing}; it has {data.files}")
+        try:
+            return data["x"], data["y"], data["z"]
+        except Exception as exc:
+            raise InputError(f"DEM file {str(path)!r}: cannot read its arrays: {exc}") from None

@@ -27,8 +27,8 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from .errors import InputError, InputTypeError, describe
-from .progress import as_progress
+from ..errors import InputError, InputTypeError, describe
+from ..progress import as_progress
 
 __all__ = ["animate", "frame_indices", "torus_mesh", "FORMATS"]
 

@@ -1,0 +1,55 @@
+"""Reading a scenario file: the kind of problem is told by its sections ([wheel], [vehicle], [goal])."""
+from __future__ import annotations
+
+from pathlib import Path
+from ..errors import InputError, InputTypeError, describe
+from .schema import read_toml
+from .plan import plan_scenario
+from .vehicle import is_planning, vehicle_scenario
+from .wheel import wheel_scenario
+
+
+def load_scenario(path: str | Path):
+    """Read a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file with a ``[wheel]`` section (single wheel) or a
+        ``[vehicle]`` section (vehicle; with ``[goal]`` it is also a planning
+        problem).
+
+    Returns
+    -------
+    WheelScenario or VehicleScenario or PlanScenario
+    """
+    path = Path(path)
+    return scenario_from_dict(read_toml(path), path)
+
+
+def scenario_from_dict(data: dict, path: str | Path):
+    """Build a scenario from the already-read contents of a scenario file.
+
+    Parameters
+    ----------
+    data : dict
+        The TOML document as read by ``tomllib`` (sections are dicts); it is
+        checked key by key exactly as :func:`load_scenario` checks a file.
+    path : str or Path
+        Where the file is (or would be): names it in error messages, and
+        files it refers to (``[terrain] file``) are relative to its folder.
+
+    Returns
+    -------
+    WheelScenario or VehicleScenario or PlanScenario
+    """
+    path = Path(path)
+    src = str(path)
+    if not isinstance(data, dict):
+        raise InputTypeError(f"{src}: a scenario must be a table of sections, got {describe(data)}")
+    if "wheel" in data:
+        return wheel_scenario(data, path)
+    if "vehicle" in data:
+        return plan_scenario(data, path) if is_planning(data) else vehicle_scenario(data, path)
+    raise InputError(f"{src}: needs a [wheel] section (single wheel) or a [vehicle] section; "
+                     f"found {', '.join(f'[{k}]' for k in data) or 'nothing'}")

@@ -1,0 +1,83 @@
+"""Output grids and the checks that stop a run early (a wheel off the terrain, a singular contact), shared by every simulator."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+import numpy as np
+from ..errors import InputError, SimulationError
+from ..results.trajectory import Trajectory
+from ..geometry.terrain import Terrain
+
+
+def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
+    """Output times ``t0, t0 + dt_out, ...`` ending exactly at ``t0 + t_end``.
+
+    Raises
+    ------
+    InputError
+        If ``t_end`` or ``dt_out`` is not positive and finite, or ``dt_out > t_end``.
+    """
+    for key, val in (("t_end", t_end), ("dt_out", dt_out)):
+        if not isinstance(val, (int, float)) or isinstance(val, bool) or not np.isfinite(val) or val <= 0:
+            raise InputError(f"`{key}` must be a positive number, got {val!r}")
+    if dt_out > t_end:
+        raise InputError(f"`dt_out` = {dt_out!r} must not exceed `t_end` = {t_end!r}")
+    n = t_end / dt_out
+    if n > 1e6:
+        raise InputError(f"`t_end / dt_out` = {n:.3g} samples is too many (at most 1e6)")
+    steps = int(round(n))
+    if abs(steps - n) < 1e-9 * max(1.0, n):
+        return t0 + np.linspace(0.0, t_end, steps + 1)
+    grid = np.arange(0.0, t_end, dt_out)
+    return t0 + np.append(grid, t_end)
+
+
+@dataclass
+class StopChecks:
+    """Limits that stop a run with an error (shared by wheel and vehicle)."""
+
+    kmin_floor: float = 1e-3
+    """Smallest eigenvalue of K1 + K* (1/m) below which a contact counts as singular."""
+    kmin_drop: float = 0.02
+    """On an integrator failure, a fall of kmin below this fraction of its start value names the cause."""
+
+
+def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels):
+    """First sample at which a wheel is off the terrain or its contact is singular.
+
+    Returns ``(index, cause, message)`` or ``None``.
+    """
+    N, W = kmin.shape
+    inside = terrain.contains(contact_xy[..., 0], contact_xy[..., 1])
+    bad_dom = ~inside
+    bad_k = kmin <= checks.kmin_floor
+    bad = bad_dom | bad_k
+    if not bad.any():
+        return None
+    k = int(np.argmax(bad.any(axis=1)))
+    i = int(np.argmax(bad[k]))
+    if bad_dom[k, i]:
+        x, y = contact_xy[k, i]
+        return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
+                             f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
+    return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
+                                   f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
+                                   f"the wheel's, and Montana's equations do not hold there")
+
+
+def stop_run(traj: Trajectory, k: int, cause: str, message: str):
+    """Raise :class:`SimulationError` carrying the first ``k`` samples of ``traj``."""
+    part = truncate(traj, k)
+    part.success, part.message = False, message
+    raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
+                          result=part)
+
+
+def truncate(traj: Trajectory, k: int) -> Trajectory:
+    """The trajectory's first ``k`` samples (all arrays cut along time)."""
+    kw = {}
+    for f in dataclasses.fields(traj):
+        val = getattr(traj, f.name)
+        if isinstance(val, np.ndarray) and val.ndim >= 1 and len(val) == len(traj.t) and f.name != "joint_names":
+            kw[f.name] = val[:k]
+    return dataclasses.replace(traj, **kw, _audit=None)

@@ -1,0 +1,250 @@
+"""Vehicle simulation: the vehicle DAE of :mod:`wmr_casadi.models.vehicle` integrated by IDAS (or CVODES on its ODE form)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Sequence
+import casadi as ca
+import numpy as np
+from ..models.description import VehicleDescription
+from ..errors import InputError
+from .integrators import IntegratorOptions, eliminate_linear, run_grid, spline_dae
+from ..results.trajectory import Trajectory
+from ..models.signals import as_signal, breakpoints
+from ..geometry.terrain import Terrain
+from .stops import StopChecks, first_stop, output_grid, stop_run
+from ..models.vehicle import Placement, Vehicle, VehicleParams
+
+
+class VehicleSimulator:
+    """Reusable vehicle simulation for fixed inputs (builds the DAE once).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    inputs : sequence of signals, one per actuated joint
+        For the 3-DOF vehicle ``theta1_dot, theta2_dot, phi3_dot`` (rad/s;
+        ``vehicle.input_names`` in general): numbers, ``{'poly': [...]}``,
+        ``{'t': [...], 'value': [...]}`` or Signals; evaluated inside IDAS.
+    options : IntegratorOptions, optional
+    """
+
+    def __init__(self, vehicle: Vehicle, inputs: Sequence, options: IntegratorOptions | None = None):
+        names = vehicle.input_names
+        if not isinstance(inputs, (list, tuple)) or len(inputs) != len(names):
+            raise InputError(f"`inputs` must be {len(names)} signals ({', '.join(names)}), got {inputs!r}")
+        self.vehicle = vehicle
+        self.inputs = [as_signal(s, n) for s, n in zip(inputs, names)]
+        self.options = options or IntegratorOptions()
+        self.options.validate()
+        if hasattr(vehicle.terrain, "span_jet"):
+            self.options = dataclasses.replace(self.options, expand=False)
+        self.form = self.options.form
+        self._problems: dict = {}
+        self._cache: dict = {}
+        self._maps: dict = {}
+        #: Limits that stop a run early (singular contact)
+        self.checks = StopChecks()
+        #: What the integrator runs: :attr:`dae`, or the ODE with z solved for (``options.form``)
+        self.problem = self._problem(self.form)
+
+    @property
+    def dae(self) -> dict:
+        """The semi-explicit index-1 DAE (``x``, ``z``, ``t``, ``p``, ``ode``, ``alg``) of the vehicle."""
+        return self._problem("dae")
+
+    def _problem(self, form: str) -> dict:
+        """The DAE (``form`` 'dae') or the ODE with ``z`` solved for (``'ode'``), built once each."""
+        if form in self._problems:
+            return self._problems[form]
+        veh = self.vehicle
+        x = ca.SX.sym("x", veh.nx)
+        z = ca.SX.sym("z", veh.nz)
+        t = ca.SX.sym("t")
+        t0 = ca.SX.sym("t0")
+        u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
+        if hasattr(veh.terrain, "span_jet"):
+            prob = self._spline_dae(x, z, t, t0, form == "ode")
+        elif form == "ode":
+            us = ca.SX.sym("u", veh.nu)
+            kin = veh.kinematics(x, z, us)
+            f = eliminate_linear(x, z, us, kin["xdot"], kin["alg"])[0]
+            prob = {"x": x, "p": t0, "t": t, "ode": ca.substitute(f, us, u)}
+        else:
+            prob = {"x": x, "z": z, "p": t0, "t": t, "ode": veh.ode(x, z, u), "alg": veh.alg(x, z, u)}
+        self._problems[form] = prob
+        return prob
+
+    def _spline_dae(self, x, z, t, t0, eliminate: bool = False) -> dict:
+        """The same DAE (or with ``eliminate`` the ODE) for a spline terrain, with its Jacobian given to
+        the integrator explicitly (see :func:`wmr_casadi.integrate.spline_dae`); the jets are those at
+        the contacts."""
+        veh = self.vehicle
+        Js = ca.SX.sym("jets", 6, veh.nw)
+        us = ca.SX.sym("u", veh.nu)
+        kin = veh.kinematics(x, z, us, [Js[:, i] for i in range(veh.nw)])
+        return spline_dae(veh.terrain, x, z, t, t0, kin["xdot"], kin["alg"], Js, veh.layout.contact_sites,
+                          us, self.inputs, self.options.jit, eliminate)
+
+    def u_at(self, t) -> np.ndarray:
+        """Input values at times ``t``, shape (len(t), nu)."""
+        return np.stack([s(np.atleast_1d(t)) for s in self.inputs], -1)
+
+    def simulate(self, placement: Placement, t_end: float = 20.0, dt_out: float = 0.01,
+                 t0: float = 0.0, times=None, progress=None) -> Trajectory:
+        """Integrate from a consistent placement (see :meth:`Vehicle.place`).
+
+        Parameters
+        ----------
+        placement : Placement
+        t_end, dt_out : float
+            Duration and output spacing (s).
+        t0 : float
+            Start time (s) at which the inputs are evaluated.
+        times : array_like, shape (N,), optional
+            Explicit output times (strictly increasing, ``times[0]`` the start);
+            overrides ``t_end``, ``dt_out`` and ``t0``.
+        progress : Progress or bool, optional
+            Report simulated time and integrator steps (see :mod:`wmr_casadi.progress`).
+
+        Raises
+        ------
+        SimulationError
+            If a wheel leaves the terrain, a contact or the velocity system
+            becomes singular, or IDAS fails; ``err.result`` holds the run up to there.
+        """
+        veh = self.vehicle
+        if times is None:
+            times = output_grid(t_end, dt_out, t0)
+        else:
+            times = np.asarray(times, float)
+            if times.ndim != 1 or len(times) < 2 or np.any(np.diff(times) <= 0):
+                raise InputError("`times` must be a strictly increasing 1-D array of at least 2 times")
+            t0 = float(times[0])
+        z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
+        ode = self.form == "ode"
+        tic = time.perf_counter()
+        run = run_grid(self.problem, placement.x0, None if ode else z0, times, self.options, cache=self._cache,
+                       progress=progress)
+        wall = time.perf_counter() - tic
+        A, b = self._velocity_samples(run.x, run.t)
+        ratio = self._singular_ratios(A)
+        if ode:  # the velocities at the samples, solved as in the right-hand side
+            run.z = np.full((len(run.t), veh.nz), np.nan)
+            ok = ratio > 1e-12
+            run.z[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+            run.z[0] = z0
+        traj = self.trajectory(run.t, run.x, run.z)
+        traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
+                      "placement_time": placement.wall_time}
+        traj.breakpoints = breakpoints(self.inputs)
+        labels = [f"wheel {i + 1}" for i in range(veh.nw)]
+        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, self.checks, labels)
+        sing = self._singular_velocity(ratio, traj.t)
+        if sing is not None and (stop is None or sing[0] < stop[0]):
+            stop = sing
+        if stop is not None:
+            k, cause, msg = stop
+            stop_run(traj, k, cause, msg)
+        if run.failed is not None:
+            k = len(traj.t)
+            cause, why = self._explain(traj, run, times)
+            stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
+                                       f"{self._method_name()}: {run.failed}")
+        return traj
+
+    def _method_name(self) -> str:
+        method = self.options.method
+        if method == "auto":
+            method = "cvodes" if self.form == "ode" else "idas"
+        return method.upper()
+
+    def _velocity_samples(self, X, t):
+        """``A`` (N, nz, nz) and ``b`` (N, nz) of the velocity system at the samples."""
+        veh = self.vehicle
+        N = len(t)
+        A, b = self._mapped(veh.velocity_system, N)(X.T, self.u_at(t).T)
+        return np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2), np.array(b).T
+
+    @staticmethod
+    def _singular_ratios(A):
+        s = np.linalg.svd(A, compute_uv=False)
+        return s[:, -1] / s[:, 0]
+
+    def _singular_velocity(self, ratio, t):
+        bad = ratio <= 1e-9
+        if not bad.any():
+            return None
+        k = int(np.argmax(bad))
+        return k, "singular_velocity", (f"the velocity equations are singular at t = {t[k]:.4g} s (singular value "
+                                        f"ratio {ratio[k]:.2e}): the inputs no longer determine the motion")
+
+    def _explain(self, traj, run, times):
+        k = len(traj.t) - 1
+        kmin = traj.kmin
+        if np.any(kmin[-1] < self.checks.kmin_drop * kmin[0]):
+            i = int(np.argmin(kmin[-1] / kmin[0]))
+            return "singular_contact", f"wheel {i + 1}: K1 + K* is becoming singular"
+        ratios = []
+        for xk, tk in ((run.x[0], traj.t[0]), (run.x[-1], traj.t[-1])):
+            A, _ = self.vehicle.velocity_system(xk, self.u_at(tk)[0])
+            s = np.linalg.svd(np.array(A), compute_uv=False)
+            ratios.append(s[-1] / s[0])
+        # the conditioning fell by orders of magnitude on the way to the failure
+        if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
+            return "singular_velocity", (f"the velocity equations are becoming singular (singular value ratio "
+                                         f"{ratios[1]:.1e}, {ratios[0]:.1e} at the start)")
+        if k + 1 < len(times):
+            dt = times[k + 1] - times[k]
+            xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
+            for i in range(self.vehicle.nw):
+                ground = self.vehicle.layout.ground_point(i)
+                nxt = run.x[-1][ground] + 2 * dt * xd[ground]
+                if not self.vehicle.terrain.contains(nxt[0], nxt[1]):
+                    return "domain", f"wheel {i + 1} is about to leave the terrain"
+        return "integrator", "cause not identified"
+
+    def _mapped(self, f, N: int):
+        # building a mapped Function costs milliseconds; runs on one grid reuse it
+        key = (f.name(), N)
+        if key not in self._maps:
+            self._maps[key] = f.map(N)
+        return self._maps[key]
+
+    def trajectory(self, t, X, Z=None) -> Trajectory:
+        """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, nx) and ``Z`` (N, nz)."""
+        veh = self.vehicle
+        N, W = len(t), veh.nw
+        o = self._mapped(veh.outputs, N)(X.T)
+        R = np.array(o[0]).reshape(3, N, W, 3).transpose(1, 2, 0, 3)  # (3, N*W*3) -> (N, W, 3, 3)
+        c = np.array(o[1]).reshape(3, N, W).transpose(1, 2, 0)
+        p = np.array(o[2]).reshape(3, N, W).transpose(1, 2, 0)
+        n = np.array(o[3]).reshape(3, N, W).transpose(1, 2, 0)
+        Rp = np.array(o[4]).reshape(3, N, 3).transpose(1, 0, 2)
+        P = np.array(o[5]).T
+        closure = np.array(o[6]).T
+        kmin = np.array(o[7]).T
+        U = self.u_at(t)
+        slip = None
+        if Z is not None:
+            slip = np.array(self._mapped(veh.slip_speed, N)(X.T, Z.T, U.T)).T
+        radii = np.array([w.torus_radii for w in veh.description.wheels])
+        r1 = float(radii[0, 0]) if np.all(radii[:, 0] == radii[0, 0]) else radii[:, 0]
+        r2 = float(radii[0, 1]) if np.all(radii[:, 1] == radii[0, 1]) else radii[:, 1]
+        return Trajectory(
+            t=np.asarray(t), r1=r1, r2=r2, wheel_R=R, wheel_center=c, contact_point=p,
+            ground_normal=n, contact_coords=X[:, :veh.layout.n_contact].reshape(N, W, 5), kmin=kmin, terrain=veh.terrain,
+            platform_R=Rp, platform_p=P, joints=X[:, veh.layout.joint_slice], joint_names=veh.joint_names, closure=closure,
+            closure_names=veh.closure_names, inputs=U, input_names=veh.input_names, slip_speed=slip)
+
+
+def simulate_vehicle(terrain: Terrain, inputs: Sequence, x: float = 0.0, y: float = 0.0,
+                     heading: float = math.pi / 2, phi3: float | None = None, t_end: float = 20.0,
+                     dt_out: float = 0.01, params: VehicleParams | VehicleDescription | None = None,
+                     options: IntegratorOptions | None = None, delta1: float | None = None,
+                     delta2: float | None = None, **joints: float) -> Trajectory:
+    """One-shot vehicle simulation: place the vehicle, then integrate (see :class:`VehicleSimulator`)."""
+    veh = Vehicle(terrain, params)
+    placement = veh.place(x, y, heading, phi3, delta1, delta2, **joints)
+    return VehicleSimulator(veh, inputs, options).simulate(placement, t_end, dt_out)
