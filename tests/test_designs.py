@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_vehicle import M, Rx, Ry, Rz, rodrigues, tol_unit, vee_skew
 from wmr_casadi.apps import cli
 from wmr_casadi.models.description import VehicleDescription, Wheel
 from wmr_casadi.models.designs import DESIGNS, design
 from wmr_casadi.apps.compare import compare_designs
 from wmr_casadi.errors import InputError
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle, VehicleParams, steering_for_rates
 from wmr_casadi.simulation.vehicle import VehicleSimulator
+from helpers import M, Rx, Ry, Rz, rodrigues, tol_unit, vee_skew
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

@@ -24,6 +24,7 @@ from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator
+from helpers import tol_unit
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 RNG = np.random.default_rng(7)
@@ -34,11 +35,6 @@ def _dem() -> DEMTerrain:
     x, y = np.linspace(-1.5, 2.5, 15), np.linspace(-2.0, 4.0, 19)
     X, Y = np.meshgrid(x, y, indexing="ij")
     return DEMTerrain(x, y, 0.05 * np.sin(1.3 * X) * np.cos(0.9 * Y) + 0.02 * X)
-
-
-def _unit(traj, opts: IntegratorOptions) -> float:
-    X = np.concatenate([traj.contact_coords.reshape(len(traj.t), -1), traj.joints], 1)
-    return opts.atol + opts.rtol * float(np.max(np.abs(X)))
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +68,7 @@ def test_ode_and_dae_runs_agree_and_the_ode_run_is_slip_free_at_the_samples(dem_
     a = VehicleSimulator(veh, U, IntegratorOptions(form="dae")).simulate(pl, 2.0, 0.02)
     b = VehicleSimulator(veh, U, IntegratorOptions(form="ode")).simulate(pl, 2.0, 0.02)
     assert a.success and b.success and len(a.t) == len(b.t) == 101
-    bound = (a.stats["steps"] + b.stats["steps"]) * max(_unit(a, opts), _unit(b, opts))
+    bound = (a.stats["steps"] + b.stats["steps"]) * max(tol_unit(a, opts), tol_unit(b, opts))
     assert np.allclose(b.contact_coords, a.contact_coords, rtol=0, atol=bound)
     assert np.allclose(b.joints, a.joints, rtol=0, atol=bound)
     assert b.max_closure_residual() <= 1e-9
@@ -94,7 +90,7 @@ def test_least_slip_design_through_the_ode_form():
     a = VehicleSimulator(veh, scen.inputs, IntegratorOptions(form="dae")).simulate(pl, 1.0, 0.02)
     b = VehicleSimulator(veh, scen.inputs, IntegratorOptions(form="ode")).simulate(pl, 1.0, 0.02)
     assert a.success and b.success
-    bound = (a.stats["steps"] + b.stats["steps"]) * max(_unit(a, opts), _unit(b, opts))
+    bound = (a.stats["steps"] + b.stats["steps"]) * max(tol_unit(a, opts), tol_unit(b, opts))
     assert np.allclose(b.contact_coords, a.contact_coords, rtol=0, atol=bound)
     assert np.allclose(b.joints, a.joints, rtol=0, atol=bound)
     # the least slip speeds themselves: velocities, so gamma times the state bound
@@ -116,20 +112,17 @@ def test_ode_form_reports_a_singular_velocity_system(flat_vehicle):
     assert info.value.cause == "singular_velocity" and "t = 0 s" in str(info.value)
     # steering into it: phi3 = pi/2 - 0.2 + 0.1 t is singular at t = 2 s
     pl = veh.place(0.0, 0.5, math.pi / 2, math.pi / 2 - 0.2)
-    with pytest.raises(SimulationError) as info:
-        VehicleSimulator(veh, [0.5, -0.5, 0.1], ode).simulate(pl, 4.0, 0.01)
-    err = info.value
-    assert err.cause == "singular_velocity", str(err)
-    assert 2.0 - 0.02 <= err.t <= 2.0 and "\n" not in str(err)
+    part = VehicleSimulator(veh, [0.5, -0.5, 0.1], ode).simulate(pl, 4.0, 0.01)
+    assert part.success is False and part.status == "singular_velocity", part.message
+    assert 2.0 - 0.02 <= part.t[-1] <= 2.0 and "\n" not in part.message
 
 
 def test_ode_form_failure_names_cvodes(flat_vehicle):
     pl = flat_vehicle.place(0.0, 0.5, math.pi / 2)
-    with pytest.raises(SimulationError) as info:
-        VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(form="ode", max_num_steps=3)).simulate(
-            pl, 1.0, 0.01)
-    msg = str(info.value)
-    assert info.value.cause == "integrator" and info.value.t == 0.0
+    part = VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(form="ode", max_num_steps=3)).simulate(
+        pl, 1.0, 0.01)
+    msg = part.message
+    assert part.success is False and part.status == "integrator" and part.t.tolist() == [0.0]
     assert "CVODES: " in msg and "CV_TOO_MUCH_WORK" in msg and "\n" not in msg
 
 

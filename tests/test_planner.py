@@ -35,7 +35,7 @@ from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator
-from toml_files import dump_toml
+from helpers import dump_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

@@ -9,10 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -21,7 +18,7 @@ import pytest
 
 from wmr_casadi.results.audit import audit_poses
 from wmr_casadi.geometry.terrain import FlatTerrain
-from toml_files import write_toml
+from helpers import assert_one_error_line, run_cli, write_toml
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FLAT_SIDE = PROBLEMS / "plan_flat_side.toml"
@@ -32,21 +29,6 @@ STATE_NAMES = [f"{c}{i}" for i in (1, 2, 3) for c in ("u", "v", "ug", "vg", "psi
 SUMMARY_KEYS = {"success", "solver_status", "iterations", "solve_time", "goal_error_plan",
                 "goal_error_simulation", "max_tilt_simulation", "objective", "constraint_violations"}
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def run_cli(*args):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
-                          text=True, env=env, timeout=300)
-
-
-def assert_one_error_line(proc, code=1):
-    assert proc.returncode == code, (proc.returncode, proc.stderr)
-    lines = proc.stderr.splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("wmr: error: "), proc.stderr
-    assert "Traceback" not in proc.stderr + proc.stdout
-    return lines[0]
 
 
 def flat_side_data() -> dict:

@@ -29,6 +29,7 @@ from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle, steering_for_rates
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 from wmr_casadi.simulation.wheel import WheelSimulator
+from helpers import tolerance_units
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 LINE = re.compile(r"t = ([0-9.e+-]+) / ([0-9.e+-]+) s \((\d+)%\), (\d+) integrator steps")
@@ -42,11 +43,6 @@ class FakeTTY(io.StringIO):
 def shown(stream) -> list:
     """The successive contents of the progress line."""
     return [part for part in re.split(r"[\r\n]", stream.getvalue()) if part.strip()]
-
-
-def tolerance_units(a, b, opts):
-    """Largest difference of two runs' states (N, n) in units of atol + rtol * max|y|."""
-    return np.max(np.abs(a - b)) / (opts.atol + opts.rtol * np.max(np.abs(a)))
 
 
 # ------------------------------------------------------------------ the reporter alone

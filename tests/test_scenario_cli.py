@@ -18,23 +18,9 @@ from wmr_casadi.results.audit import audit_poses
 from wmr_casadi.errors import InputError, InputTypeError
 from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from helpers import assert_one_error_line, run_cli
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-
-
-def run_cli(*args, cwd=None):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
-                          text=True, env=env, cwd=cwd, timeout=120)
-
-
-def assert_one_error_line(proc):
-    assert proc.returncode == 1, proc
-    lines = proc.stderr.splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("wmr: error:"), proc.stderr
-    assert "Traceback" not in proc.stderr + proc.stdout
-    return lines[0]
 
 
 def test_console_script_is_installed_next_to_the_interpreter():
@@ -215,16 +201,14 @@ def test_cli_reports_missing_scenario_file(tmp_path):
     assert "absent.toml" in line and "does not exist" in line
 
 
-def test_integrator_failure_is_a_simulation_error(tmp_path):
+def test_integrator_failure_is_a_stopped_run(tmp_path):
     # max_num_steps = 5 cannot cover even the first 0.01 s from a cold start (CVODES starts with
     # steps ~1e-6 s), so the integrator itself fails: cause 'integrator', partial run = q0 only.
-    from wmr_casadi.errors import SimulationError
     f = tmp_path / "steps.toml"
     f.write_text(BASE.replace("dt_out = 0.01", "dt_out = 0.01\nmax_num_steps = 5"))
-    with pytest.raises(SimulationError) as info:
-        load_scenario(f).run()
-    assert info.value.cause == "integrator"
-    assert len(info.value.result.t) == 1 and info.value.t == 0.0
+    part = load_scenario(f).run()
+    assert part.success is False and part.status == "integrator"
+    assert part.t.tolist() == [0.0] and "integration failed after t = 0 s" in part.message
 
 
 def test_cli_integrator_failure_prints_one_error_line(tmp_path):

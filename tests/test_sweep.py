@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toml_files import write_toml
 from wmr_casadi.errors import InputError
 from wmr_casadi.scenarios.loader import load_scenario
+from helpers import run_cli, write_toml
 from wmr_casadi.apps.sweep import FIGURES, Sweep, parse_set, parse_value, run_sweep, split_values
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -43,12 +43,6 @@ def short(tmp_path: Path, name: str, **changes) -> Path:
 @pytest.fixture
 def case1(tmp_path):
     return short(tmp_path, "vehicle_case1_flat.toml")
-
-
-def run_cli(*args, **kw):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
-                          text=True, env=env, timeout=120, **kw)
 
 
 def read_csv(path: Path) -> list[dict]:

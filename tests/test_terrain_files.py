@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 import tifffile
-from toml_files import write_toml
 from wmr_casadi.apps import cli
 from wmr_casadi.errors import InputError, InputTypeError
 from wmr_casadi.scenarios.schema import Section
@@ -26,6 +25,7 @@ from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.terrain import DEMTerrain
 from wmr_casadi.grids.files import read_grid, resample_grid, write_grid
 from wmr_casadi.grids.generate import generate_terrain
+from helpers import write_toml
 
 
 X = 1.0 + 0.25 * np.arange(9)        # 1.0 .. 3.0

@@ -31,53 +31,21 @@ from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane
 from wmr_casadi.models.vehicle import Vehicle, VehicleParams, steering_for_rates
 from wmr_casadi.simulation.vehicle import VehicleSimulator
+from helpers import M, Rx, Ry, Rz, n_steps, rodrigues, tol_unit, vee_skew
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 BUMPS = PROBLEMS / "bumps.npz"
 SKEW = "0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y"   # f_x f_y != 0: non-orthogonal Monge patch
 DEFAULT = IntegratorOptions()                          # rtol 1e-11, atol 1e-12
-M = np.diag([-1.0, -1.0, 1.0])                         # Rz(pi), the documented wheel mounting
 JOINTS = ["theta1", "theta2", "theta3", "delta1", "delta2", "phi3"]
 CLOSURE = ["d12", "d13", "d23", "c2_x", "c2_y", "c2_z", "c3_x", "c3_y", "c3_z",
            "R2_x", "R2_y", "R2_z", "R3_x", "R3_y", "R3_z"]
 
 
 # --------------------------------------------------------------------------------------------
-# numpy helpers, written from the documented conventions only
+# numpy helpers, written from the documented conventions only (the rotations: tests/helpers.py)
 # --------------------------------------------------------------------------------------------
-
-def Rx(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.moveaxis(np.array([[o, z, z], [z, c, -s], [z, s, c]]), (0, 1), (-2, -1))
-
-
-def Ry(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.moveaxis(np.array([[c, z, s], [z, o, z], [-s, z, c]]), (0, 1), (-2, -1))
-
-
-def Rz(a):
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.moveaxis(np.array([[c, -s, z], [s, c, z], [z, z, o]]), (0, 1), (-2, -1))
-
-
-def rodrigues(w, s):
-    """exp([w]_x s)."""
-    th = np.linalg.norm(w) * s
-    if th == 0:
-        return np.eye(3)
-    k = w / np.linalg.norm(w)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(th) * K + (1 - math.cos(th)) * K @ K
-
-
-def vee_skew(A):
-    return 0.5 * np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
-
 
 def wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
@@ -96,17 +64,6 @@ def joint_rotations(joints):
     for th, de, ph in ((th1, d1, zero), (th2, d2, zero), (th3, zero, ph3)):
         out.append(M @ Rz(ph) @ Ry(de) @ Rx(th))
     return np.stack(out, 1)
-
-
-def tol_unit(traj, opts=DEFAULT):
-    X = np.concatenate([traj.contact_coords.reshape(len(traj.t), -1), traj.joints], 1)
-    return opts.atol + opts.rtol * float(np.max(np.abs(X)))
-
-
-def n_steps(traj) -> int:
-    steps = traj.stats.get("steps", -1)
-    assert steps > 0, "the run must report its IDAS steps (used as the global error bound)"
-    return steps
 
 
 # sum of |weights| (times dt) of the one-sided 5-point first derivative (-25/12, 4, -3, 4/3, -1/4)
@@ -592,20 +549,16 @@ def test_driving_off_the_domain_stops_with_the_partial_run():
     veh = Vehicle(FlatTerrain(domain=((-5, 5), (-5, DOMAIN_YMAX))))
     pl = veh.place(0.0, 0.5, math.pi / 2)
     dt = 0.01
-    with pytest.raises(SimulationError) as info:
-        VehicleSimulator(veh, [0.5, 0.5, 0.0]).simulate(pl, 10.0, dt)
-    err = info.value
-    assert err.cause == "domain"
-    msg = str(err)
+    part = VehicleSimulator(veh, [0.5, 0.5, 0.0]).simulate(pl, 10.0, dt)
+    assert part.success is False and part.status == "domain"
+    msg = part.message
     assert "wheel 3" in msg and "\n" not in msg
     m = re.search(r"at t = ([0-9.]+) s", msg)
     assert m, msg
-    # the message names the first sample past t*; err.t is the last sample before it
+    # the message names the first sample past t*; the run ends at the last sample before it
     assert T_CROSS < float(m.group(1)) <= T_CROSS + dt + 1e-9
-    assert err.t <= T_CROSS < err.t + dt + 1e-9
-    part = err.result
-    assert part is not None and not part.success
-    assert part.t[-1] == err.t and len(part.t) == int(math.floor(T_CROSS / dt)) + 1
+    assert part.t[-1] <= T_CROSS < part.t[-1] + dt + 1e-9
+    assert len(part.t) == int(math.floor(T_CROSS / dt)) + 1
     xy = part.contact_coords[:, :, 2:4]
     assert np.all(xy[..., 1] <= DOMAIN_YMAX)
     # the partial run is the straight-line motion: P_y = 0.5 + 0.15 t, front contact 1.5 + 0.15 t
@@ -656,26 +609,22 @@ def test_steering_into_the_singularity_is_reported_as_singular_velocity(flat_veh
     # the inputs are consistent there); IDAS cannot pass the singular point.
     veh = flat_vehicle
     pl = veh.place(0.0, 0.5, math.pi / 2, math.pi / 2 - 0.2)
-    with pytest.raises(SimulationError) as info:
-        VehicleSimulator(veh, [0.5, -0.5, 0.1]).simulate(pl, 4.0, 0.01)
-    err = info.value
+    part = VehicleSimulator(veh, [0.5, -0.5, 0.1]).simulate(pl, 4.0, 0.01)
     t_s = 2.0
-    assert t_s - 0.02 <= err.t <= t_s                    # it stops there, not earlier or later
-    assert err.cause == "singular_velocity", str(err)
-    times = [float(v) for v in re.findall(r"t = ([0-9.]+) s", str(err))]
-    assert any(abs(v - t_s) <= 0.02 for v in times), str(err)
+    assert t_s - 0.02 <= part.t[-1] <= t_s                # it stops there, not earlier or later
+    assert part.success is False and part.status == "singular_velocity", part.message
+    times = [float(v) for v in re.findall(r"t = ([0-9.]+) s", part.message)]
+    assert any(abs(v - t_s) <= 0.02 for v in times), part.message
 
 
 def test_idas_failure_names_time_and_idas_message(flat_vehicle):
     pl = flat_vehicle.place(0.0, 0.5, math.pi / 2)
-    with pytest.raises(SimulationError) as info:
-        VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(max_num_steps=3)).simulate(pl, 1.0, 0.01)
-    err = info.value
-    msg = str(err)
-    assert err.cause == "integrator"
+    part = VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(max_num_steps=3)).simulate(pl, 1.0, 0.01)
+    msg = part.message
+    assert part.success is False and part.status == "integrator"
     assert "\n" not in msg
     # 3 steps cannot cover the first 0.01 s from a cold start: only t = 0 is computed
-    assert err.t == 0.0 and len(err.result.t) == 1
+    assert part.t.tolist() == [0.0]
     assert "after t = 0 s" in msg
     assert "IDA_TOO_MUCH_WORK" in msg and "IDAS" in msg
 

@@ -5,12 +5,11 @@ Each call costs about a second (imports, model build and figures of the partial 
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
+from helpers import run_cli
 
 # Straight ahead at 0.5 rad/s with rho = 0.3 m: 0.15 m/s.  P starts at y = 0.5 (axle midpoint at
 # y = 0), so the front wheel's contact starts at y = 1.5 and crosses the domain's edge y = 2.5 at
@@ -45,12 +44,6 @@ dt_out = 0.01
 T_CROSS = 1.0 / 0.15
 
 
-def run_cli(*args):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, args)], capture_output=True,
-                          text=True, env=env, timeout=120)
-
-
 def test_cli_vehicle_leaving_the_domain(tmp_path):
     f = tmp_path / "off_edge.toml"
     f.write_text(SCENARIO)
@@ -67,6 +60,8 @@ def test_cli_vehicle_leaving_the_domain(tmp_path):
     with np.load(out / "trajectory.npz") as d:
         t, cc, P = d["t"], d["contact_coords"], d["platform_p"]
         assert d["joint_names"].tolist() == ["theta1", "theta2", "theta3", "delta1", "delta2", "phi3"]
+        # the file says the run stopped, why, and the message printed as the error line
+        assert not d["success"] and str(d["status"]) == "domain" and f"wmr: error: {d['message']}" == line
     n = math.floor(T_CROSS / 0.01) + 1
     assert len(t) == n and t[-1] == pytest.approx(6.66, abs=1e-12)
     assert t[-1] <= T_CROSS < t[-1] + 0.01

@@ -25,7 +25,9 @@ from wmr_casadi.errors import InputError, InputTypeError, SimulationError
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.geometry.surfaces import Torus
 from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain
+from wmr_casadi.results.trajectory import Trajectory
 from wmr_casadi.simulation.wheel import WheelSimulator
+from helpers import n_steps
 
 BUMPS = Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 
@@ -33,12 +35,6 @@ R1, R2 = 0.05, 0.25                               # the paper's wheel (m)
 Q0 = (np.pi / 2, 3 * np.pi / 2, 0.0, 0.0, -np.pi)  # the paper's initial contact coordinates
 DEFAULT = IntegratorOptions()                      # rtol 1e-11, atol 1e-12
 SKEW = "0.08*sin(1.1*x+0.3)*cos(0.9*y) + 0.03*x*y"  # f_x f_y != 0: non-orthogonal Monge patch
-
-
-def n_steps(traj) -> int:
-    steps = traj.stats.get("steps", -1)
-    assert steps > 0, "the run must report its integrator steps (used as the global error bound)"
-    return steps
 
 
 def circle(r1, r2, wx, wz, t):
@@ -312,20 +308,16 @@ def test_leaving_a_flat_domain_stops_at_the_closed_form_exit_time():
     terrain = FlatTerrain(domain=((-0.3, 3.0), (-3.0, 3.0)))
     dt = 0.01
     t_exit = 2 * np.pi / 3
-    with pytest.raises(SimulationError) as info:
-        WheelSimulator(Torus(R1, R2), terrain, [1.0, 0.0, -0.5]).simulate(Q0, t_end=5.0, dt_out=dt)
-    err = info.value
-    assert err.cause == "domain"
-    part = err.result
-    assert part is not None and not part.success
+    part = WheelSimulator(Torus(R1, R2), terrain, [1.0, 0.0, -0.5]).simulate(Q0, t_end=5.0, dt_out=dt)
+    assert part.success is False and part.status == "domain"
+    assert "left the terrain" in part.message and "\n" not in part.message
     # the partial run holds every sample up to the last one inside: t[-1] <= t* < t[-1] + dt
     assert part.t[-1] <= t_exit < part.t[-1] + dt
     assert len(part.t) == int(np.floor(t_exit / dt)) + 1
-    assert err.t == part.t[-1]
     assert np.all(terrain.contains(part.contact_point[:, 0, 0], part.contact_point[:, 0, 1]))
     # the message names the time of the first sample outside (to its 4 printed digits)
-    assert abs(_message_time(str(err)) - t_exit) <= dt
-    assert "-0.3" in str(err)
+    assert abs(_message_time(part.message) - t_exit) <= dt
+    assert "-0.3" in part.message
 
 
 def test_leaving_the_dem_stops_with_domain_error():
@@ -335,20 +327,16 @@ def test_leaving_the_dem_stops_with_domain_error():
     # 3.3 1/m, slopes <= ~0.1) change the ground speed and the path by ~10 %.
     dem = DEMTerrain.from_file(BUMPS)
     dt = 0.01
-    with pytest.raises(SimulationError) as info:
-        WheelSimulator(Torus(R1, R2), dem, [1.0, 0.0, 0.5]).simulate(
-            (np.pi / 2, 3 * np.pi / 2, 2.8, 0.0, -np.pi), t_end=5.0, dt_out=dt)
-    err = info.value
-    assert err.cause == "domain"
-    part = err.result
+    part = WheelSimulator(Torus(R1, R2), dem, [1.0, 0.0, 0.5]).simulate(
+        (np.pi / 2, 3 * np.pi / 2, 2.8, 0.0, -np.pi), t_end=5.0, dt_out=dt)
+    assert part.success is False and part.status == "domain"
     x = part.contact_point[:, 0, 0]
     assert np.all(dem.contains(x, part.contact_point[:, 0, 1]))
     # the last sample inside is within one sample's travel (<= 1.2 x 0.3 m/s x dt) of the edge
     assert 3.0 - x[-1] <= 1.2 * 0.3 * dt
     t_flat = 2 * np.arccos(2 / 3)
     assert abs(part.t[-1] - t_flat) <= 0.1 * t_flat
-    assert err.t == part.t[-1]
-    assert abs(_message_time(str(err)) - (part.t[-1] + dt)) <= 1e-3 * part.t[-1]
+    assert abs(_message_time(part.message) - (part.t[-1] + dt)) <= 1e-3 * part.t[-1]
 
 
 def test_singular_contact_in_a_trough_of_matching_curvature():
@@ -362,23 +350,48 @@ def test_singular_contact_in_a_trough_of_matching_curvature():
     """
     dt = 0.01
     t_sing = 1 / 0.3
-    with pytest.raises(SimulationError) as info:
-        WheelSimulator(Torus(R1, R2), ExpressionTerrain("(5 + 5*y)*x**2"), [1.0, 0.0, 0.0]).simulate(
-            Q0, t_end=5.0, dt_out=dt)
-    err = info.value
-    assert err.cause == "singular_contact"
-    part = err.result
+    part = WheelSimulator(Torus(R1, R2), ExpressionTerrain("(5 + 5*y)*x**2"), [1.0, 0.0, 0.0]).simulate(
+        Q0, t_end=5.0, dt_out=dt)
+    assert part.success is False and part.status == "singular_contact"
     t, p = part.t, part.contact_point[:, 0]
     # direction of travel and speed, against y = 0.3 t (a constant rate: normalised bound)
     assert np.max(np.abs(p[:, 0])) <= 1e-12
     assert np.max(np.abs(p[:, 1] - 0.3 * t) / (DEFAULT.atol + DEFAULT.rtol * np.abs(p[:, 1]))) <= len(t)
     # the stop is just before the singularity (the last good sample is within one spacing)
-    assert t_sing - dt < err.t <= t_sing
-    assert err.t == t[-1]
-    assert abs(_message_time(str(err)) - t_sing) <= dt
-    assert "singular" in str(err)
+    assert t_sing - dt < t[-1] <= t_sing
+    assert abs(_message_time(part.message) - t_sing) <= dt
+    assert "singular" in part.message
     # the reported smallest eigenvalue follows the closed form (round-off and the y error x 10)
     np.testing.assert_allclose(part.kmin[:, 0], np.minimum(10 - 3 * t, 10 / 3), rtol=0, atol=1e-9)
+
+
+def test_a_contact_singular_at_the_start_raises():
+    # z = 10 x^2: across the trough the ground curves as tightly as the tube (2 a = 1/r1 = 20 1/m)
+    # already at q0, so not even the first sample is good: nothing to return
+    with pytest.raises(SimulationError) as info:
+        WheelSimulator(Torus(R1, R2), ExpressionTerrain("10*x**2"), [1.0, 0.0, 0.0]).simulate(
+            Q0, t_end=1.0, dt_out=0.01)
+    assert info.value.cause == "singular_contact" and "t = 0 s" in str(info.value)
+
+
+def test_a_full_run_is_completed(paper_flat_run):
+    tr = paper_flat_run
+    assert tr.success is True and tr.status == "completed" and tr.message == "completed"
+    assert tr.t[-1] == 10.0
+
+
+def test_stopped_run_file_keeps_success_status_and_message(tmp_path):
+    terrain = FlatTerrain(domain=((-0.3, 3.0), (-3.0, 3.0)))
+    part = WheelSimulator(Torus(R1, R2), terrain, [1.0, 0.0, -0.5]).simulate(Q0, t_end=5.0, dt_out=0.01)
+    assert not part.success
+    back = Trajectory.from_npz(part.to_npz(tmp_path / "stopped.npz"))
+    assert back.success is False and back.status == "domain" and back.message == part.message
+    np.testing.assert_array_equal(back.t, part.t)
+    # a file written before these keys existed reads as a completed run
+    old = {k: v for k, v in part.arrays().items() if k not in ("success", "status", "message")}
+    np.savez(tmp_path / "old.npz", **old)
+    back = Trajectory.from_npz(tmp_path / "old.npz")
+    assert back.success is True and back.status == "completed" and back.message == "completed"
 
 
 # --------------------------------------------------------------------------------------------

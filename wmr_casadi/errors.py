@@ -2,8 +2,10 @@
 
 Every error the library raises on purpose derives from :class:`WmrError`, so
 that the command line can print it as one line.  Input errors are also
-``ValueError`` or ``TypeError``; failures of a run carry what was computed up
-to the failure.
+``ValueError`` or ``TypeError``.  A run that stops early does not raise: the
+simulators return its trajectory up to the stop with ``success`` False (see
+:class:`wmr_casadi.results.Trajectory`); only a run that cannot start raises
+:class:`SimulationError`.
 """
 from __future__ import annotations
 
@@ -26,24 +28,27 @@ class InputTypeError(WmrError, TypeError):
 
 
 class SimulationError(WmrError, RuntimeError):
-    """A run stopped early.
+    """A run failed at its start, so there is no trajectory to return.
+
+    Raised when the velocity system is singular at the initial state (the
+    inputs do not determine the motion) or the first sample already fails a
+    stop check (a singular contact).  A run that stops later is not an error:
+    ``simulate`` returns the trajectory up to the stop with ``success`` False,
+    ``status`` the cause and ``message`` this same kind of text.
 
     Attributes
     ----------
     t : float
-        Time (s) of the last sample that was computed correctly.
+        Time (s) of the start, where the run failed.
     cause : str
-        Short name of the cause: ``'domain'``, ``'singular_contact'``,
-        ``'singular_velocity'``, ``'integrator'``.
-    result : object or None
-        The trajectory up to ``t`` (a :class:`wmr_casadi.results.Trajectory`).
+        Short name of the cause: ``'singular_velocity'``, ``'singular_contact'``
+        (the values of :attr:`Trajectory.status`).
     """
 
-    def __init__(self, message: str, *, t: float, cause: str, result: Any = None):
+    def __init__(self, message: str, *, t: float, cause: str):
         super().__init__(message)
         self.t = t
         self.cause = cause
-        self.result = result
 
 
 class PlacementError(WmrError, ValueError):

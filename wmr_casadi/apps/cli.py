@@ -47,18 +47,20 @@ def cmd_simulate(args) -> int:
     tic = time.perf_counter()
     try:
         traj = scen.run(progress=_progress(args))
-    except SimulationError as exc:
+    except SimulationError as exc:  # the run could not start: no trajectory to write
         out.mkdir(parents=True, exist_ok=True)
-        if exc.result is not None and len(exc.result.t):
-            exc.result.to_npz(out / "trajectory.npz")
-            if len(exc.result.t) >= 5:
-                exc.result.plot(out)
-            print(exc.result.summary())
-            print(f"partial trajectory up to t = {exc.t:.4g} s written to {out / 'trajectory.npz'}")
         _say_error(str(exc))
         return 1
     wall = time.perf_counter() - tic
     out.mkdir(parents=True, exist_ok=True)
+    if not traj.success:
+        traj.to_npz(out / "trajectory.npz")
+        if len(traj.t) >= 5:
+            traj.plot(out)
+        print(traj.summary())
+        print(f"partial trajectory up to t = {traj.t[-1]:.4g} s written to {out / 'trajectory.npz'}")
+        _say_error(traj.message)
+        return 1
     traj.to_npz(out / "trajectory.npz")
     traj.plot(out)
     print(f"scenario {args.file}")
@@ -88,11 +90,11 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     plan = planner.solve(placement, progress=progress)
     compare = None
     if scen.compare_inputs is not None:
-        try:
+        try:  # a drive that stops early is compared up to its stop
             compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
                 placement, max(plan.final_time, 1e-3), scen.dt_out, progress=progress)
-        except SimulationError as exc:
-            compare = exc.result
+        except SimulationError:  # it cannot start: no comparison
+            compare = None
     plan.to_npz(out / "plan.npz")
     if plan.simulation is not None:
         plan.simulation.to_npz(out / "trajectory.npz")

@@ -149,9 +149,9 @@ def compare_designs(terrain: Terrain, inputs: Sequence, initial: dict, t_end: fl
         try:
             placement = veh.place(**place_kw)
             traj = VehicleSimulator(veh, u, options).simulate(placement, t_end, dt_out)
-            ok, msg = True, "completed"
-        except SimulationError as exc:
-            traj, ok, msg = exc.result, False, str(exc)
+            ok, msg = traj.success, traj.message
+        except SimulationError as exc:  # the run cannot start: nothing computed
+            traj, ok, msg = None, False, str(exc)
         except WmrError as exc:
             runs[name] = DesignRun(name, None, False, str(exc), {"dof": desc.gruebler()["dof"]})
             continue

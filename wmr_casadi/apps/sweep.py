@@ -35,7 +35,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 import numpy as np
 
 from ..viz import plots
-from ..errors import InputError, InputTypeError, SimulationError, WmrError, describe
+from ..errors import InputError, InputTypeError, WmrError, describe
 from ..scenarios.plan import PlanScenario
 from ..scenarios.schema import UnknownKeyError, read_toml
 from ..scenarios.loader import scenario_from_dict
@@ -277,11 +277,9 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dic
         if isinstance(scen, PlanScenario):
             raise InputError(f"{path}: a planning problem ([goal] section); sweeps run simulations only")
         traj = scen.run()
-        row.update(trajectory_figures(traj), success=True, error="")
-    except SimulationError as exc:
-        if exc.result is not None:
-            row.update(trajectory_figures(exc.result))
-        row.update(success=False, error=_one_line(exc))
+        # a run that stops early is a failed row with its partial figures and the stop's message
+        row.update(trajectory_figures(traj), success=traj.success,
+                   error="" if traj.success else " ".join(traj.message.split()))
     except Exception as exc:  # noqa: BLE001 - any failure of one run is recorded and the sweep goes on
         row.update(success=False, error=_one_line(exc))
     row["wall_time"] = time.perf_counter() - tic

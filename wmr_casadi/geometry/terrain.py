@@ -24,7 +24,10 @@ import numpy as np
 from ..errors import InputError, InputTypeError, describe, finite_number
 from .surfaces import Surface, geometry_expressions
 from ..grids.files import read_grid
-from ..grids.splines import bspline_basis, check_axis_values, diff_coeffs, not_a_knot
+from ..grids.splines import (WAYS_OUT, bspline_basis, check_axis_values, diff_coeffs, fit_spline,
+                             span_table_memory)
+from ..progress import as_progress
+from ..resources import check_memory
 
 __all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
            "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
@@ -288,11 +291,19 @@ class DEMTerrain(Terrain):
         Spline degree, 3 (bicubic) or 5.
     source : str
         Where the data came from, for error messages (for example a file name).
+    progress : Progress or bool, optional
+        Reports a long fit (see :mod:`wmr_casadi.progress`).
+
+    Raises
+    ------
+    InputError
+        For a bad grid, or one whose fit or span table would take more memory than
+        :func:`wmr_casadi.resources.memory_limit` (the message says how much, and what to do).
     """
 
     kind = "dem"
 
-    def __init__(self, x, y, z, degree: int = 3, source: str = "DEM"):
+    def __init__(self, x, y, z, degree: int = 3, source: str = "DEM", progress=None):
         if degree not in (3, 5):
             raise InputError(f"{source}: `degree` must be 3 or 5, got {degree!r}")
         x = self._axis(x, "x", degree, source)
@@ -309,10 +320,10 @@ class DEMTerrain(Terrain):
             raise InputError(f"{source}: `z` must be finite, got {z[i, j]!r} at index ({i}, {j}) "
                              f"and {len(bad) - 1} more")
         self.x, self.y, self.z, self.degree = x, y, z, degree
-        kx, ky = not_a_knot(x, degree), not_a_knot(y, degree)
-        C = np.linalg.solve(bspline_basis(kx, degree, x), z)
-        C = np.linalg.solve(bspline_basis(ky, degree, y), C.T).T
-        self._coeffs, self._knots = C, (kx, ky)
+        # the span table is built when a simulator first needs it: refuse a grid too large for it now
+        check_memory(span_table_memory(len(x), len(y), degree),
+                     f"{source}: the span table of a degree-{degree} spline on {len(x)} x {len(y)} points", WAYS_OUT)
+        self._coeffs, self._knots = fit_spline(x, y, z, degree, source=source, progress=as_progress(progress))
         self.jet = self._jet_function()
         super().__init__(lambda u, v: self.jet(ca.vertcat(u, v))[0],
                          ((x[0], x[-1]), (y[0], y[-1])), name="dem")
@@ -562,7 +573,7 @@ class DEMTerrain(Terrain):
         return arr
 
     @classmethod
-    def from_file(cls, path: str | Path, degree: int = 3, **options) -> "DEMTerrain":
+    def from_file(cls, path: str | Path, degree: int = 3, progress=None, **options) -> "DEMTerrain":
         """Load a DEM file of any format of :func:`wmr_casadi.terrain_files.read_grid`.
 
         ``.npz`` (arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)), ``.npy``,
@@ -571,7 +582,7 @@ class DEMTerrain(Terrain):
         ``resample``, ``z_scale``, ``xy_scale``) are passed to ``read_grid``.
         """
         x, y, z = read_grid(path, **options)
-        return cls(x, y, z, degree=degree, source=str(path))
+        return cls(x, y, z, degree=degree, source=str(path), progress=progress)
 
 
 # Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).

@@ -54,7 +54,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, InputTypeError, describe
-from .splines import bspline_basis, check_axis_values, not_a_knot, regular_axis
+from ..resources import check_memory
+from .splines import check_axis_values, evaluate_spline, fit_memory, fit_spline, regular_axis
 
 __all__ = ["read_grid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
 
@@ -239,11 +240,13 @@ def resample_grid(x, y, z, spacing, *, source: str = "DEM"):
         if len(a) > 20000:
             raise InputError(f"{source}: `resample` = {dd:g} m gives {len(a)} points along {name}; "
                              f"the limit is 20000")
-    kx, ky = not_a_knot(x, 3), not_a_knot(y, 3)
-    C = np.linalg.solve(bspline_basis(kx, 3, x), z)
-    C = np.linalg.solve(bspline_basis(ky, 3, y), C.T).T
-    zn = bspline_basis(kx, 3, xn) @ C @ bspline_basis(ky, 3, yn).T
-    return xn, yn, zn
+    mx, my, nx, ny = len(xn), len(yn), len(x), len(y)
+    # the new grid, the evaluation's dense bases and their product, on top of the fit
+    need = fit_memory(nx, ny) + 8.0 * (4 * mx * nx + 4 * my * ny + mx * ny + 2 * mx * my)
+    check_memory(need, f"{source}: resampling the {nx} x {ny} grid to {mx} x {my} points ({d[0]:g} x {d[1]:g} m)",
+                 "resample coarser, or crop the grid first (`crop_x`, `crop_y`)")
+    C, knots = fit_spline(x, y, z, 3, source=source)
+    return xn, yn, evaluate_spline(C, knots, 3, xn, yn)
 
 
 def write_grid(path: str | Path, x, y, z) -> Path:

@@ -1,9 +1,23 @@
-"""Tensor B-splines through a grid, in numpy: the basis, not-a-knot knots, the interpolating fit, regular axes."""
+"""Tensor B-splines through a grid, in numpy: the basis, not-a-knot knots, the interpolating fit, regular axes.
+
+The fit is the one of :class:`wmr_casadi.geometry.terrain.DEMTerrain` and of
+:func:`wmr_casadi.grids.files.resample_grid`, written once here.  Its memory follows from the
+grid's size alone, so it is estimated (:func:`fit_memory`, :func:`span_table_memory`) and checked
+against :func:`wmr_casadi.resources.memory_limit` before anything is allocated.
+"""
 from __future__ import annotations
 
 import math
+
 import numpy as np
+
 from ..errors import InputError
+from ..progress import Progress
+from ..resources import check_memory
+
+#: What to say when a fit is too large.
+WAYS_OUT = ("crop the grid (`crop_x`, `crop_y` in [terrain]), resample it coarser (`resample`), or use "
+            "degree 3 instead of 5")
 
 
 def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
@@ -65,3 +79,71 @@ def not_a_knot(x: np.ndarray, k: int) -> np.ndarray:
 def regular_axis(a0: float, a1: float, d: float) -> np.ndarray:
     n = int(math.floor((a1 - a0) / d * (1 + 1e-12) + 1e-9)) + 1
     return a0 + d * np.arange(n)
+
+
+def fit_memory(nx: int, ny: int) -> float:
+    """Bytes the interpolating fit of an ``nx`` x ``ny`` grid takes at its peak (estimate).
+
+    The dense basis matrices and the Cox-de Boor recursion (about four ``n x n`` arrays for
+    the longer axis), and the heights, the coefficients and LAPACK's copies (four ``nx x ny``).
+    """
+    return 8.0 * (4 * max(nx, ny) ** 2 + 4 * nx * ny)
+
+
+def span_table_memory(nx: int, ny: int, degree: int) -> float:
+    """Bytes of the span-polynomial table of a degree-``degree`` spline on an ``nx`` x ``ny`` grid, with
+    the intermediate products of its construction (estimate; see ``DEMTerrain``'s span data)."""
+    spans = max(nx - degree, 1) * max(ny - degree, 1)
+    return 8.0 * spans * (4 * (degree + 1) ** 2 + 8)
+
+
+def fit_spline(x: np.ndarray, y: np.ndarray, z: np.ndarray, degree: int, *, source: str = "DEM",
+               progress: Progress | None = None) -> tuple:
+    """Coefficients of the tensor B-spline of ``degree`` with not-a-knot ends through a grid.
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+        Strictly increasing abscissae, ``nx >= degree + 1``.
+    y : ndarray, shape (ny,)
+        Strictly increasing ordinates.
+    z : ndarray, shape (nx, ny)
+        Finite heights ``z[i, j]`` at ``(x[i], y[j])``.
+    degree : int
+    source : str
+        Name of the data for messages.
+    progress : Progress, optional
+        Reports the two solves of a long fit.
+
+    Returns
+    -------
+    C : ndarray, shape (nx, ny)
+        The coefficients.
+    knots : tuple of two ndarrays
+        The knots along x and along y.
+
+    Raises
+    ------
+    InputError
+        If the fit would take more memory than :func:`wmr_casadi.resources.memory_limit`.
+    """
+    nx, ny = len(x), len(y)
+    check_memory(fit_memory(nx, ny), f"{source}: fitting a degree-{degree} spline to {nx} x {ny} points",
+                 WAYS_OUT)
+    kx, ky = not_a_knot(x, degree), not_a_knot(y, degree)
+    if progress is not None:
+        progress.start(f"fitting the {nx} x {ny} DEM spline")
+        progress.update("along x")
+    C = np.linalg.solve(bspline_basis(kx, degree, x), z)
+    if progress is not None:
+        progress.update("along y")
+    C = np.linalg.solve(bspline_basis(ky, degree, y), C.T).T
+    if progress is not None:
+        progress.finish()
+    return C, (kx, ky)
+
+
+def evaluate_spline(C: np.ndarray, knots: tuple, degree: int, xq: np.ndarray, yq: np.ndarray) -> np.ndarray:
+    """Heights of the spline (``C``, ``knots`` of :func:`fit_spline`) on the grid ``xq`` (mx,) x ``yq`` (my,),
+    shape (mx, my)."""
+    return bspline_basis(knots[0], degree, xq) @ C @ bspline_basis(knots[1], degree, yq).T

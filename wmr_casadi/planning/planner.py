@@ -25,7 +25,8 @@ of Radau collocation of degree ``d``:
 
 The NLP's Jacobian and the exact Hessian of its Lagrangian are assembled
 from the derivative blocks of one interval, built once, so that an IPOPT
-iteration costs time linear in ``N``.
+iteration costs time linear in ``N``
+(the blocks and the variable layout: :mod:`wmr_casadi.planning.collocation`).
 
 Every plan is re-simulated with IDAS and audited; a plan whose
 re-simulation misses the goal or breaks a limit is reported as a failure.
@@ -48,6 +49,7 @@ from ..results.trajectory import Trajectory
 from ..models.signals import Signal
 from ..models.vehicle import Placement, Vehicle
 from ..simulation.vehicle import VehicleSimulator
+from .collocation import JET_SIZE, IntervalBlock, VariableLayout
 from .settings import Goal, Limits, PlannerSettings
 
 __all__ = ["Plan", "Planner", "plan_motion"]
@@ -171,12 +173,8 @@ class Planner:
         if self.vehicle.description.slip != "none":
             raise InputError(f"the planner plans slip-free motion; vehicle '{self.vehicle.description.name}' "
                              f"has slip = {self.vehicle.description.slip!r}")
-        for name in ("tilt", "steering", "wheel_rate", "steering_rate"):
-            val = getattr(self.limits, name)
-            if not (isinstance(val, (int, float)) and not isinstance(val, bool) and val > 0 and math.isfinite(val)):
-                raise InputError(f"limits `{name}` must be a positive number, got {val!r}")
-        if not (self.goal.tolerance > 0):
-            raise InputError(f"goal `tolerance` must be > 0, got {self.goal.tolerance!r}")
+        self.limits.validate()
+        self.goal.validate()
         terr = self.vehicle.terrain
         if not terr.contains(self.goal.x, self.goal.y):
             raise InputError(f"goal ({self.goal.x:g}, {self.goal.y:g}) is outside the terrain "
@@ -188,171 +186,63 @@ class Planner:
         lim = self.limits
         return [lim.wheel_rate if n.startswith("theta") else lim.steering_rate for n in self.vehicle.input_names]
 
-    def _build(self) -> None:
-        veh, s, lim = self.vehicle, self.settings, self.limits
-        N, d = s.intervals, s.degree
-        nx, nz, nu = veh.nx, veh.nz, veh.nu
-        roots = ca.collocation_points(d, "radau")
-        tau = np.r_[0.0, roots]
-        C, D, _ = ca.collocation_coeff(roots)  # (d+1, d) derivative and (d+1,) end-point weights
-        C, D = np.array(C), np.array(D).ravel()
-        extra = (np.arange(s.check_points) + 0.5) / s.check_points
-        L = np.array([[np.prod([(te - tau[m]) / (tau[r] - tau[m]) for m in range(d + 1) if m != r])
-                       for te in extra] for r in range(d + 1)])  # Lagrange weights (d+1, ne)
-        self._tau, self._N, self._d = tau, N, d
-
-        # --- one interval, on its local variables w = (T, Xk, Xc, Zc, Uk, Uk1, Xk1, mu) -------------
-        T_s = ca.SX.sym("T")
-        Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
-        Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
-        Uk, Uk1 = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu)
-        lay = veh.layout
-        W, nmu = veh.nw, lay.n_rigid_closure
-        mu = ca.SX.sym("mu", nmu)
-        h = T_s / N
-        Zall = ca.horzcat(Xk, Xc)
-        # Spline terrains: the height jets at the 3 (d + 1) contact sites of an interval (the
-        # collocation points and the next node) enter as inputs, with their derivatives from one
-        # B-spline call per site; the chain rule through them is written out below.  Letting
-        # CasADi differentiate through the spline's call nodes cost 50x more per interval.
-        use_jets = hasattr(veh.terrain, "jet_derivatives")
-        w = ca.vertcat(T_s, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)
-        nw = int(w.numel())
-        off_xc, off_xk1 = 1 + nx, 1 + nx + nx * d + nz * d + 2 * nu
-        sites = [off_xc + j * nx + k for j in range(d) for k in lay.contact_sites] + \
-                [off_xk1 + k for k in lay.contact_sites]  # local index of ug; vg follows
-        ns = len(sites) if use_jets else 0
-        Js = ca.SX.sym("jets", 6, ns)
-        jet_at = (lambda k: [Js[:, k * W + i] for i in range(W)]) if use_jets else (lambda k: None)
-        coll, alg = [], []
-        zero_z, zero_u = ca.SX.zeros(nz), ca.SX.zeros(nu)
-        for j in range(d):
-            uj = Uk + (Uk1 - Uk) * tau[j + 1]
-            kin = veh.kinematics(Xc[:, j], Zc[:, j], uj, jet_at(j))
-            coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * kin["xdot"])
-            alg.append(kin["alg"])
-        clos = veh.kinematics(Xk1, zero_z, zero_u, jet_at(d))["closure"][lay.n_distance_closure:]
-        G = ca.jacobian(clos, Xk1)
-        cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
-        tilt_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("tilt"), :], ca.DM(L)))
-        steer_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("steer"), :], ca.DM(L)))
-        blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
-                  ("closure", clos), ("tilt", tilt_extra), ("steering", steer_extra)]
-        c = ca.vertcat(*[e for _, e in blocks])
-        nc = int(c.numel())
-        t_eff = lim.tilt * (1 - s.backoff)
+    def _backed_off_limits(self) -> tuple:
+        """Tilt and steering bounds of the plan: the limits less the back-off."""
+        s = self.settings
         # phi3 is quadratic between nodes (phi3' is linear): a smaller back-off suffices
-        s_eff = lim.steering * (1 - 0.1 * s.backoff)
-        bound = {"tilt": t_eff, "steering": s_eff}
-        lo_k, hi_k, groups_k, off = [], [], [], 0
-        for name, e in blocks:
-            n = int(e.numel())
-            lo_k.append(np.full(n, -bound.get(name, 0.0)))
-            hi_k.append(np.full(n, bound.get(name, 0.0)))
-            groups_k.append((name, off, off + n))
-            off += n
-        # derivatives of one interval, built once (the NLP's are block copies of these)
-        lam = ca.SX.sym("lam", nc)
-        Ds, Es = ca.SX.sym("D", 12, ns), ca.SX.sym("E", 18, ns)
-        if use_jets:
-            jv = ca.vec(Js)
-            # B = d jets / d w: jet entry i of site s depends on (ug, vg) of that site
-            B = ca.SX(6 * ns, nw)
-            for si, li in enumerate(sites):
-                for i in range(6):
-                    B[6 * si + i, li] = Ds[2 * i, si]
-                    B[6 * si + i, li + 1] = Ds[2 * i + 1, si]
-            Jc = ca.jacobian(c, w) + ca.mtimes(ca.jacobian(c, jv), B)
-            Lg = ca.dot(lam, c)
-            y = ca.vertcat(w, jv)
-            # L is linear in each of T (through h), the algebraic states, the inputs and mu, and
-            # has no products among the last three: the columns of T, of the states at the
-            # collocation points and the next node, and of the jets give the whole Hessian
-            nonlin = [0] + list(range(off_xc, off_xc + nx * d)) + list(range(off_xk1, off_xk1 + nx)) + \
-                list(range(nw, nw + 6 * ns))
-            Hy = _hessian_from_columns(Lg, y, nonlin)
-            gJ = ca.gradient(Lg, jv)
-            HwJB = ca.mtimes(Hy[:nw, nw:], B)
-            Hfull = Hy[:nw, :nw] + HwJB + HwJB.T + ca.mtimes([B.T, Hy[nw:, nw:], B])
-            Msite = ca.SX(nw, nw)
-            for si, li in enumerate(sites):
-                for i in range(6):
-                    g_i = gJ[6 * si + i]
-                    exx, exy, eyy = Es[3 * i, si], Es[3 * i + 1, si], Es[3 * i + 2, si]
-                    Msite[li, li] += g_i * exx
-                    Msite[li, li + 1] += g_i * exy
-                    Msite[li + 1, li] += g_i * exy
-                    Msite[li + 1, li + 1] += g_i * eyy
-            Hc = ca.triu(Hfull + Msite)
-        else:
-            Jc = ca.jacobian(c, w)
-            nonlin = [0] + list(range(off_xc, off_xc + nx * d)) + list(range(off_xk1, off_xk1 + nx))
-            Hc = ca.triu(_hessian_from_columns(ca.dot(lam, c), w, nonlin))
-        jr, jc = Jc.sparsity().get_triplet()
-        hr, hc = Hc.sparsity().get_triplet()
-        f_c = ca.Function("interval_residual", [w, Js], [c])
-        # common-subexpression elimination makes the big derivative blocks ~25% cheaper
-        f_J = ca.Function("interval_jacobian", [w, Js, Ds], [ca.vertcat(*Jc.nonzeros())], {"cse": True})
-        f_H = ca.Function("interval_hessian", [w, lam, Js, Ds, Es], [ca.vertcat(*Hc.nonzeros())], {"cse": True})
-        par = ("thread", s.threads) if s.threads > 1 else ("serial",)
-        mapN = lambda f: f.map(N, *par)
+        return self.limits.tilt * (1 - s.backoff), self.limits.steering * (1 - 0.1 * s.backoff)
 
-        # --- the global variable vector V = (T, X, XC, ZC, U, MU), column-major blocks ----------------
-        shapes = [("T", (1, 1)), ("X", (nx, N + 1)), ("XC", (nx, N * d)), ("ZC", (nz, N * d)),
-                  ("U", (nu, N + 1)), ("MU", (nmu, N))]
-        offs, o = {}, 0
-        for name, shp in shapes:
-            offs[name] = o
-            o += shp[0] * shp[1]
-        nV = o
-        col = lambda name, rows, k: offs[name] + k * rows + np.arange(rows)
-        idx = np.stack([np.concatenate([[0], col("X", nx, k),
-                                        np.concatenate([col("XC", nx, k * d + j) for j in range(d)]),
-                                        np.concatenate([col("ZC", nz, k * d + j) for j in range(d)]),
-                                        col("U", nu, k), col("U", nu, k + 1), col("X", nx, k + 1),
-                                        col("MU", nmu, k)]) for k in range(N)], 1)  # (nw, N)
-        V = ca.MX.sym("V", nV)
-        W = ca.reshape(V[idx.ravel(order="F").tolist()], nw, N)
-        if use_jets:
-            site_idx = np.stack([np.stack([idx[li, k], idx[li + 1, k]]) for k in range(N) for li in sites], 1)
-            Qs = ca.reshape(V[site_idx.ravel(order="F").tolist()], 2, N * ns)
-            _, DJ, EJ = veh.terrain.jet_derivatives().map(N * ns)(Qs)
-            # the residual takes the jets from the jet Function itself, whose custom Jacobians
-            # keep g differentiable by CasADi too (the derivative blocks use DJ and EJ)
-            JETS = veh.terrain.jet.map(N * ns)(Qs)
-        else:
-            JETS, DJ, EJ = ca.MX(6, 0), ca.MX(12, 0), ca.MX(18, 0)
+    def _build(self) -> None:
+        """The NLP on ``V``, its exact derivatives and the IPOPT solver."""
+        veh, s = self.vehicle, self.settings
+        self._N, self._d = s.intervals, s.degree
+        self._interval = IntervalBlock(veh, s.intervals, s.degree, s.check_points)
+        self._variables = VariableLayout(veh, s.intervals, s.degree)
+        self._tau = self._interval.tau
+        self._shapes = self._variables.shapes  # (name, (rows, cols)) of each block of V, for older callers
+        self._tilt_eff, self._steer_eff = self._backed_off_limits()
+        goal, objective = self._goal_block(), self._objective_block()
+        self._lbg, self._ubg, self._g_groups = self._constraint_bounds(goal)
+        V = ca.MX.sym("V", self._variables.size)
+        g, jac_g, hess_lag = self._assemble(V, goal, objective)
+        self._nlp_opts = self._ipopt_options(jac_g, hess_lag)
+        self._nlp = {"x": V, "f": objective.value(V), "g": g}
+        self._solver = ca.nlpsol("planner", "ipopt", self._nlp, self._nlp_opts)
+        self._warm_solver = None
+        self._reporting: dict = {}  # solver variants with an iteration callback, built when progress is shown
+        self._P_nodes = veh.outputs.map(s.intervals + 1)
 
-        # goal (and heading) on the last node
-        xN = ca.SX.sym("xN", nx)
+    def _goal_block(self) -> "_Block":
+        """P's squared horizontal distance from the goal (and the heading) on the last node's state."""
+        veh, s, goal = self.vehicle, self.settings, self.goal
+        xN = ca.SX.sym("xN", veh.nx)
         outN = veh.outputs(xN)
         P_end, Rp_end = outN[5], outN[4]
-        goal_terms = [(P_end[0] - self.goal.x) ** 2 + (P_end[1] - self.goal.y) ** 2]
-        tol_eff = self.goal.tolerance * (1 - s.backoff)
-        glo, ghi, gnames = [-np.inf], [tol_eff ** 2], ["goal"]
-        if self.goal.heading is not None:
+        terms = [(P_end[0] - goal.x) ** 2 + (P_end[1] - goal.y) ** 2]
+        tol_eff = goal.tolerance * (1 - s.backoff)
+        lower, upper = [-np.inf], [tol_eff ** 2]
+        if goal.heading is not None:
             fwd = Rp_end[:, 1]
-            cg, sg = math.cos(self.goal.heading), math.sin(self.goal.heading)
-            st = math.sin(self.goal.heading_tolerance)
-            goal_terms += [cg * fwd[1] - sg * fwd[0], cg * fwd[0] + sg * fwd[1]]
-            glo += [-st, 0.0]
-            ghi += [st, np.inf]
-            gnames += ["heading", "heading"]
-        gg = ca.vertcat(*goal_terms)
-        ng = int(gg.numel())
-        lam_goal = ca.SX.sym("lam_goal", ng)
+            cg, sg = math.cos(goal.heading), math.sin(goal.heading)
+            st = math.sin(goal.heading_tolerance)
+            terms += [cg * fwd[1] - sg * fwd[0], cg * fwd[0] + sg * fwd[1]]
+            lower += [-st, 0.0]
+            upper += [st, np.inf]
+        gg = ca.vertcat(*terms)
+        lam = ca.SX.sym("lam_goal", gg.numel())
         Jg = ca.jacobian(gg, xN)
-        Hg = ca.triu(ca.hessian(ca.dot(lam_goal, gg), xN)[0])
-        gjr, gjc = Jg.sparsity().get_triplet()
-        ghr, ghc = Hg.sparsity().get_triplet()
-        f_goal = ca.Function("goal", [xN], [gg, ca.vertcat(*Jg.nonzeros())])
-        f_goal_H = ca.Function("goal_hessian", [xN, lam_goal], [ca.vertcat(*Hg.nonzeros())])
-        idxN = col("X", nx, N)
+        Hg = ca.triu(ca.hessian(ca.dot(lam, gg), xN)[0])
+        return _Block(value=ca.Function("goal", [xN], [gg, ca.vertcat(*Jg.nonzeros())]),
+                      hessian=ca.Function("goal_hessian", [xN, lam], [ca.vertcat(*Hg.nonzeros())]),
+                      hess=_triplet(Hg), jac=_triplet(Jg), lower=np.array(lower), upper=np.array(upper))
 
-        # objective: T (or effort) plus input smoothing, on V directly (it is quadratic)
-        Vs = ca.SX.sym("V", nV)
-        Ts = Vs[0]
-        Us = ca.reshape(Vs[offs["U"]:offs["U"] + nu * (N + 1)], nu, N + 1)
+    def _objective_block(self) -> "_Block":
+        """T (or the effort) plus input smoothing, on ``V`` directly (it is quadratic)."""
+        s, N, nu = self.settings, self._N, self.vehicle.nu
+        Vs = ca.SX.sym("V", self._variables.size)
+        Ts = Vs[self._variables.offsets["T"]]
+        u0 = self._variables.offsets["U"]
+        Us = ca.reshape(Vs[u0:u0 + nu * (N + 1)], nu, N + 1)
         scale = ca.DM(self._rate_limits())
         reg = s.smoothing * ca.sumsqr((Us[:, 1:] - Us[:, :-1]) / ca.repmat(scale, 1, N))
         if s.objective == "time":
@@ -361,46 +251,75 @@ class Planner:
             wq = np.r_[0.5, np.ones(N - 1), 0.5] / N
             fs = s.t_max * ca.dot(ca.sum1((Us / ca.repmat(scale, 1, N + 1)) ** 2).T, ca.DM(wq)) + reg
         Hf = ca.triu(ca.hessian(fs, Vs)[0])
-        fhr, fhc = Hf.sparsity().get_triplet()
-        f_obj = ca.Function("objective", [Vs], [fs])
-        f_obj_H = ca.Function("objective_hessian", [Vs], [ca.vertcat(*Hf.nonzeros())])
+        return _Block(value=ca.Function("objective", [Vs], [fs]),
+                      hessian=ca.Function("objective_hessian", [Vs], [ca.vertcat(*Hf.nonzeros())]), hess=_triplet(Hf))
 
-        # --- assemble the NLP and its exact derivatives from the blocks ----------------------------------
-        Cm = mapN(f_c)(W, JETS)
-        gvec = ca.vertcat(ca.vec(Cm), f_goal(V[idxN.tolist()])[0])
-        self._lbg = np.concatenate([np.tile(np.concatenate(lo_k), N), glo])
-        self._ubg = np.concatenate([np.tile(np.concatenate(hi_k), N), ghi])
-        self._g_groups = [(name, [(k * nc + a, k * nc + b) for k in range(N)]) for name, a, b in groups_k]
-        self._g_groups.append(("goal", [(N * nc, N * nc + 1)]))
+    def _constraint_bounds(self, goal: "_Block") -> tuple:
+        """Bounds of g = (the residuals of each interval, the goal), shape (nG,) each, and its groups:
+        ``[(name, [(start, stop), ...]), ...]``."""
+        interval, N = self._interval, self._N
+        nc, ng = interval.n_residuals, len(goal.lower)
+        lower, upper = interval.bounds(self._tilt_eff, self._steer_eff)
+        lbg = np.concatenate([np.tile(lower, N), goal.lower])
+        ubg = np.concatenate([np.tile(upper, N), goal.upper])
+        groups = [(name, [(k * nc + a, k * nc + b) for k in range(N)]) for name, a, b in interval.groups]
+        groups.append(("goal", [(N * nc, N * nc + 1)]))
         if ng > 1:
-            self._g_groups.append(("heading", [(N * nc + 1, N * nc + ng)]))
-        nG = N * nc + ng
+            groups.append(("heading", [(N * nc + 1, N * nc + ng)]))
+        return lbg, ubg, groups
+
+    def _site_jets(self, V) -> tuple:
+        """The height jets (6, N n_sites) at the contact sites of every interval, and their first (12, .)
+        and second (18, .) derivatives in the site's (ug, vg); empty off a spline terrain."""
+        interval, terrain = self._interval, self.vehicle.terrain
+        if not interval.uses_jets:
+            return ca.MX(JET_SIZE, 0), ca.MX(2 * JET_SIZE, 0), ca.MX(3 * JET_SIZE, 0)
+        n = self._N * interval.n_sites
+        q = ca.reshape(V[self._variables.site_index(interval.sites).ravel(order="F").tolist()], 2, n)
+        _, D, E = terrain.jet_derivatives().map(n)(q)
+        # the residual takes the jets from the jet Function itself, whose custom Jacobians
+        # keep g differentiable by CasADi too (the derivative blocks use D and E)
+        return terrain.jet.map(n)(q), D, E
+
+    def _map_intervals(self, f: ca.Function) -> ca.Function:
+        """``f`` evaluated on the N intervals (columns), in threads if the settings ask for them."""
+        s = self.settings
+        return f.map(s.intervals, "thread", s.threads) if s.threads > 1 else f.map(s.intervals, "serial")
+
+    def _assemble(self, V, goal: "_Block", objective: "_Block") -> tuple:
+        """g (nG,) of ``V`` and the Functions of its Jacobian and of the upper Hessian of the Lagrangian,
+        assembled from the interval, goal and objective blocks."""
+        interval, variables, N = self._interval, self._variables, self._N
+        nc, nV = interval.n_residuals, variables.size
+        idx, idxN = variables.interval_index, variables.columns("X", N)
+        w = variables.interval_variables(V)
+        jets, D, E = self._site_jets(V)
+        xN = V[idxN.tolist()]
+        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets)), goal.value(xN)[0])
+        nG = int(g.numel())
         # Jacobian: every nonzero belongs to exactly one block
-        rows = np.concatenate([k * nc + np.asarray(jr) for k in range(N)] + [N * nc + np.asarray(gjr, int)])
-        cols = np.concatenate([idx[np.asarray(jc), k] for k in range(N)] + [idxN[np.asarray(gjc, int)]])
-        Jvals = ca.vertcat(ca.vec(mapN(f_J)(W, JETS, DJ)), f_goal(V[idxN.tolist()])[1])
+        rows = np.concatenate([k * nc + interval.jac_rows for k in range(N)] + [N * nc + goal.jac[0]])
+        cols = np.concatenate([idx[interval.jac_cols, k] for k in range(N)] + [idxN[goal.jac[1]]])
+        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D)), goal.value(xN)[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
-        Jmat = ca.MX(spJ, Jvals[order.tolist()])
+        Jmat = ca.MX(spJ, values[order.tolist()])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nG)
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
-        Lk = ca.reshape(lam_g[:N * nc], nc, N)
-        hv = ca.vertcat(ca.vec(mapN(f_H)(W, Lk, JETS, DJ, EJ)), f_goal_H(V[idxN.tolist()], lam_g[N * nc:]),
-                        lam_f * f_obj_H(V))
-        hrow = np.concatenate([idx[np.asarray(hr), k] for k in range(N)] + [idxN[np.asarray(ghr, int)],
-                                                                           np.asarray(fhr, int)])
-        hcol = np.concatenate([idx[np.asarray(hc), k] for k in range(N)] + [idxN[np.asarray(ghc, int)],
-                                                                           np.asarray(fhc, int)])
-        r_, c_ = np.minimum(hrow, hcol), np.maximum(hrow, hcol)  # upper triangle
-        key = c_ * nV + r_
-        uniq, where = np.unique(key, return_inverse=True)         # sorted by column, then row: CCS order
-        spH = ca.Sparsity.triplet(nV, nV, (uniq % nV).tolist(), (uniq // nV).tolist())
-        S = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), where.tolist(), list(range(len(key)))), 1.0)
-        Hmat = ca.MX(spH, ca.mtimes(S, hv))
+        lam_k = ca.reshape(lam_g[:N * nc], nc, N)
+        hv = ca.vertcat(ca.vec(self._map_intervals(interval.hessian)(w, lam_k, jets, D, E)),
+                        goal.hessian(xN, lam_g[N * nc:]), lam_f * objective.hessian(V))
+        hrow = np.concatenate([idx[interval.hess_rows, k] for k in range(N)] + [idxN[goal.hess[0]], objective.hess[0]])
+        hcol = np.concatenate([idx[interval.hess_cols, k] for k in range(N)] + [idxN[goal.hess[1]], objective.hess[1]])
         p = ca.MX.sym("p", 0)
-        jac_g = ca.Function("nlp_jac_g", [V, p], [gvec, Jmat], ["x", "p"], ["g", "jac_g_x"])
-        hess_lag = ca.Function("nlp_hess_l", [V, p, lam_f, lam_g], [Hmat],
+        jac_g = ca.Function("nlp_jac_g", [V, p], [g, Jmat], ["x", "p"], ["g", "jac_g_x"])
+        hess_lag = ca.Function("nlp_hess_l", [V, p, lam_f, lam_g], [_summed_upper_triangle(nV, hrow, hcol, hv)],
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        return g, jac_g, hess_lag
+
+    def _ipopt_options(self, jac_g: ca.Function, hess_lag: ca.Function) -> dict:
+        """IPOPT's options, with the assembled Jacobian (and the exact Hessian, if the settings ask for it)."""
+        s = self.settings
         opts = {"ipopt.print_level": s.print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
                 "error_on_fail": False, "jac_g": jac_g, "ipopt.mu_init": s.mu_init,
@@ -408,17 +327,10 @@ class Planner:
                 "ipopt.mumps_pivot_order": 6}
         if s.hessian == "exact":
             opts["hess_lag"] = hess_lag
-        self._nlp_opts = opts
-        self._nlp = {"x": V, "f": f_obj(V), "g": gvec}
-        self._solver = ca.nlpsol("planner", "ipopt", self._nlp, opts)
-        self._warm_solver = None
-        self._reporting: dict = {}  # solver variants with an iteration callback, built when progress is shown
-        self._shapes = shapes  # layout of the variable vector: (name, (rows, cols)), column-major blocks
-        self._P_nodes = veh.outputs.map(N + 1)
-        self._tilt_eff, self._steer_eff = t_eff, s_eff
+        return opts
 
     def _bounds(self, placement: Placement):
-        veh, lim, s = self.vehicle, self.limits, self.settings
+        veh, s = self.vehicle, self.settings
         N, d = self._N, self._d
         nx = veh.nx
         lbx_state = -np.inf * np.ones(nx)
@@ -445,15 +357,10 @@ class Planner:
         return self._pack(lb), self._pack(ub)
 
     def _unpack(self, v: np.ndarray) -> dict:
-        out, off = {}, 0
-        for name, shape in self._shapes:
-            n = shape[0] * shape[1]
-            out[name] = np.asarray(v[off:off + n]).reshape(shape, order="F")
-            off += n
-        return out
+        return self._variables.unpack(v)
 
     def _pack(self, parts: dict) -> np.ndarray:
-        return np.concatenate([np.ravel(np.asarray(parts[k], float), order="F") for k, _ in self._shapes])
+        return self._variables.pack(parts)
 
     # initial guess -------------------------------------------------------------
     def initial_guess(self, placement: Placement) -> np.ndarray:
@@ -470,13 +377,11 @@ class Planner:
         times = times[times <= T + 1e-12]
         u_straight = [w if n.startswith("theta") else 0.0 for n in veh.input_names]
         sim = VehicleSimulator(veh, u_straight, self.sim_options)
-        try:
+        try:  # a drive that stops early gives its samples up to the stop; later nodes hold the last one
             traj = sim.simulate(placement, times=times)
             xs = np.c_[traj.contact_coords.reshape(len(traj.t), veh.layout.n_contact), traj.joints]
-        except SimulationError as exc:
-            part = exc.result
-            xs = np.c_[part.contact_coords.reshape(len(part.t), veh.layout.n_contact), part.joints] if part is not None and len(part.t) \
-                else placement.x0[None, :]
+        except SimulationError:  # it cannot start: every node holds the placement
+            xs = placement.x0[None, :]
         def at(tq):
             k = min(int(np.searchsorted(times, tq - 1e-12)), len(xs) - 1)
             return xs[k]
@@ -621,16 +526,15 @@ class Planner:
     def validate(self, plan: Plan, placement: Placement, progress=None) -> Plan:
         """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success.
 
-        ``progress`` is passed to :meth:`VehicleSimulator.simulate`."""
+        ``progress`` is passed to :meth:`VehicleSimulator.simulate`.  A re-simulation that stops early
+        is kept in ``plan.simulation`` (``success`` False) and rejects the plan with its message; one
+        that cannot start (a singular velocity system at the placement) raises :class:`SimulationError`."""
         # a uniform grid through every node: the audit's finite differences need even spacing
         per = max(1, int(math.ceil(plan.final_time / self._N / self.dt_out)))
         times = np.linspace(0.0, plan.final_time, self._N * per + 1)
         sim = VehicleSimulator(self.vehicle, plan.input_signals(), self.sim_options)
-        try:
-            traj = sim.simulate(placement, times=times, progress=progress)
-            stopped = None
-        except SimulationError as exc:
-            traj, stopped = exc.result, str(exc)
+        traj = sim.simulate(placement, times=times, progress=progress)
+        stopped = None if traj.success else traj.message
         plan.simulation = traj
         idx = np.searchsorted(traj.t, plan.t[plan.t <= traj.t[-1] + 1e-12] - 1e-12)
         idx = np.minimum(idx, len(traj.t) - 1)
@@ -705,19 +609,45 @@ class _IterationReport(ca.Callback):
         return [0]
 
 
-def _hessian_from_columns(L, y, cols: list):
-    """Hessian of the scalar ``L`` in ``y`` when every second derivative involves ``y[cols]``.
+@dataclass(frozen=True)
+class _Block:
+    """One term of the NLP besides the intervals (the goal, the objective), with its derivative Functions.
 
-    The other variables enter ``L`` linearly, so their block of the Hessian is zero and the
-    full Hessian follows by symmetry from its columns ``cols`` (fewer AD directions).
+    Attributes
+    ----------
+    value : Function
+        Goal: ``xN (nx,) -> (g (ng,), nonzeros of dg/dxN at jac)``; objective: ``V -> f``.
+    hessian : Function
+        Goal: ``(xN, lam (ng,)) -> nonzeros``; objective: ``V -> nonzeros``; of the upper triangle
+        of the Hessian of ``lam . g`` (of ``f``) at ``hess``.
+    hess, jac : (ndarray of int, ndarray of int)
+        Rows and columns of those nonzeros, in the block's own variables.
+    lower, upper : ndarray, shape (ng,)
+        Bounds of a constraint block's ``g``.
     """
-    n = y.numel()
-    g = ca.gradient(L, y)
-    Hc = ca.jacobian(g, y[cols])            # (n, len(cols))
-    E = ca.DM(ca.Sparsity.triplet(n, len(cols), cols, list(range(len(cols)))), 1.0)  # embeds columns
-    A = ca.mtimes(Hc, E.T)                  # columns cols of H, zero elsewhere
-    S = ca.mtimes([E, Hc[cols, :], E.T])    # the (cols, cols) block, counted twice below
-    return A + A.T - S
+
+    value: ca.Function
+    hessian: ca.Function
+    hess: tuple
+    jac: tuple = (np.zeros(0, int), np.zeros(0, int))
+    lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def _triplet(M) -> tuple:
+    """Rows and columns of the nonzeros of ``M``, as int arrays."""
+    return tuple(np.asarray(a, int) for a in M.sparsity().get_triplet())
+
+
+def _summed_upper_triangle(n: int, rows, cols, values):
+    """The (n, n) upper-triangular MX matrix with ``values`` at ``(rows, cols)`` (folded above the
+    diagonal), where entries at the same place add up."""
+    r_, c_ = np.minimum(rows, cols), np.maximum(rows, cols)
+    key = c_ * n + r_
+    uniq, where = np.unique(key, return_inverse=True)         # sorted by column, then row: CCS order
+    sp = ca.Sparsity.triplet(n, n, (uniq % n).tolist(), (uniq // n).tolist())
+    S = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), where.tolist(), list(range(len(key)))), 1.0)
+    return ca.MX(sp, ca.mtimes(S, values))
 
 
 def plan_motion(vehicle: Vehicle, placement: Placement, goal: Goal, limits: Limits,

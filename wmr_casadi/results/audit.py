@@ -11,6 +11,15 @@ which must vanish for rolling without slip.  The contact point is checked
 against the torus in closed form (distance from the tube) and against the
 terrain (vertical distance from ``h(x, y)``); the wheel normal (closed form of
 the torus) is compared with the terrain normal (finite differences of ``h``).
+
+The audit knows its limits.  Finite differences see slip only where the samples resolve
+the motion: where a wheel turns by a large angle between samples, they report slip that
+is not there.  The error of the fifth-order stencils is estimated at every sample by the
+difference from seventh-order ones (the usual embedded estimate, asymptotically the
+error of the lower order), together with the rotation per sample; where that error
+exceeds :data:`RESOLUTION_LIMIT` of the centre speed, or a wheel turns by more than
+:data:`MAX_ROTATION_PER_SAMPLE` between samples, the audit is *unresolved* there and says
+how often to sample instead of a slip it cannot see.
 """
 from __future__ import annotations
 
@@ -19,7 +28,13 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["SlipAudit", "audit_poses", "fd_derivative"]
+__all__ = ["SlipAudit", "audit_poses", "fd_derivative", "RESOLUTION_LIMIT", "MAX_ROTATION_PER_SAMPLE"]
+
+#: Largest finite-difference error of the slip, relative to the centre speed, at which the audit
+#: still judges slip: the library's slip-free threshold is a relative slip of 1e-6.
+RESOLUTION_LIMIT = 1e-6
+#: Largest rotation of a wheel between two samples (rad) at which the stencils still resolve it.
+MAX_ROTATION_PER_SAMPLE = 0.5
 
 
 def _fornberg(x0: float, x: np.ndarray) -> np.ndarray:
@@ -106,6 +121,14 @@ class SlipAudit:
         Vertical distance of the contact point from the terrain (m).
     normal_angle : ndarray
         Angle between the wheel's outward normal and minus the ground normal (rad).
+    fd_error : ndarray
+        Estimated finite-difference error of the slip speed (m/s): the difference
+        between the slip from 5-point and from 7-point stencils.
+    rotation_per_sample : ndarray
+        Angle the wheel turns between neighbouring samples (rad).
+    resolved_mask : ndarray of bool
+        Where the samples resolve the motion well enough to judge slip (see the
+        module docstring); the slip elsewhere may be finite-difference error.
     """
 
     t: np.ndarray
@@ -117,6 +140,53 @@ class SlipAudit:
     terrain_distance: Optional[np.ndarray]
     normal_angle: np.ndarray
     notes: list = field(default_factory=list)
+    fd_error: Optional[np.ndarray] = None
+    rotation_per_sample: Optional[np.ndarray] = None
+    resolved_mask: Optional[np.ndarray] = None
+
+    @property
+    def resolved(self) -> bool:
+        """Whether every sample resolves the motion (the slip figures mean what they say)."""
+        return self.resolved_mask is None or bool(np.all(self.resolved_mask))
+
+    @property
+    def max_fd_error(self) -> float:
+        """Largest estimated finite-difference error of the relative slip (where the wheel moves)."""
+        if self.fd_error is None or not self.fd_error.size:
+            return 0.0
+        floor = _floor(self.centre_speed)
+        rel = np.where(self.centre_speed > floor, self.fd_error / np.maximum(self.centre_speed, floor), 0.0)
+        return float(np.max(rel))
+
+    def suggested_dt(self) -> float:
+        """A sample spacing (s) at which this motion would be resolved everywhere; ``nan`` if it already is.
+
+        The fifth-order error falls like ``dt**4``: the spacing shrinks by the fourth root of the
+        error's excess over :data:`RESOLUTION_LIMIT` (with a factor 1/2 for safety); and where a
+        wheel turns fast the estimate itself is not asymptotic, so the spacing also keeps every
+        wheel's rotation between samples below 0.03 rad (about 200 samples a turn: the relative error
+        of the 5-point stencils on a rolling wheel is about 0.3 (omega dt)^4, 2.4e-7 there).
+        """
+        if self.resolved:
+            return float("nan")
+        dt = float(np.min(np.diff(self.t)))
+        excess = self.max_fd_error / RESOLUTION_LIMIT
+        by_error = dt * 0.5 * excess ** -0.25 if excess > 1 else dt
+        rot = float(np.max(self.rotation_per_sample, initial=0.0))
+        by_rotation = dt * 0.03 / rot if rot > 0.03 else dt
+        return min(by_error, by_rotation)
+
+    def resolution_note(self) -> str:
+        """One line on what the samples cannot resolve ('' where everything is resolved)."""
+        if self.resolved:
+            return ""
+        bad = ~self.resolved_mask
+        k = int(np.argmax(bad.any(axis=1)))
+        return (f"audit unresolved at {int(bad.any(axis=1).sum())} of {len(self.t)} samples (from t = "
+                f"{self.t[k]:.4g} s; rotation up to {float(np.max(self.rotation_per_sample)):.3g} rad per sample, "
+                f"finite-difference error up to {self.max_fd_error:.2e} of the centre speed): the slip there "
+                f"cannot be told from the sampling; sample at least every {self.suggested_dt():.3g} s to audit "
+                f"this motion")
 
     @property
     def max_relative_slip(self) -> float:
@@ -152,7 +222,13 @@ class SlipAudit:
         text = (f"max relative slip {self.max_relative_slip:.2e}, max slip speed {self.max_slip_speed:.2e} m/s, "
                 f"max contact residual {self.max_contact_residual:.2e} m, "
                 f"max normal angle {float(np.max(self.normal_angle)):.2e} rad")
-        return text
+        note = self.resolution_note()
+        return text + (f"; {note}" if note else "")
+
+
+def _floor(centre_speed: np.ndarray) -> float:
+    """Centre speed below which a wheel counts as standing (relative slip is not defined there)."""
+    return max(1e-6 * float(np.max(centre_speed, initial=0.0)), 1e-12)
 
 
 def _vee_skew(A: np.ndarray) -> np.ndarray:
@@ -189,15 +265,27 @@ def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, t
     R = np.asarray(wheel_R, float)
     c = np.asarray(wheel_center, float)
     p = np.asarray(contact_point, float)
-    Rdot = fd_derivative(t, R, breakpoints=breakpoints)
-    omega = _vee_skew(np.einsum("nwij,nwkj->nwik", Rdot, R))
-    cdot = fd_derivative(t, c, breakpoints=breakpoints)
-    slip = cdot + np.cross(omega, p - c)
+    def slip_velocity(points):
+        Rdot = fd_derivative(t, R, points=points, breakpoints=breakpoints)
+        omega = _vee_skew(np.einsum("nwij,nwkj->nwik", Rdot, R))
+        cdot = fd_derivative(t, c, points=points, breakpoints=breakpoints)
+        return cdot + np.cross(omega, p - c), omega, cdot
+
+    slip, omega, cdot = slip_velocity(5)
     slip_speed = np.linalg.norm(slip, axis=-1)
     centre_speed = np.linalg.norm(cdot, axis=-1)
-    floor = max(1e-6 * float(np.max(centre_speed, initial=0.0)), 1e-12)
+    floor = _floor(centre_speed)
     moving = centre_speed > floor
     relative = np.where(moving, slip_speed / np.maximum(centre_speed, floor), 0.0)
+    # the embedded error estimate: 5-point against 7-point stencils (3 against 5 on short runs,
+    # which overestimates the 5-point error)
+    if len(t) >= 7:
+        fd_error = np.linalg.norm(slip - slip_velocity(7)[0], axis=-1)
+    else:
+        fd_error = np.linalg.norm(slip_velocity(3)[0] - slip, axis=-1)
+    rotation = np.linalg.norm(omega, axis=-1) * np.gradient(t)[:, None]
+    resolved = ((fd_error <= RESOLUTION_LIMIT * np.maximum(centre_speed, floor)) | ~moving) & \
+        (rotation <= MAX_ROTATION_PER_SAMPLE)
 
     # contact point in each wheel frame, against the torus in closed form
     pw = np.einsum("nwji,nwj->nwi", R, p - c)
@@ -222,4 +310,5 @@ def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, t
     cosang = np.clip(np.sum(n_wheel * -n_g, axis=-1), -1.0, 1.0)
     # arccos loses precision near 1; use the cross product's norm there
     angle = np.arctan2(np.linalg.norm(np.cross(n_wheel, -n_g), axis=-1), cosang)
-    return SlipAudit(t, slip, slip_speed, centre_speed, relative, torus_distance, terrain_distance, angle)
+    return SlipAudit(t, slip, slip_speed, centre_speed, relative, torus_distance, terrain_distance, angle,
+                     fd_error=fd_error, rotation_per_sample=rotation, resolved_mask=resolved)

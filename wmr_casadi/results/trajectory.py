@@ -16,7 +16,8 @@ __all__ = ["Trajectory"]
 #: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
             "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
-            "inputs", "input_names", "kmin", "breakpoints", "slip_speed", "terrain_x", "terrain_y", "terrain_z")
+            "inputs", "input_names", "kmin", "breakpoints", "slip_speed", "terrain_x", "terrain_y", "terrain_z",
+            "success", "status", "message")
 
 #: Arrays every trajectory file holds (checked by :meth:`Trajectory.from_npz`).
 REQUIRED_NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal",
@@ -49,8 +50,13 @@ class Trajectory:
     kmin : ndarray, shape (N, W)
         Smallest eigenvalue of ``K1 + K*`` (1/m); zero means a singular contact.
     success : bool
-        False if the run stopped before ``t_end``.
+        False if the run stopped before ``t_end`` (the arrays end at the last good sample).
     message : str
+        ``'completed'``, or one line naming the time and the cause of the stop.
+    status : str
+        ``'completed'`` for a full run, else the cause of the stop: ``'domain'``
+        (a wheel left the terrain), ``'singular_contact'``, ``'singular_velocity'``
+        or ``'integrator'``.
     platform_R, platform_p, joints, joint_names, closure, closure_names, inputs, input_names
         Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3), the
         free joints (N, nj) (for the 3-DOF vehicle theta1, theta2, theta3,
@@ -84,6 +90,7 @@ class Trajectory:
     kmin: np.ndarray
     success: bool = True
     message: str = "completed"
+    status: str = "completed"
     terrain: Any = None
     platform_R: Optional[np.ndarray] = None
     platform_p: Optional[np.ndarray] = None
@@ -228,7 +235,8 @@ class Trajectory:
         ``joint_names``, ``closure`` (N, k), ``closure_names``, ``inputs``
         (N, nu), ``input_names``, ``slip_speed`` (N, W); with a terrain also ``terrain_x`` (n,),
         ``terrain_y`` (m,), ``terrain_z`` (n, m), its heights around the motion
-        (see :meth:`terrain_grid`), so that the file alone can be animated.
+        (see :meth:`terrain_grid`), so that the file alone can be animated;
+        and the run's ``success``, ``status`` and ``message`` (0-d arrays).
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -270,7 +278,9 @@ class Trajectory:
 
         Every array comes back exactly; the terrain itself is not stored
         (``terrain`` is None), but its sampled heights are, when the run had
-        one.  ``success``, ``message`` and ``stats`` are not stored either.
+        one.  ``stats`` is not stored either.  A file without ``success``,
+        ``status`` and ``message`` (written before they were) reads as a
+        completed run.
 
         Parameters
         ----------
@@ -337,6 +347,10 @@ class Trajectory:
                 kw[key] = tuple(str(v) for v in val)
             elif key == "breakpoints":
                 kw[key] = tuple(float(v) for v in val)
+            elif key == "success":
+                kw[key] = bool(val)
+            elif key in ("status", "message"):
+                kw[key] = str(val)
             else:
                 kw[key] = val
         return cls(**kw)

@@ -36,34 +36,36 @@ class PlanScenario:
 
 
 def plan_scenario(data: dict, path: Path) -> PlanScenario:
-    """A planning file: a vehicle file (without [inputs]) with ``[goal]``, ``[limits]`` and ``[planner]``."""
+    """A planning file: a vehicle file (without [inputs]) with ``[goal]``, ``[limits]`` and ``[planner]``.
+
+    Every field of :class:`~wmr_casadi.planning.settings.Goal`, ``Limits`` and ``PlannerSettings``
+    is a key of its section, by its name; ``[planner]`` also takes ``compare_inputs`` (the inputs
+    of the straight drive that the figures compare the plan with).
+
+    Parameters
+    ----------
+    data : dict
+        The file's contents, as ``tomllib`` reads them.
+    path : Path
+        The file (named in error messages).
+
+    Returns
+    -------
+    PlanScenario
+    """
     src = str(path)
     parts = read_vehicle_parts(data, path)
     terrain = parts.terrain
     g = Section(data["goal"], "goal", src)
-    heading = g.number("heading", None)
-    goal = Goal(x=g.number("x", required=True), y=g.number("y", required=True),
-                tolerance=g.number("tolerance", 0.02, positive=True), heading=heading,
-                heading_tolerance=g.number("heading_tolerance", 0.02, positive=True))
+    goal = g.settings(Goal)
     g.done()
     lsec = Section(data.get("limits", {}), "limits", src)
-    limits = Limits(**{k: lsec.number(k, getattr(Limits, k), positive=True)
-                       for k in ("tilt", "steering", "wheel_rate", "steering_rate")})
+    limits = lsec.settings(Limits)
     lsec.done()
     p = Section(data.get("planner", {}), "planner", src)
-    d = PlannerSettings()
-    settings = PlannerSettings(intervals=p.integer("intervals", d.intervals), degree=p.integer("degree", d.degree),
-                               objective=p.string("objective", d.objective, allowed=("time", "effort")),
-                               t_max=p.number("t_max", d.t_max, positive=True),
-                               backoff=p.number("backoff", d.backoff, minimum=0.0),
-                               max_iter=p.integer("max_iter", d.max_iter),
-                               hessian=p.string("hessian", d.hessian, allowed=("exact", "limited-memory")))
+    settings = p.settings(PlannerSettings)
     compare = p.signals("compare_inputs", INPUT_NAMES)
     p.done()
-    try:
-        settings.validate()
-    except InputError as exc:
-        raise InputError(f"{src}: [planner] {exc}") from None
     if not terrain.contains(goal.x, goal.y):
         raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
                          f"({terrain.describe_domain()})")

@@ -9,16 +9,18 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from ..errors import InputError, InputTypeError, WmrError, describe
+from ..fields import check_value, setting_specs
 from ..models.signals import as_signal
 
 __all__ = ["load_scenario", "scenario_from_dict", "UnknownKeyError", "WheelScenario", "Section", "build_terrain"]
 
 INF = float("inf")
+S = TypeVar("S")
 
 
 class UnknownKeyError(InputError):
@@ -145,6 +147,43 @@ class Section:
             return [as_signal(v, f"{key}[{k}]") for k, v in enumerate(val)]
         except WmrError as exc:
             raise type(exc)(f"{self.source}: [{self.name}] {exc}") from None
+
+    def settings(self, cls: type[S]) -> S:
+        """A settings dataclass with every field that this section sets, read by its declaration.
+
+        Every field of ``cls`` (see :mod:`wmr_casadi.fields`) is a key of the section, with its
+        type, range and allowed values; a field declared ``not_in_files`` is not.  Keys the
+        section does not give keep their defaults, a field without a default is a required key.
+
+        Parameters
+        ----------
+        cls : type
+            A settings dataclass (:class:`~wmr_casadi.fields.Settings`), such as
+            :class:`~wmr_casadi.planning.settings.PlannerSettings`.
+
+        Returns
+        -------
+        object
+            An instance of ``cls``, validated (``cls.validate``, which may check more than one
+            field at a time) with its messages prefixed by the file and the section.
+
+        Raises
+        ------
+        InputTypeError, InputError
+            A key has the wrong type or a value its field does not allow (the message names the
+            file, the section and the key, echoes the value and says what is allowed), or a
+            required key is missing.
+        """
+        values = {}
+        for spec in setting_specs(cls):
+            if spec.rule.not_in_files is not None:
+                continue
+            val, given = self._get(spec.name, None, spec.required)
+            if given:
+                values[spec.name] = check_value(val, spec, self.where(spec.name))
+        obj = cls(**values)
+        obj.validate(f"{self.source}: [{self.name}]")
+        return obj
 
     def raw(self, key: str, default: Any = None):
         val, _ = self._get(key, default, False)

@@ -5,7 +5,7 @@ import math
 from pathlib import Path
 import numpy as np
 from ..errors import InputError, WmrError
-from ..simulation.integrators import FORMS, IntegratorOptions
+from ..simulation.integrators import IntegratorOptions
 from ..geometry.terrain import BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain, Terrain
 from .schema import Section
 
@@ -96,7 +96,8 @@ def dem_file_options(sec: Section) -> dict:
 
 
 def simulation_section(data: dict, src: str, t_end_default: float):
-    """Read ``[simulation]``: ``t_end``, ``dt_out`` and the integrator settings."""
+    """Read ``[simulation]``: ``t_end``, ``dt_out`` and the integrator settings (every field of
+    :class:`~wmr_casadi.simulation.integrators.IntegratorOptions`)."""
     sim = Section(data.get("simulation", {}), "simulation", src)
     t_end = sim.number("t_end", t_end_default, positive=True)
     dt_out = sim.number("dt_out", 0.01, positive=True)
@@ -108,14 +109,6 @@ def simulation_section(data: dict, src: str, t_end_default: float):
 
 
 def integrator_options(sec: Section) -> IntegratorOptions:
-    opts = IntegratorOptions()
-    opts.method = sec.string("method", opts.method, allowed=("auto", "idas", "cvodes"))
-    opts.rtol = sec.number("rtol", opts.rtol, positive=True)
-    opts.atol = sec.number("atol", opts.atol, positive=True)
-    opts.max_num_steps = sec.integer("max_num_steps", opts.max_num_steps)
-    opts.form = sec.string("form", opts.form, allowed=FORMS)
-    try:
-        opts.validate()
-    except InputError as exc:
-        raise InputError(f"{sec.source}: [{sec.name}] {exc}") from None
-    return opts
+    """The integrator settings of a ``[simulation]`` section: every field of
+    :class:`~wmr_casadi.simulation.integrators.IntegratorOptions`, by its name."""
+    return sec.settings(IntegratorOptions)

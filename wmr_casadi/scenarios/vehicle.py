@@ -41,9 +41,10 @@ class VehicleScenario:
         return Vehicle(self.terrain, self.params.description(self.vehicle_kind))
 
     def run(self, progress=None):
-        """Place the vehicle and simulate; returns a Trajectory (raises SimulationError with the partial run).
+        """Place the vehicle and simulate; returns a Trajectory, cut at the stop if the run stops early.
 
-        ``progress`` is passed to :meth:`VehicleSimulator.simulate`."""
+        See :meth:`VehicleSimulator.simulate` for ``success``, ``status`` and ``message``;
+        ``progress`` is passed to it."""
         veh = self.vehicle()
         try:
             placement = veh.place(**self.initial)

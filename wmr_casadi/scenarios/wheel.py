@@ -31,9 +31,10 @@ class WheelScenario:
         return WheelSimulator(self.wheel, self.terrain, self.omega, self.options)
 
     def run(self, progress=None):
-        """Simulate; returns a Trajectory (raises SimulationError with the partial run).
+        """Simulate; returns a Trajectory, cut at the stop if the run stops early.
 
-        ``progress`` is passed to :meth:`WheelSimulator.simulate`."""
+        See :meth:`WheelSimulator.simulate` for ``success``, ``status`` and ``message``;
+        ``progress`` is passed to it."""
         return self.simulator().simulate(self.q0, self.t_end, self.dt_out, progress=progress)
 
 

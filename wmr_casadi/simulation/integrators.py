@@ -20,6 +20,7 @@ import numpy as np
 
 from . import lookups
 from ..errors import InputError
+from ..fields import Settings, setting
 from .jit import compiled, compiled_library
 from ..progress import as_progress
 
@@ -33,30 +34,36 @@ FORMS = ("dae", "ode")
 
 
 @dataclass
-class IntegratorOptions:
-    """Settings of the CasADi integrator (SUNDIALS IDAS or CVODES)."""
+class IntegratorOptions(Settings):
+    """Settings of the CasADi integrator (SUNDIALS IDAS or CVODES).
 
-    method: str = "auto"
+    :meth:`validate` checks each field; whether ``method`` can integrate the model's form
+    (CVODES cannot take algebraic states) is checked when the integrator is built.
+    """
+
+    LABEL = "integrator"
+
+    method: str = setting("auto", allowed=("auto", *METHODS))
     """'idas', 'cvodes', or 'auto' (CVODES for an ODE, IDAS for a DAE)."""
-    rtol: float = 1e-11
+    rtol: float = setting(1e-11, above=0, below=1)
     """Relative tolerance.  Tight by default so that slip-free shows in exported poses, and because
     the wheel spin angles grow without bound (10 rad in 20 s): their error ``rtol * |theta|`` is a
     closure residual, and 1e-11 keeps it below 1e-9 over the paper's 20 s runs (1e-10 gave 2.8e-9
     for about 20 % fewer steps)."""
-    atol: float = 1e-12
+    atol: float = setting(1e-12, above=0, below=1)
     """Absolute tolerance."""
-    max_num_steps: int = 20000
+    max_num_steps: int = setting(20000, minimum=1)
     """Most internal steps allowed between two output samples.  Healthy runs take a few to a few
     hundred; a run heading into a singular configuration can take every step it is allowed
     before IDAS gives up, so this bounds how long a failure takes to report (about 2 s at
     100 us a step)."""
-    expand: bool = True
+    expand: bool = setting(True)
     """Expand the DAE to SX (about 3x faster in IDAS); B-spline terrains stay call nodes."""
-    jit: bool = True
+    jit: bool = setting(True)
     """Compile the model of a DEM terrain to C with the system compiler (cached on disk, see
     :mod:`wmr_casadi.jit` and :func:`spline_dae`; about 3x faster); without a compiler, or with
     ``WMR_JIT=0``, CasADi's virtual machine runs the same model."""
-    form: str = "dae"
+    form: str = setting("dae", allowed=FORMS)
     """How a vehicle's velocity unknowns ``z`` (platform twist, passive rates and, in least-slip
     mode, the contact multipliers) are integrated; the algebraic equations are linear in them,
     ``A(x) z = b(x, u)``.  ``'dae'``: as algebraic states of a semi-explicit index-1 DAE (IDAS).
@@ -66,21 +73,6 @@ class IntegratorOptions:
     ``rtol`` CVODES's global error is larger than IDAS's (the README's benchmarks give both), so
     the DAE is the default.  The velocities exported with an ODE run solve
     ``A z = b`` exactly at each sample."""
-
-    def validate(self) -> None:
-        if self.method not in ("auto", *METHODS):
-            raise InputError(f"integrator `method` must be one of 'auto', {', '.join(map(repr, METHODS))}; "
-                             f"got {self.method!r}")
-        for key in ("rtol", "atol"):
-            val = getattr(self, key)
-            if not (isinstance(val, (int, float)) and 0 < val < 1):
-                raise InputError(f"integrator `{key}` must be a number in (0, 1), got {val!r}")
-        if self.form not in FORMS:
-            raise InputError(f"integrator `form` must be one of {', '.join(map(repr, FORMS))}; got {self.form!r}")
-        if not isinstance(self.jit, bool):
-            raise InputError(f"integrator `jit` must be true or false, got {self.jit!r}")
-        if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
-            raise InputError(f"integrator `max_num_steps` must be a positive integer, got {self.max_num_steps!r}")
 
 
 @dataclass

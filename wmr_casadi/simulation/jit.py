@@ -4,9 +4,14 @@ The integrators spend their time in the model's residual and Jacobian.  CasADi's
 virtual machine runs an SX graph several times slower than the same graph
 compiled to C, so :func:`compiled` generates C for a group of Functions, builds
 a shared library with the system C compiler and loads it back with
-``casadi.external``.  Libraries are cached by a hash of the generated source
-(and of the compiler command), so that a model is compiled once per machine:
-later runs, and other processes, load it in milliseconds.  If no compiler is
+``casadi.external``.  Libraries are cached by a hash of the generated source, the
+compiler command and version, the CasADi version and the machine (architecture and
+operating system: a home folder shared by cluster nodes of different kinds keeps one
+entry per kind), so that a model is compiled once per machine: later runs, and other
+processes, load it in milliseconds.  Beside each library lies the SHA-256 of its bytes;
+a library is loaded only after its bytes match it, because loading a truncated or
+overwritten shared library can kill the process (a bus error) before Python can
+report anything.  A bad entry is rebuilt, with one :class:`CacheWarning`.  If no compiler is
 found or compiling fails, the Functions are returned unchanged (the virtual
 machine gives the same numbers, only slower) and :data:`LAST_FALLBACK` says why.
 :func:`compiled_library` also appends hand-written C (the lookups of
@@ -25,19 +30,22 @@ Environment
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
 import time
+import warnings
 from pathlib import Path
 from typing import Sequence
 
 import casadi as ca
 
 __all__ = ["compiled", "compiled_library", "jit_enabled", "cache_dir", "compiler", "build_library", "LAST_FALLBACK",
-           "STATS"]
+           "STATS", "CacheWarning", "verified"]
 
 #: Flags for the C compiler: -O1 compiled the vehicle model in half the time of -O2 and ran as fast.
 CFLAGS = ["-O1", "-fPIC", "-shared"]
@@ -45,8 +53,12 @@ CFLAGS = ["-O1", "-fPIC", "-shared"]
 #: Why the last :func:`compiled` call returned the Functions uncompiled (None if it did not).
 LAST_FALLBACK: str | None = None
 
-#: Counters: libraries built, loaded from the cache, and the seconds spent compiling.
-STATS = {"built": 0, "cached": 0, "compile_time": 0.0}
+#: Counters: libraries built, loaded from the cache, bad cache entries rebuilt, and the seconds spent compiling.
+STATS = {"built": 0, "cached": 0, "rebuilt": 0, "compile_time": 0.0}
+
+
+class CacheWarning(UserWarning):
+    """A compiled library in the cache was damaged (its bytes do not match its checksum) and is rebuilt."""
 
 _loaded: dict = {}
 
@@ -92,13 +104,66 @@ def build_library(source: str, tag: str) -> Path:
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC), or WMR_JIT=0")
-    key = hashlib.sha256((" ".join([cc, *CFLAGS, ca.__version__]) + "\n" + source).encode()).hexdigest()[:24]
+    identity = "\n".join([cc, _compiler_version(cc), *CFLAGS, ca.__version__, *_machine()])
+    key = hashlib.sha256((identity + "\n" + source).encode()).hexdigest()[:24]
     lib = cache_dir() / f"{tag}_{key}.so"
     if lib.exists():
-        STATS["cached"] += 1
-    else:
-        _build(cc, source, lib)
+        if verified(lib):
+            STATS["cached"] += 1
+            return lib
+        warnings.warn(f"compiled model {lib} is damaged (its bytes do not match {_checksum_path(lib).name}); "
+                      f"rebuilding it", CacheWarning, stacklevel=2)
+        STATS["rebuilt"] += 1
+    _build(cc, source, lib)
     return lib
+
+
+def _machine() -> tuple:
+    """What a compiled library depends on besides its source and compiler: the architecture and the OS."""
+    return (platform.machine(), platform.system(), platform.libc_ver()[0] or "-", platform.libc_ver()[1] or "-")
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_version(cc: str) -> str:
+    """The first line of ``cc --version`` (an upgraded compiler builds new libraries)."""
+    try:
+        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (proc.stdout.strip().splitlines() or ["unknown"])[0]
+
+
+def _checksum_path(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def verified(lib: str | Path) -> bool:
+    """Whether the library's bytes match the checksum written beside it when it was built.
+
+    Parameters
+    ----------
+    lib : str or Path
+        A library of the cache.
+
+    Returns
+    -------
+    bool
+        False for a missing or unreadable library or checksum, or a mismatch.
+    """
+    lib = Path(lib)
+    try:
+        expected = _checksum_path(lib).read_text().strip()
+        return expected == _digest(lib)
+    except OSError:
+        return False
 
 
 def _compiler() -> str | None:
@@ -187,12 +252,18 @@ def _build(cc: str, source: str, lib: Path) -> None:
         src = Path(tmp) / "model.c"
         src.write_text(source)
         out = Path(tmp) / lib.name
-        proc = subprocess.run([cc, *CFLAGS, "-o", str(out), str(src), "-lm"], capture_output=True, text=True,
-                              timeout=600)
+        # relative names: the library's bytes do not depend on the temporary directory, so that
+        # processes building the same model at once write the same bytes as its checksum says
+        proc = subprocess.run([cc, *CFLAGS, "-o", out.name, src.name, "-lm"], capture_output=True, text=True,
+                              timeout=600, cwd=tmp)
         if proc.returncode != 0:
             lines = proc.stderr.strip().splitlines() or [""]
             first = next((ln for ln in lines if "error" in ln.lower()), lines[-1])
             raise RuntimeError(f"{cc} exited with {proc.returncode}: {first.strip()[:300]}")
+        # the checksum first, then the library: a reader that finds the library finds its checksum
+        digest = Path(tmp) / "checksum"
+        digest.write_text(_digest(out) + "\n")
+        os.replace(digest, _checksum_path(lib))
         os.replace(out, lib)
     STATS["built"] += 1
     STATS["compile_time"] += time.perf_counter() - tic

@@ -34,7 +34,7 @@ def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
 
 @dataclass
 class StopChecks:
-    """Limits that stop a run with an error (shared by wheel and vehicle)."""
+    """Limits that stop a run early (shared by wheel and vehicle)."""
 
     kmin_floor: float = 1e-3
     """Smallest eigenvalue of K1 + K* (1/m) below which a contact counts as singular."""
@@ -65,12 +65,19 @@ def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_
                                    f"the wheel's, and Montana's equations do not hold there")
 
 
-def stop_run(traj: Trajectory, k: int, cause: str, message: str):
-    """Raise :class:`SimulationError` carrying the first ``k`` samples of ``traj``."""
+def stop_run(traj: Trajectory, k: int, cause: str, message: str) -> Trajectory:
+    """The first ``k`` samples of ``traj``, marked stopped: ``success`` False, ``status`` ``cause``, ``message``.
+
+    Raises
+    ------
+    SimulationError
+        If ``k`` is 0: the start itself fails, there is no trajectory to return.
+    """
+    if k < 1:
+        raise SimulationError(message, t=float(traj.t[0]), cause=cause)
     part = truncate(traj, k)
-    part.success, part.message = False, message
-    raise SimulationError(message, t=float(part.t[-1]) if len(part.t) else float("nan"), cause=cause,
-                          result=part)
+    part.success, part.status, part.message = False, cause, message
+    return part
 
 
 def truncate(traj: Trajectory, k: int) -> Trajectory:

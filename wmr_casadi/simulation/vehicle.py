@@ -108,11 +108,25 @@ class VehicleSimulator:
         progress : Progress or bool, optional
             Report simulated time and integrator steps (see :mod:`wmr_casadi.progress`).
 
+        Returns
+        -------
+        Trajectory
+            A run that stops early is returned too, cut after its last good
+            sample: ``success`` is True and ``status`` ``'completed'`` for a
+            run to the last output time; otherwise ``success`` is False,
+            ``status`` names the cause (``'domain'``: a wheel leaves the
+            terrain, ``'singular_contact'``: a wheel's K1 + K* becomes
+            singular, ``'singular_velocity'``: the inputs no longer determine
+            the motion, ``'integrator'``: IDAS or CVODES fails for another
+            reason) and ``message`` says which wheel, where and when, in one line.
+
         Raises
         ------
+        InputError
+            If ``t_end``, ``dt_out`` or ``times`` is not allowed.
         SimulationError
-            If a wheel leaves the terrain, a contact or the velocity system
-            becomes singular, or IDAS fails; ``err.result`` holds the run up to there.
+            If the velocity system is singular (or a contact singular) at the
+            start: nothing is computed, there is no trajectory to return.
         """
         veh = self.vehicle
         if times is None:
@@ -146,12 +160,12 @@ class VehicleSimulator:
             stop = sing
         if stop is not None:
             k, cause, msg = stop
-            stop_run(traj, k, cause, msg)
+            return stop_run(traj, k, cause, msg)
         if run.failed is not None:
             k = len(traj.t)
             cause, why = self._explain(traj, run, times)
-            stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
-                                       f"{self._method_name()}: {run.failed}")
+            return stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
+                                              f"{self._method_name()}: {run.failed}")
         return traj
 
     def _method_name(self) -> str:
@@ -244,7 +258,19 @@ def simulate_vehicle(terrain: Terrain, inputs: Sequence, x: float = 0.0, y: floa
                      dt_out: float = 0.01, params: VehicleParams | VehicleDescription | None = None,
                      options: IntegratorOptions | None = None, delta1: float | None = None,
                      delta2: float | None = None, **joints: float) -> Trajectory:
-    """One-shot vehicle simulation: place the vehicle, then integrate (see :class:`VehicleSimulator`)."""
+    """One-shot vehicle simulation: place the vehicle, then integrate (see :class:`VehicleSimulator`).
+
+    Returns
+    -------
+    Trajectory
+        As :meth:`VehicleSimulator.simulate`: a run that stops early comes back
+        cut at the stop, with ``success`` False, ``status`` and ``message``.
+
+    Raises
+    ------
+    PlacementError
+        If no consistent placement exists at the requested pose.
+    """
     veh = Vehicle(terrain, params)
     placement = veh.place(x, y, heading, phi3, delta1, delta2, **joints)
     return VehicleSimulator(veh, inputs, options).simulate(placement, t_end, dt_out)

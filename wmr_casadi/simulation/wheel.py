@@ -98,12 +98,20 @@ class WheelSimulator:
         Returns
         -------
         Trajectory
+            A run that stops early is returned too, cut after its last good
+            sample: ``success`` is True and ``status`` ``'completed'`` for a
+            run to ``t_end``; otherwise ``success`` is False, ``status`` names
+            the cause (``'domain'``: the wheel leaves the terrain,
+            ``'singular_contact'``: K1 + K* becomes singular, ``'integrator'``:
+            the integrator fails for another reason) and ``message`` says
+            where and when, in one line.
 
         Raises
         ------
+        InputError
+            If ``q0``, ``t_end`` or ``dt_out`` is not allowed.
         SimulationError
-            If the wheel leaves the terrain, the contact becomes singular or
-            the integrator fails; ``err.result`` holds the run up to there.
+            If the contact is already singular at ``q0``: nothing to return.
         """
         try:
             q0 = np.asarray(q0, dtype=float).ravel()
@@ -124,13 +132,13 @@ class WheelSimulator:
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"])
         if stop is not None:
             k, cause, msg = stop
-            stop_run(traj, k, cause, msg)
+            return stop_run(traj, k, cause, msg)
         if run.failed is not None:
             k = len(traj.t) - 1
             cause, why = self._explain(traj, run.x[-1], times, k)
             msg = (f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
                    f"integrator: {run.failed}")
-            stop_run(traj, k + 1, cause, msg)
+            return stop_run(traj, k + 1, cause, msg)
         return traj
 
     def _explain(self, traj, x_last, times, k):
@@ -162,5 +170,12 @@ class WheelSimulator:
 def simulate_wheel(wheel: Torus, terrain: Terrain, omega: Sequence, q0: Sequence[float] = PAPER_WHEEL_Q0,
                    t_end: float = 10.0, dt_out: float = 0.01, options: IntegratorOptions | None = None
                    ) -> Trajectory:
-    """One-shot single-wheel simulation (see :class:`WheelSimulator`)."""
+    """One-shot single-wheel simulation (see :class:`WheelSimulator`).
+
+    Returns
+    -------
+    Trajectory
+        As :meth:`WheelSimulator.simulate`: a run that stops early comes back
+        cut at the stop, with ``success`` False, ``status`` and ``message``.
+    """
     return WheelSimulator(wheel, terrain, omega, options).simulate(q0, t_end, dt_out)

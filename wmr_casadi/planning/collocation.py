@@ -1,0 +1,278 @@
+"""Radau collocation of the vehicle's kinematics: one interval's blocks and the NLP's variable layout.
+
+:class:`IntervalBlock` collocates one interval of the planner's transcription (see
+:mod:`wmr_casadi.planning.planner`) on its local variables and builds, once, the Functions of its
+residual and of its exact first and second derivatives; the NLP's are block copies of these.
+:class:`VariableLayout` says where every block of the NLP's variable vector ``V`` sits, and which
+entries of ``V`` are an interval's local variables.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["INTERVAL_VARIABLES", "JET_SIZE", "IntervalBlock", "VariableLayout"]
+
+#: The local variables of one interval, in the order of its vector ``w``: the final time, the state
+#: at the interval's first node, the states and algebraic states at the collocation points
+#: (column-major), the inputs at both nodes, the state at the next node and the projection
+#: multipliers of the closure at the next node.
+INTERVAL_VARIABLES = ("T", "Xk", "Xc", "Zc", "Uk", "Uk1", "Xk1", "mu")
+#: Entries of a terrain height jet ``(h, hx, hy, hxx, hxy, hyy)`` at one contact.
+JET_SIZE = 6
+
+
+class IntervalBlock:
+    """One interval of Radau collocation: its residual, the bounds and the derivative Functions.
+
+    The residual holds, in order, the groups ``dynamics`` (collocation equations, (nx d,)),
+    ``no-slip`` (the algebraic equations at the collocation points), ``continuity`` (next node =
+    end of the collocation polynomial + ``G^T mu``, (nx,)), ``closure`` (the rigid closure
+    residuals at the next node), ``tilt`` and ``steering`` (the joint angles at the check points
+    between the nodes).
+
+    On a spline terrain (one with ``jet_derivatives``) the height jets at the ``(d + 1) W``
+    contact sites of the interval (the collocation points and the next node) are inputs of the
+    Functions, with their first and second derivatives; the chain rule through them is written
+    out here, since letting CasADi differentiate through the spline's call nodes costs ~50x more.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    intervals : int
+        ``N``, the number of intervals (each lasts ``T / N``).
+    degree : int
+        ``d``, the Radau collocation degree.
+    check_points : int
+        Points per interval, strictly between the nodes, where the tilts and the steering are bounded.
+
+    Attributes
+    ----------
+    tau : ndarray, shape (d+1,)
+        0 and the Radau roots: where the collocation polynomial's values sit in the interval.
+    sizes, offsets : dict
+        Size of each of :data:`INTERVAL_VARIABLES` and its first index in ``w``.
+    n_vars : int
+        Size of ``w``.
+    n_residuals : int
+        Size of the residual ``c``.
+    groups : list of (str, int, int)
+        Name, start and stop of each residual group in ``c``.
+    uses_jets : bool
+        Whether the terrain's height jets enter as inputs.
+    sites : list of int, length n_sites
+        Index in ``w`` of ``ug`` at each contact site (``vg`` follows): collocation points first,
+        then the next node, wheels in order at each.  Empty without jets (``n_sites = 0``).
+    residual : Function
+        ``(w (n_vars,), jets (6, n_sites)) -> c (n_residuals,)``.
+    jacobian : Function
+        ``(w, jets, D (12, n_sites)) -> nonzeros of dc/dw`` at ``(jac_rows, jac_cols)``; ``D`` is
+        the derivative of each site's jet in its ``(ug, vg)`` (terrain ``jet_derivatives``).
+    hessian : Function
+        ``(w, lam (n_residuals,), jets, D, E (18, n_sites)) -> nonzeros of the upper triangle of
+        the Hessian of lam . c`` at ``(hess_rows, hess_cols)``; ``E`` holds the second derivatives.
+    jac_rows, jac_cols, hess_rows, hess_cols : ndarray of int
+    """
+
+    def __init__(self, vehicle, intervals: int, degree: int, check_points: int):
+        lay = vehicle.layout
+        nx, nz, nu, d = vehicle.nx, vehicle.nz, vehicle.nu, degree
+        roots = ca.collocation_points(d, "radau")
+        self.tau = tau = np.r_[0.0, roots]
+        C, D, _ = ca.collocation_coeff(roots)  # (d+1, d) derivative and (d+1,) end-point weights
+        C, D = np.array(C), np.array(D).ravel()
+        extra = (np.arange(check_points) + 0.5) / check_points
+        lagrange = np.array([[np.prod([(te - tau[m]) / (tau[r] - tau[m]) for m in range(d + 1) if m != r])
+                              for te in extra] for r in range(d + 1)])  # weights at the check points (d+1, ne)
+
+        T = ca.SX.sym("T")
+        Xk, Xk1 = ca.SX.sym("Xk", nx), ca.SX.sym("Xk1", nx)
+        Xc, Zc = ca.SX.sym("Xc", nx, d), ca.SX.sym("Zc", nz, d)
+        Uk, Uk1 = ca.SX.sym("Uk", nu), ca.SX.sym("Uk1", nu)
+        mu = ca.SX.sym("mu", lay.n_rigid_closure)
+        parts = dict(zip(INTERVAL_VARIABLES, (T, Xk, ca.vec(Xc), ca.vec(Zc), Uk, Uk1, Xk1, mu)))
+        self.sizes = {name: int(e.numel()) for name, e in parts.items()}
+        self.offsets = dict(zip(INTERVAL_VARIABLES, np.cumsum([0] + list(self.sizes.values())[:-1]).tolist()))
+        w = ca.vertcat(*parts.values())
+        self.n_vars = int(w.numel())
+
+        self.uses_jets = hasattr(vehicle.terrain, "jet_derivatives")
+        n_wheels = lay.n_wheels
+        points = [self.offsets["Xc"] + j * nx for j in range(d)] + [self.offsets["Xk1"]]
+        self.sites = [p + k for p in points for k in lay.contact_sites] if self.uses_jets else []
+        self.n_sites = len(self.sites)
+        jets = ca.SX.sym("jets", JET_SIZE, self.n_sites)
+        # the jets of the wheels at point j (collocation point, or the next node for j = d)
+        jets_at = (lambda j: [jets[:, j * n_wheels + i] for i in range(n_wheels)]) if self.uses_jets \
+            else (lambda j: None)
+
+        h = T / intervals
+        Zall = ca.horzcat(Xk, Xc)
+        coll, alg = [], []
+        for j in range(d):
+            uj = Uk + (Uk1 - Uk) * tau[j + 1]
+            kin = vehicle.kinematics(Xc[:, j], Zc[:, j], uj, jets_at(j))
+            coll.append(ca.mtimes(Zall, ca.DM(C[:, j])) - h * kin["xdot"])
+            alg.append(kin["alg"])
+        closure = vehicle.kinematics(Xk1, ca.SX.zeros(nz), ca.SX.zeros(nu), jets_at(d))["closure"]
+        closure = closure[lay.n_distance_closure:]
+        G = ca.jacobian(closure, Xk1)
+        cont = Xk1 - ca.mtimes(Zall, ca.DM(D)) - ca.mtimes(G.T, mu)
+        tilt_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("tilt"), :], ca.DM(lagrange)))
+        steer_extra = ca.vec(ca.mtimes(Zall[lay.joint_states("steer"), :], ca.DM(lagrange)))
+        blocks = [("dynamics", ca.vertcat(*coll)), ("no-slip", ca.vertcat(*alg)), ("continuity", cont),
+                  ("closure", closure), ("tilt", tilt_extra), ("steering", steer_extra)]
+        c = ca.vertcat(*[e for _, e in blocks])
+        self.n_residuals = int(c.numel())
+        self.groups, start = [], 0
+        for name, e in blocks:
+            self.groups.append((name, start, start + int(e.numel())))
+            start += int(e.numel())
+
+        lam = ca.SX.sym("lam", self.n_residuals)
+        Ds, Es = ca.SX.sym("D", 2 * JET_SIZE, self.n_sites), ca.SX.sym("E", 3 * JET_SIZE, self.n_sites)
+        # L is linear in each of T (through h), the algebraic states, the inputs and mu, and has no
+        # products among the last three: the columns of T, of the states at the collocation points
+        # and the next node (and of the jets) give the whole Hessian
+        nonlinear = [i for name in ("T", "Xc", "Xk1") for i in range(self.offsets[name],
+                                                                     self.offsets[name] + self.sizes[name])]
+        if self.uses_jets:
+            Jc, Hc = self._jet_chain_rule(c, w, lam, jets, Ds, Es, nonlinear)
+        else:
+            Jc = ca.jacobian(c, w)
+            Hc = ca.triu(_hessian_from_columns(ca.dot(lam, c), w, nonlinear))
+        self.jac_rows, self.jac_cols = (np.asarray(a, int) for a in Jc.sparsity().get_triplet())
+        self.hess_rows, self.hess_cols = (np.asarray(a, int) for a in Hc.sparsity().get_triplet())
+        self.residual = ca.Function("interval_residual", [w, jets], [c])
+        # common-subexpression elimination makes the big derivative blocks ~25% cheaper
+        self.jacobian = ca.Function("interval_jacobian", [w, jets, Ds], [ca.vertcat(*Jc.nonzeros())], {"cse": True})
+        self.hessian = ca.Function("interval_hessian", [w, lam, jets, Ds, Es], [ca.vertcat(*Hc.nonzeros())],
+                                   {"cse": True})
+
+    def _jet_chain_rule(self, c, w, lam, jets, Ds, Es, nonlinear: list):
+        """Jacobian ``dc/dw`` and upper Hessian of ``lam . c`` in ``w``, through the jets' dependence on ``w``."""
+        n, jv = self.n_vars, ca.vec(jets)
+        # B = d jets / d w: jet entry i of site s depends on (ug, vg) of that site
+        B = ca.SX(JET_SIZE * self.n_sites, n)
+        for si, li in enumerate(self.sites):
+            for i in range(JET_SIZE):
+                B[JET_SIZE * si + i, li] = Ds[2 * i, si]
+                B[JET_SIZE * si + i, li + 1] = Ds[2 * i + 1, si]
+        Jc = ca.jacobian(c, w) + ca.mtimes(ca.jacobian(c, jv), B)
+        Lg = ca.dot(lam, c)
+        y = ca.vertcat(w, jv)
+        Hy = _hessian_from_columns(Lg, y, nonlinear + list(range(n, n + JET_SIZE * self.n_sites)))
+        gJ = ca.gradient(Lg, jv)
+        HwJB = ca.mtimes(Hy[:n, n:], B)
+        Hfull = Hy[:n, :n] + HwJB + HwJB.T + ca.mtimes([B.T, Hy[n:, n:], B])
+        # the jets' own curvature in (ug, vg), weighted by the gradient of L in the jets
+        Msite = ca.SX(n, n)
+        for si, li in enumerate(self.sites):
+            for i in range(JET_SIZE):
+                g_i = gJ[JET_SIZE * si + i]
+                exx, exy, eyy = Es[3 * i, si], Es[3 * i + 1, si], Es[3 * i + 2, si]
+                Msite[li, li] += g_i * exx
+                Msite[li, li + 1] += g_i * exy
+                Msite[li + 1, li] += g_i * exy
+                Msite[li + 1, li + 1] += g_i * eyy
+        return Jc, ca.triu(Hfull + Msite)
+
+    def bounds(self, tilt: float, steering: float):
+        """Lower and upper bounds of the residual, shape (n_residuals,) each: the tilt and steering
+        groups within ``+-tilt`` and ``+-steering``, every other group zero."""
+        bound = {"tilt": tilt, "steering": steering}
+        lower = [np.full(b - a, -bound.get(name, 0.0)) for name, a, b in self.groups]
+        upper = [np.full(b - a, bound.get(name, 0.0)) for name, a, b in self.groups]
+        return np.concatenate(lower), np.concatenate(upper)
+
+
+def _hessian_from_columns(L, y, cols: list):
+    """Hessian of the scalar ``L`` in ``y`` when every second derivative involves ``y[cols]``.
+
+    The other variables enter ``L`` linearly, so their block of the Hessian is zero and the
+    full Hessian follows by symmetry from its columns ``cols`` (fewer AD directions).
+    """
+    n = y.numel()
+    g = ca.gradient(L, y)
+    Hc = ca.jacobian(g, y[cols])            # (n, len(cols))
+    E = ca.DM(ca.Sparsity.triplet(n, len(cols), cols, list(range(len(cols)))), 1.0)  # embeds columns
+    A = ca.mtimes(Hc, E.T)                  # columns cols of H, zero elsewhere
+    S = ca.mtimes([E, Hc[cols, :], E.T])    # the (cols, cols) block, counted twice below
+    return A + A.T - S
+
+
+class VariableLayout:
+    """Where each block of the NLP's variable vector ``V = (T, X, XC, ZC, U, MU)`` sits.
+
+    Each block is a matrix stored column-major: ``T`` (1, 1) the final time, ``X`` (nx, N+1) the
+    states at the nodes, ``XC`` (nx, N d) and ``ZC`` (nz, N d) the states and algebraic states at
+    the collocation points (interval-major), ``U`` (nu, N+1) the inputs at the nodes, ``MU``
+    (n_rigid_closure, N) the closure projection multipliers of each interval.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    intervals : int
+        ``N``.
+    degree : int
+        ``d``.
+
+    Attributes
+    ----------
+    shapes : list of (str, (int, int))
+        Name and shape of each block, in the order of ``V``.
+    offsets : dict
+        First index of each block in ``V``.
+    size : int
+        Size of ``V``.
+    interval_index : ndarray of int, shape (n_vars, N)
+        Column ``k``: the index in ``V`` of each entry of interval ``k``'s local variables ``w``
+        (in the order of :data:`INTERVAL_VARIABLES`).
+    """
+
+    def __init__(self, vehicle, intervals: int, degree: int):
+        N, d = intervals, degree
+        self.intervals, self.degree = N, d
+        self.shapes = [("T", (1, 1)), ("X", (vehicle.nx, N + 1)), ("XC", (vehicle.nx, N * d)),
+                       ("ZC", (vehicle.nz, N * d)), ("U", (vehicle.nu, N + 1)),
+                       ("MU", (vehicle.layout.n_rigid_closure, N))]
+        self.offsets, start = {}, 0
+        for name, (rows, cols) in self.shapes:
+            self.offsets[name] = start
+            start += rows * cols
+        self.size = start
+        self.interval_index = np.stack([self._interval_entries(k) for k in range(N)], 1)
+
+    def columns(self, name: str, cols) -> np.ndarray:
+        """Indices in ``V`` of the entries of columns ``cols`` (an int or a sequence) of block ``name``."""
+        rows = dict(self.shapes)[name][0]
+        return np.concatenate([self.offsets[name] + k * rows + np.arange(rows) for k in np.atleast_1d(cols)])
+
+    def _interval_entries(self, k: int) -> np.ndarray:
+        d = self.degree
+        collocation = range(k * d, (k + 1) * d)
+        where = {"T": self.columns("T", 0), "Xk": self.columns("X", k), "Xc": self.columns("XC", collocation),
+                 "Zc": self.columns("ZC", collocation), "Uk": self.columns("U", k),
+                 "Uk1": self.columns("U", k + 1), "Xk1": self.columns("X", k + 1), "mu": self.columns("MU", k)}
+        return np.concatenate([where[name] for name in INTERVAL_VARIABLES])
+
+    def interval_variables(self, V):
+        """The local variables of every interval, as a matrix (n_vars, N) of entries of ``V`` (size,)."""
+        return ca.reshape(V[self.interval_index.ravel(order="F").tolist()], self.interval_index.shape[0],
+                          self.intervals)
+
+    def site_index(self, sites: list) -> np.ndarray:
+        """Indices in ``V`` of ``(ug, vg)`` at the local ``sites`` of every interval, shape (2, N len(sites)),
+        interval-major (the columns of interval 0 first)."""
+        idx = self.interval_index
+        return np.stack([np.stack([idx[li, k], idx[li + 1, k]]) for k in range(self.intervals) for li in sites], 1)
+
+    def pack(self, parts: dict) -> np.ndarray:
+        """``V`` (size,) from its blocks ``parts`` (name -> array of the block's shape)."""
+        return np.concatenate([np.ravel(np.asarray(parts[k], float), order="F") for k, _ in self.shapes])
+
+    def unpack(self, v: np.ndarray) -> dict:
+        """The blocks of ``v`` (size,): name -> array of the block's shape."""
+        return {name: np.asarray(v[self.offsets[name]:self.offsets[name] + rows * cols]).reshape((rows, cols),
+                                                                                                  order="F")
+                for name, (rows, cols) in self.shapes}
