@@ -7,7 +7,7 @@ LAB_STAMP := $(VENV)/.installed-lab
 DEMO_SCENARIO ?= problems/vehicle_case3_bumps.toml
 DEMO_OUT ?= demo_output
 
-.PHONY: install test demo bench lab clean
+.PHONY: install test fuzz demo bench lab clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,12 @@ install: $(STAMP)
 test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
+# the generated bad-input suite with a large random budget (`make test` runs a small, fixed one);
+# FUZZ_EXAMPLES cases per generator, each in its own `wmr` process
+FUZZ_EXAMPLES ?= 300
+fuzz: $(STAMP)
+	MPLBACKEND=Agg WMR_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) WMR_FUZZ_SUBPROCESS=1 $(BIN)/python -m pytest -q tests/test_fuzz.py
+
 # no BLAS worker threads for the demo: the 30x30 systems gain nothing from them, and they slow
 # the process-CPU-clock calls with which CasADi times every model call
 demo: $(STAMP)
@@ -29,6 +35,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/planner.py
+	$(BIN)/python benchmarks/terrain.py
 
 # JupyterLab (the optional `lab` extra) is large: installed only for `make lab`, behind its own stamp
 $(LAB_STAMP): $(STAMP) pyproject.toml

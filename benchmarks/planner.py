@@ -1,38 +1,68 @@
-"""Planner benchmark: solve time, IPOPT iterations and time per iteration on the tilt-limit case.
+"""Planner benchmark: build, solve time, IPOPT iterations and time per iteration on the tilt-limit case.
 
 Run with ``make bench`` (or ``python benchmarks/planner.py``).  The case is
-``problems/plan_bumps_tilt.toml`` with N = 25, 50, 100 intervals (degree 3).
-"Build" is the one-off construction of the NLP and its derivative blocks.
+``problems/plan_bumps_tilt.toml`` with N = 25, 50, 100, 200 intervals (degree 3), on one core
+(the benchmark pins itself to one CPU, ``threads = 1``).  "build" is the construction of the NLP
+(the compiled interval blocks come from the disk cache: the first row after a change to the model
+code compiles them, about a minute, and says so); "solve" is IPOPT's wall time, split into the
+derivative evaluations (Hessian of the Lagrangian and constraint Jacobian) and the rest (IPOPT and
+MUMPS).  The last row is N = 50 with the blocks in CasADi's virtual machine (``jit = false``);
+then a re-plan (:meth:`Planner.replan`) at N = 20.
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if hasattr(os, "sched_setaffinity"):
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from wmr_casadi.planning.planner import Planner  # noqa: E402
 from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
+from wmr_casadi.simulation import jit  # noqa: E402
 
 
-def main(sizes=(25, 50, 100)):
+def run(scen, veh, placement, n: int, compiled: bool = True) -> str:
+    built = jit.STATS["built"]
+    tic = time.perf_counter()
+    planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=n, threads=1, jit=compiled),
+                      scen.options, scen.dt_out)
+    build = time.perf_counter() - tic
+    plan = planner.solve(placement)
+    st = planner._solver.stats()
+    derivs = st.get("t_wall_nlp_hess_l", 0.0) + st.get("t_wall_nlp_jac_g", 0.0)
+    per = plan.solve_time / max(plan.iterations, 1)
+    note = " (compiled now)" if jit.STATS["built"] > built else ""
+    return (f"{n:4d} {'C' if compiled else 'VM':>3s} {build:7.2f}s {plan.solve_time:7.3f}s {plan.iterations:5d} "
+            f"{1e3 * per:7.1f}ms {1e3 * derivs / max(plan.iterations, 1):9.1f}ms "
+            f"{1e3 * (plan.solve_time - derivs) / max(plan.iterations, 1):8.1f}ms {plan.final_time:9.4f}s "
+            f"{plan.max_tilt_sim:9.5f}  {plan.status}{'' if plan.success else ' (rejected)'}{note}")
+
+
+def main(sizes=(25, 50, 100, 200)):
     scen = load_scenario(ROOT / "problems" / "plan_bumps_tilt.toml")
     veh = scen.vehicle()
     placement = veh.place(**scen.initial)
-    print(f"{'N':>4s} {'build':>8s} {'solve':>8s} {'iter':>5s} {'per iter':>9s} {'final time':>10s} "
-          f"{'max tilt (sim)':>14s}  status")
+    print(f"planner, {scen.path.name}, on CPU {sorted(os.sched_getaffinity(0))}")
+    print(f"{'N':>4s} {'NLP':>3s} {'build':>8s} {'solve':>8s} {'iter':>5s} {'per iter':>9s} {'derivs/it':>10s} "
+          f"{'rest/it':>9s} {'final t':>10s} {'max tilt':>9s}  status")
     for n in sizes:
-        tic = time.perf_counter()
-        planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=n), scen.options,
-                          scen.dt_out)
-        build = time.perf_counter() - tic
-        plan = planner.solve(placement)
-        per = plan.solve_time / max(plan.iterations, 1)
-        print(f"{n:4d} {build:7.2f}s {plan.solve_time:7.2f}s {plan.iterations:5d} {1e3 * per:7.1f}ms "
-              f"{plan.final_time:9.4f}s {plan.max_tilt_sim:14.5f}  {plan.status}{'' if plan.success else ' (rejected)'}")
+        print(run(scen, veh, placement, n), flush=True)
+    print(run(scen, veh, placement, 50, compiled=False), flush=True)
+    # a re-plan at N = 20 from the state of node 4 of a plan, warm-started from it (no re-simulation)
+    planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=20, threads=1), scen.options,
+                      scen.dt_out)
+    plan = planner.solve(placement)
+    new = planner.replan(plan.states[4], plan.t[4], plan, validate=False)
+    print(f"re-plan, N = 20, from node 4 of the plan: {1e3 * new.solve_time:.0f} ms, {new.iterations} iterations "
+          f"({new.status}; the plan itself: {1e3 * plan.solve_time:.0f} ms, {plan.iterations} iterations)")
 
 
 if __name__ == "__main__":

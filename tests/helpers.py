@@ -87,7 +87,9 @@ def _fmt(v):
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return repr(v)
+    if isinstance(v, dict):  # an inline table
+        return "{" + ", ".join(f"{json.dumps(k)} = {_fmt(x)}" for k, x in v.items()) + "}"
+    return repr(v)  # floats as Python writes them: nan and inf are TOML too
 
 
 def dump_toml(data: dict) -> str:

@@ -339,7 +339,7 @@ def test_wmr_compare_writes_json_table_and_figure(tmp_path, capsys):
 
 
 def test_wmr_compare_rejects_a_wheel_file(tmp_path, capsys):
-    assert cli.main(["compare", str(PROBLEMS / "wheel_flat.toml"), "--out", str(tmp_path)]) == 2
+    assert cli.main(["compare", str(PROBLEMS / "wheel_flat.toml"), "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("wmr: error:") and "3dof vehicle" in err[0]
 

@@ -30,7 +30,7 @@ TESTS = ROOT / "tests"
 
 # bottom to top; a name is a base module (errors.py) or a subpackage (grids/)
 LAYERS = {
-    "errors": 0, "progress": 0, "layout": 0, "fields": 0, "resources": 0,
+    "errors": 0, "progress": 0, "layout": 0, "fields": 0, "resources": 0, "interrupts": 0,
     "grids": 1, "viz": 1,
     "geometry": 2, "results": 2,
     "models": 3,

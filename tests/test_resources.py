@@ -52,6 +52,10 @@ def test_fit_beyond_the_limit_is_refused_with_the_estimate(monkeypatch):
     assert msg.startswith("site.npz: ") and "300 x 300 points" in msg and "degree 3" in msg
     assert "crop_x" in msg and "resample" in msg and "WMR_MEMORY_LIMIT" in msg
     assert format_bytes(need) in msg or format_bytes(fit_memory(300, 300)) in msg
+    monkeypatch.setenv("WMR_MEMORY_LIMIT", str(int(min(fit_memory(300, 300), span_table_memory(300, 300, 3)) / 2)))
+    with pytest.raises(InputError) as err3:  # a bicubic fit is not told to become bicubic
+        DEMTerrain(x, y, z, degree=3, source="site.npz")
+    assert "crop_x" in str(err3.value) and "degree 3" not in str(err3.value)
     monkeypatch.setenv("WMR_MEMORY_LIMIT", str(int(2 * need)))
     DEMTerrain(x, y, z, degree=5)  # within the limit it fits
 

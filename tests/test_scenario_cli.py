@@ -220,13 +220,13 @@ def test_cli_integrator_failure_prints_one_error_line(tmp_path):
 
 
 def test_cli_refuses_the_wrong_command_for_a_file(tmp_path):
-    # a planning file given to `simulate`, and a simulation file given to `plan`: usage errors (2),
-    # one line naming the file and the right command, nothing written
+    # a planning file given to `simulate`, and a simulation file given to `plan`: errors (exit 1: the
+    # command's statuses are 0, 1 and 130), one line naming the file and the right command, nothing written
     for cmd, name, hint in (("simulate", "plan_flat_side.toml", "wmr plan"),
                             ("plan", "wheel_flat.toml", "not a planning problem")):
         out = tmp_path / cmd
         proc = run_cli(cmd, PROBLEMS / name, "--out", out)
-        assert proc.returncode == 2
+        assert proc.returncode == 1
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("wmr: error:") and hint in lines[0]
         assert name in lines[0]

@@ -291,7 +291,8 @@ def test_ctrl_c_stops_the_cli_cleanly(tmp_path):
                             start_new_session=True)
     try:
         for _ in range(1200):  # wait for the first finished row (at most a minute)
-            if (out / "sweep.csv").is_file() and len((out / "sweep.csv").read_text().splitlines()) >= 2:
+            # rows are flushed as they finish into the folder's temporary sibling, moved in at the end
+            if any(len(f.read_text().splitlines()) >= 2 for f in tmp_path.glob(".o.*.tmp/sweep.csv")):
                 break
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group, workers included

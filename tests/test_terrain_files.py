@@ -342,7 +342,7 @@ def test_asc_nodata_is_a_hole(tmp_path):
     ("matrix.csv", "1,2,3,4\n5,6,7\n", AXES, r"line 2 has 3 columns; the first row has 4"),
     ("ragged.csv", "y\\x,0,1,2\n0,1,2,3\n1,4,5\n", {}, r"line 3 has 3 columns; the header \(line 1\) has 4"),
     ("npy.npy", None, {}, r"holds only the heights z .* `origin`"),
-    ("g.xyz", "0 0 1\n", {}, r"unknown extension '.xyz' \(allowed: .npz, .npy, .csv, .asc, .tif, .tiff\), "
+    ("g.xyz", "0 0 1\n", {}, r"unknown extension '.xyz' \(allowed: .npz, .npy, .csv, .asc, .tif, .tiff[^)]*\), "
                               r"and not a readable .npz file either"),
     ("count.asc", "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 5\n", {},
      r"line 7 has 2 values where ncols = 3; the file has 5 heights, the header says nrows x ncols = 2 x 3 = 6"),
@@ -383,7 +383,10 @@ def test_bad_options_are_named(tmp_path):
         read_grid(tmp_path / "z.npy", x=Y, y=X)
 
 
-def test_geotiff_nodata_and_unsupported_georeferencing(tmp_path):
+@pytest.mark.parametrize("gdal", [True, False], ids=["rasterio", "numpy"])
+def test_geotiff_nodata_and_unsupported_georeferencing(tmp_path, monkeypatch, gdal):
+    if not gdal:
+        monkeypatch.setitem(sys.modules, "rasterio", None)   # the numpy reader, as without the gdal extra
     raster = Z[:, ::-1].T.copy()
     raster[0, 4] = -9999.0                                 # top row = y[-1], column 4 = x[4]
     geo = [(33550, "d", 3, (H, H, 0.0), False),
@@ -392,11 +395,14 @@ def test_geotiff_nodata_and_unsupported_georeferencing(tmp_path):
     with pytest.raises(InputError, match=r"1 grid cell\(s\) have no height .* index \(i, j\) = \(4, 6\), "
                                          r"\(x, y\) = \(2, -0.5\)"):
         read_grid(tmp_path / "n.tif")
-    matrix = (34264, "d", 16, tuple(np.eye(4).ravel()), False)
+    rotated = np.eye(4)
+    rotated[0, :2], rotated[1, :2] = (0.6, -0.8), (0.8, 0.6)   # a turn of 53 degrees
+    matrix = (34264, "d", 16, tuple(rotated.ravel()), False)
     tifffile.imwrite(tmp_path / "m.tif", raster, extratags=[matrix])
-    with pytest.raises(InputError, match=r"lacks the ModelPixelScale and ModelTiepoint tags \(it has a "
-                                         r"ModelTransformation tag"):
+    with pytest.raises(InputError, match=r"m.tif'?: .*rotated or sheared"):
         read_grid(tmp_path / "m.tif")
+    if gdal:  # GDAL reads band 1 of an RGB image (tests/test_rasters.py); the numpy reader refuses it
+        return
     tifffile.imwrite(tmp_path / "rgb.tif", np.zeros((7, 9, 3), np.uint8), extratags=geo)
     with pytest.raises(InputError, match=r"one band of heights, got an image of shape \(7, 9, 3\)"):
         read_grid(tmp_path / "rgb.tif")
@@ -406,6 +412,7 @@ def test_geotiff_without_tifffile_names_the_extra(tmp_path, monkeypatch):
     p = tmp_path / "g.tif"
     write_tif_area(p)
     monkeypatch.setitem(sys.modules, "tifffile", None)   # import tifffile now raises ImportError
+    monkeypatch.setitem(sys.modules, "rasterio", None)   # and rasterio, which would read it
     with pytest.raises(InputError, match=r"g.tif'?: reading GeoTIFF needs the optional package tifffile: "
                                          r"pip install 'wmr-casadi\[geotiff\]'"):
         read_grid(p)

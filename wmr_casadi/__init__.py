@@ -19,7 +19,7 @@ from .errors import InputError, InputTypeError, PlacementError, SimulationError,
 from .geometry.surfaces import Surface, Torus
 from .geometry.terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane,
                                RampTerrain, Terrain)
-from .grids.files import read_grid, write_grid
+from .grids.files import read_dem, read_grid, write_grid
 from .grids.generate import generate_terrain
 from .results.audit import audit_poses
 from .results.trajectory import Trajectory
@@ -37,7 +37,7 @@ from .apps.sweep import run_sweep
 
 __all__ = ["WmrError", "InputError", "InputTypeError", "PlacementError", "SimulationError",
            "Surface", "Torus", "Terrain", "BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain",
-           "InclinedPlane", "RampTerrain", "read_grid", "write_grid", "generate_terrain",
+           "InclinedPlane", "RampTerrain", "read_grid", "read_dem", "write_grid", "generate_terrain",
            "Trajectory", "audit_poses", "VehicleDescription", "Wheel", "DESIGNS", "design",
            "Placement", "Vehicle", "VehicleParams", "steering_for_rates", "IntegratorOptions",
            "VehicleSimulator", "simulate_vehicle", "WheelSimulator", "simulate_wheel",

@@ -10,6 +10,7 @@ simulators return its trajectory up to the stop with ``success`` False (see
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -55,12 +56,29 @@ class PlacementError(WmrError, ValueError):
     """No consistent initial placement exists for the requested pose."""
 
 
+def plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python numbers and lists (recursively), for messages."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return type(value)(plain(v) for v in value)
+    return value
+
+
+def echo(value: Any) -> str:
+    """A value as an error message shows it: ``-2.4``, ``[1.0, 2.0]``, ``'abc'``; never ``np.float64(-2.4)``."""
+    return repr(plain(value))
+
+
 def describe(value: Any) -> str:
-    """Short echo of a bad value for an error message: ``'abc' (str)``."""
-    text = repr(value)
+    """Short echo of a bad value for an error message: ``'abc' (str)``, ``-2.4 (float)``."""
+    text = echo(value)
     if len(text) > 60:
         text = text[:57] + "..."
-    return f"{text} ({type(value).__name__})"
+    kind = type(value).__name__ if not isinstance(value, (np.generic, np.ndarray)) else type(plain(value)).__name__
+    return f"{text} ({kind})"
 
 
 def finite_number(value: Any, label: str) -> float:
@@ -76,6 +94,13 @@ def finite_number(value: Any, label: str) -> float:
     if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
         raise InputTypeError(f"{label} must be a number, got {describe(value)}")
     if not math.isfinite(value):
-        raise InputError(f"{label} must be finite, got {value!r}")
+        raise InputError(f"{label} must be finite, got {echo(value)}")
     return float(value)
 
+
+def not_a_file(path: Any, label: str) -> InputError:
+    """The error for a ``path`` that is not a readable file: ``{label} is a folder, not a file`` or
+    ``{label} does not exist`` (``label`` names it, e.g. ``scenario file 'a.toml'``)."""
+    if os.path.isdir(path):
+        return InputError(f"{label} is a folder, not a file")
+    return InputError(f"{label} does not exist")

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, describe
+from .errors import InputError, InputTypeError, describe, echo
 
 __all__ = ["Settings", "Rule", "SettingSpec", "setting", "setting_specs", "allowed_text", "check_value", "check_settings"]
 
@@ -254,7 +254,7 @@ def check_value(value: Any, spec: SettingSpec, where: str) -> Any:
         raise err(f"{where} must be {what}{sep} got {describe(value)}")
     converted = spec.type(value)
     if (spec.rule.allowed is not None and converted not in spec.rule.allowed) or not _in_range(converted, spec.rule):
-        raise InputError(f"{where} must be {what}{sep} got {value!r}")
+        raise InputError(f"{where} must be {what}{sep} got {echo(value)}")
     return converted
 
 

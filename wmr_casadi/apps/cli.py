@@ -7,26 +7,41 @@ exit status and no traceback; ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
+import signal
 import sys
+import threading
 import time
+import warnings
 from pathlib import Path
 
-import json
+import numpy as np
 
 
 from ..errors import InputError, SimulationError, WmrError
 from ..grids.files import write_grid
-from ..grids.generate import generate_terrain
+from ..grids.generate import add_rocks, generate_terrain
 from ..progress import Progress
 from ..results.trajectory import Trajectory
 from ..scenarios.loader import load_scenario
 from ..scenarios.plan import PlanScenario
 from ..scenarios.vehicle import VehicleScenario
 from ..simulation.vehicle import VehicleSimulator
+from ..interrupts import Interrupted, on_signal
+from ..models.designs import DESIGNS
 from .compare import compare_designs
+from .outputs import OWNS, OutputFolder, os_reason, replace_file, write_json
 from .sweep import Sweep
+from .terrain import add_terrain_commands, write_path_outputs
 
-__all__ = ["main"]
+__all__ = ["main", "DEFAULT_OUT"]
+
+#: The output folder of a command without --out.
+DEFAULT_OUT = "out"
+#: The package's folder: warnings raised from files below it are the library's own.
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
 def _say_error(msg: str) -> None:
@@ -38,71 +53,142 @@ def _progress(args):
     return Progress(label=f"wmr {args.command}", quiet=getattr(args, "quiet", False))
 
 
+def _out(args) -> Path:
+    """The --out folder; the default said in the 'wrote' line (see :func:`_where`)."""
+    return Path(args.out if args.out is not None else DEFAULT_OUT)
+
+
+def _where(args, folder: Path) -> str:
+    """``folder`` as the 'wrote' line names it, saying when it is the default."""
+    return f"{folder}/" + ("" if args.out is not None else " (the default --out; choose with --out DIR)")
+
+
+def _interrupted(partial, folder: OutputFolder, out: Path) -> int:
+    """Write what an interrupted command computed, say so, exit 130: a simulation's trajectory up to there,
+    or the planner's last iterate (plan.npz); no figures, so that it ends at once."""
+    if isinstance(partial, Trajectory) and len(partial.t):
+        name, what = "trajectory.npz", f"{partial.message}: partial trajectory"
+    elif partial is not None and not isinstance(partial, Trajectory):
+        name, what = "plan.npz", "interrupted: the last iterate of the planner"
+    else:
+        _say_error("interrupted before anything was computed to keep: nothing written")
+        return 130
+    partial.to_npz(folder / name)
+    folder.commit()
+    _say_error(f"{what} written to {out / name}")
+    return 130
+
+
 def cmd_simulate(args) -> int:
-    out = Path(args.out)
-    scen = load_scenario(args.file)
+    out = _out(args)
+    scen = load_scenario(args.file, progress=_progress(args))
     if isinstance(scen, PlanScenario):
         _say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
-        return 2
-    tic = time.perf_counter()
-    try:
-        traj = scen.run(progress=_progress(args))
-    except SimulationError as exc:  # the run could not start: no trajectory to write
-        out.mkdir(parents=True, exist_ok=True)
-        _say_error(str(exc))
         return 1
-    wall = time.perf_counter() - tic
-    out.mkdir(parents=True, exist_ok=True)
+    with OutputFolder(out, OWNS["simulate"]) as folder:
+        tic = time.perf_counter()
+        try:
+            traj = scen.run(progress=_progress(args))
+        except SimulationError as exc:  # the run could not start: no trajectory to write
+            _say_error(str(exc))
+            return 1
+        except Interrupted as exc:
+            return _interrupted(exc.partial, folder, out)
+        wall = time.perf_counter() - tic
+        traj.to_npz(folder / "trajectory.npz")
+        write_path_outputs(traj, folder.dir)  # path.geojson, and the path over the DEM's hillshade
+        if traj.success or len(traj.t) >= 5:
+            traj.plot(folder.dir)
+        folder.commit()
     if not traj.success:
-        traj.to_npz(out / "trajectory.npz")
-        if len(traj.t) >= 5:
-            traj.plot(out)
         print(traj.summary())
         print(f"partial trajectory up to t = {traj.t[-1]:.4g} s written to {out / 'trajectory.npz'}")
         _say_error(traj.message)
         return 1
-    traj.to_npz(out / "trajectory.npz")
-    traj.plot(out)
     print(f"scenario {args.file}")
     print(traj.summary())
     print(f"total wall time including model build {wall:.3f} s")
-    print(f"wrote {out / 'trajectory.npz'} and figures in {out}/")
+    print(f"wrote {out / 'trajectory.npz'} and figures in {_where(args, out)}")
     return 0
 
 
 def cmd_plan(args) -> int:
-    scen = load_scenario(args.file)
+    scen = load_scenario(args.file, progress=_progress(args))
     if not isinstance(scen, PlanScenario):
         _say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
-        return 2
-    return run_plan_scenario(scen, Path(args.out), progress=_progress(args))
+        return 1
+    return run_plan_scenario(scen, _out(args), progress=_progress(args), where=_where(args, _out(args)))
 
 
-def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None = None) -> int:
-    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures."""
-    out.mkdir(parents=True, exist_ok=True)
-    veh = scen.vehicle()
+def comparison_drive(veh, placement, scen: PlanScenario, final_time: float,
+                     progress: Progress | None = None) -> Trajectory | None:
+    """The straight drive of ``[planner] compare_inputs`` over the plan's time.
+
+    Parameters
+    ----------
+    veh : Vehicle
+    placement : Placement
+        The plan's start.
+    scen : PlanScenario
+        Gives ``compare_inputs``, ``dt_out`` and the integrator options.
+    final_time : float
+        The plan's duration (s); a plan shorter than ``dt_out`` (a goal at the start) is compared
+        on two samples.
+    progress : Progress, optional
+
+    Returns
+    -------
+    Trajectory or None
+        None if there is nothing to compare (no ``compare_inputs``, a plan of zero length, a drive
+        that cannot start); a drive that stops early is compared up to its stop.
+    """
+    if scen.compare_inputs is None or not final_time > 0:
+        return None
+    # at least two samples, even for a plan shorter than dt_out (a goal at the start)
+    times = np.linspace(0.0, final_time, max(2, int(math.ceil(final_time / scen.dt_out - 1e-9)) + 1))
     try:
-        placement = veh.place(**scen.initial)
+        return VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(placement, times=times,
+                                                                                 progress=progress)
+    except SimulationError:
+        return None
+
+
+def _placement(veh, scen):
+    """The placement of ``[initial]``, errors naming the section."""
+    try:
+        return veh.place(**scen.initial)
     except WmrError as exc:
         raise type(exc)(f"{scen.path}: [initial] {exc}") from None
-    planner = scen.planner(veh)
-    plan = planner.solve(placement, progress=progress)
-    compare = None
-    if scen.compare_inputs is not None:
-        try:  # a drive that stops early is compared up to its stop
-            compare = VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(
-                placement, max(plan.final_time, 1e-3), scen.dt_out, progress=progress)
-        except SimulationError:  # it cannot start: no comparison
-            compare = None
-    plan.to_npz(out / "plan.npz")
-    if plan.simulation is not None:
-        plan.simulation.to_npz(out / "trajectory.npz")
-    summary = plan.summary_dict()
-    if compare is not None:
-        summary["compare_max_tilt"] = compare.max_tilt()
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    plan.plot(out, compare)
+
+
+def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None = None,
+                      where: str | None = None) -> int:
+    """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures.
+
+    The files go into ``out`` atomically (see :class:`~wmr_casadi.apps.outputs.OutputFolder`): a plan
+    without a re-simulation leaves no older ``trajectory.npz``.  ``where`` names ``out`` in the
+    'wrote' line.
+    """
+    where = where or f"{out}/"
+    with OutputFolder(out, OWNS["plan"]) as folder:
+        veh = scen.vehicle()
+        placement = _placement(veh, scen)
+        planner = scen.planner(veh)
+        try:
+            plan = planner.solve(placement, progress=progress)
+        except Interrupted as exc:
+            return _interrupted(exc.partial, folder, out)
+        compare = comparison_drive(veh, placement, scen, plan.final_time, progress)
+        plan.to_npz(folder / "plan.npz")
+        if plan.simulation is not None:
+            plan.simulation.to_npz(folder / "trajectory.npz")
+            write_path_outputs(plan.simulation, folder.dir, "plan_map.png")
+        summary = plan.summary_dict()
+        if compare is not None:
+            summary["compare_max_tilt"] = compare.max_tilt()
+        write_json(folder / "summary.json", summary)
+        plan.plot(folder.dir, compare)
+        folder.commit()
     print(f"scenario {scen.path}")
     print(f"{plan.message}")
     print(f"solver: {plan.status}, {plan.iterations} iterations, {plan.solve_time:.2f} s; final time "
@@ -114,7 +200,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     if compare is not None:
         print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
     written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
-    print(f"wrote {', '.join(written)} and figures in {out}/")
+    print(f"wrote {', '.join(written)} and figures in {where}")
     if not plan.success:
         _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
         return 1
@@ -125,17 +211,20 @@ def cmd_compare(args) -> int:
     scen = load_scenario(args.file)
     if not isinstance(scen, VehicleScenario) or scen.vehicle_kind != "3dof":
         _say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
-        return 2
-    out = Path(args.out)
+        return 1
+    out = _out(args)
     tic = time.perf_counter()
-    comp = compare_designs(scen.terrain, scen.inputs, scen.initial, scen.t_end, scen.dt_out, params=scen.params,
-                           options=scen.options)
-    comp.save(out)
-    comp.plot(out)
+    with OutputFolder(out, OWNS["compare"] + tuple(f"{name}.npz" for name in DESIGNS)) as folder:
+        comp = compare_designs(scen.terrain, scen.inputs, scen.initial, scen.t_end, scen.dt_out,
+                               params=scen.params, options=scen.options)
+        comp.save(folder.dir)
+        comp.plot(folder.dir)
+        folder.commit()
     print(f"scenario {args.file}: {scen.t_end:g} s, the same terrain, inputs and placement for every design")
     print(comp.table())
     print(f"total wall time {time.perf_counter() - tic:.2f} s; wrote {out / 'compare.json'}, "
-          f"{out / 'compare_slip.png'} and each design's run as NAME.npz (slip_speed: each wheel over time)")
+          f"{out / 'compare_slip.png'} and each design's run as NAME.npz (slip_speed: each wheel over time) "
+          f"in {_where(args, out)}")
     return 0
 
 
@@ -145,8 +234,8 @@ def cmd_animate(args) -> int:
         raise InputError(f"--frames must be at least 2, got {args.frames}")
     out = Path(args.out) if args.out is not None else Path(args.file).with_suffix(".gif")
     traj = Trajectory.from_npz(args.file)
-    animate(traj, out, frames=args.frames, fps=args.fps, speed=args.speed, dpi=args.dpi,
-            progress=_progress(args))
+    replace_file(out, lambda tmp: animate(traj, tmp, frames=args.frames, fps=args.fps, speed=args.speed,
+                                          dpi=args.dpi, progress=_progress(args)))
     ground = "" if traj.terrain_z is not None else " (the file holds no terrain heights: no ground drawn)"
     print(f"wrote {out}{ground}")
     return 0
@@ -154,9 +243,13 @@ def cmd_animate(args) -> int:
 
 def cmd_terrain_generate(args) -> int:
     x, y, z = generate_terrain(args.extent, args.spacing, args.roughness, args.correlation, seed=args.seed)
-    out = write_grid(args.out, x, y, z)
+    rms = float((z ** 2).mean()) ** 0.5
+    if args.rocks:
+        z = add_rocks(x, y, z, args.rocks, args.rock_height, args.rock_width, seed=args.seed)
+    out = replace_file(args.out, lambda tmp: write_grid(tmp, x, y, z))
+    stones = f", {args.rocks} stones" if args.rocks else ""
     print(f"wrote {out}: {len(x)} x {len(y)} grid, x in [{x[0]:g}, {x[-1]:g}], y in [{y[0]:g}, {y[-1]:g}] m, "
-          f"sample RMS {float((z ** 2).mean()) ** 0.5:.4g} m (requested {args.roughness:g}), seed {args.seed}")
+          f"sample RMS {rms:.4g} m (requested {args.roughness:g}){stones}, seed {args.seed}")
     return 0
 
 
@@ -171,51 +264,127 @@ def _add_terrain_parser(sub) -> None:
     g.add_argument("--correlation", type=float, required=True,
                    help="correlation length (m): covariance roughness^2 exp(-r^2/correlation^2)")
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--rocks", type=int, default=0, help="number of smooth stones added (default 0)")
+    g.add_argument("--rock-height", nargs=2, type=float, default=(0.03, 0.09), metavar=("MIN", "MAX"),
+                   help="range of the stones' heights (m, default 0.03 0.09)")
+    g.add_argument("--rock-width", nargs=2, type=float, default=(0.05, 0.10), metavar=("MIN", "MAX"),
+                   help="range of the stones' base widths (m, default 0.05 0.10); the spacing should be a fifth "
+                        "of the smallest or finer")
     g.add_argument("--out", required=True, help="output file: .npz, .asc (ESRI ASCII grid) or .csv (x,y,z)")
     g.set_defaults(func=cmd_terrain_generate)
+    add_terrain_commands(tsub)
 
 
 def cmd_sweep(args) -> int:
     if args.workers is not None and args.workers < 1:
         _say_error(f"--workers must be >= 1, got {args.workers}")
-        return 2
+        return 1
     sweep = Sweep(args.file, args.set or [], args.terrain or [])
-    out = Path(args.out)
+    out = _out(args)
 
     def progress(row, result):
         swept = " ".join(f"{k}={row[k]}" for k in (a.key for a in result.axes))
         if row["success"]:
             tilt = f"{row['max_tilt']:.4f} rad" if row["max_tilt"] is not None else "-"
-            slip = f"{row['max_slip']:.2e}" if row["max_slip"] is not None else "-"
+            slip = (f"{row['max_slip']:.2e}" if row["max_slip"] is not None else
+                    "unresolved (samples too coarse)" if row["audit_resolved"] is False else "-")
             what = f"ok, max slip {slip}, max tilt {tilt}, {row['wall_time']:.2f} s"
         else:
             what = f"FAILED: {row['error']}"
         print(f"[{len(result.rows)}/{result.n_runs}] run {row['run']} {swept}: {what}", flush=True)
 
-    res = sweep.run(out, workers=args.workers, scheduler=args.scheduler, on_row=progress)
+    with OutputFolder(out, OWNS["sweep"]) as folder:
+        res = sweep.run(folder.dir, workers=args.workers, scheduler=args.scheduler, on_row=progress)
+        folder.commit()
     if res.interrupted:
         _say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
         return 130
-    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, {len(res.failed)} failed)")
+    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, "
+          f"{len(res.failed)} failed) in {_where(args, out)}")
     if res.failed:
         _say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
         return 1
     return 0
 
 
+class _UsageError(Exception):
+    """A command line argparse refuses (printed as the one error line, exit 1)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one ``wmr: error:`` line (no usage block) and exit status 1."""
+
+    def error(self, message: str):
+        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+@contextlib.contextmanager
+def _signals():
+    """SIGTERM (and SIGINT) stop a command as Ctrl-C does: counted for the solvers (see
+    :mod:`wmr_casadi.interrupts`), then the previous handlers back (``main`` may run in-process)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """The library's warnings as one ``wmr: warning:`` line each; other packages' warnings (and numpy's
+    floating-point RuntimeWarnings, whatever line raised them) are not shown (``--debug`` shows them)."""
+    if issubclass(category, UserWarning) and Path(filename).resolve().is_relative_to(PACKAGE_DIR):
+        print(f"wmr: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+
+class _QuietCasadi:
+    """sys.stderr without CasADi's own warning lines (``CasADi - ... WARNING(...)``): the library reports
+    the failures they are about itself, in its one error line."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self._line = ""  # CasADi writes a warning in pieces: held until its line ends
+
+    def write(self, text: str) -> int:
+        if not self._line and not "CasADi - ".startswith(text[:9]):
+            return self._stream.write(text)
+        self._line += text
+        if "\n" in self._line or len(self._line) >= 9 and not self._line.startswith("CasADi - "):
+            line, self._line = self._line, ""
+            head, sep, rest = line.partition("\n")
+            if not (head.startswith("CasADi - ") and "WARNING(" in head):
+                self._stream.write(head + sep)
+            if rest:
+                self.write(rest)
+        return len(text)
+
+    def flush(self) -> None:
+        if self._line:
+            line, self._line = self._line, ""
+            if not (line.startswith("CasADi - ") and "WARNING(" in line):
+                self._stream.write(line)
+        self._stream.flush()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="wmr", description="Kinematics of wheeled mobile robots with "
+    parser = _Parser(prog="wmr", description="Kinematics of wheeled mobile robots with "
                                      "toroidal wheels on uneven terrain.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("simulate", help="simulate a scenario file (single wheel or vehicle)")
     p.add_argument("file", help="scenario file (.toml)")
-    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--out", default=None, help="output folder (default: out)")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=cmd_simulate)
     p = sub.add_parser("plan", help="plan slip-free inputs to a goal, then re-simulate them")
     p.add_argument("file", help="planning scenario file (.toml)")
-    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--out", default=None, help="output folder (default: out)")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=cmd_plan)
     _add_terrain_parser(sub)
@@ -225,7 +394,7 @@ def main(argv=None) -> int:
                    help="a key path of the file and the values to sweep, as TOML literals "
                         "(e.g. vehicle.r1=0.03,0.05 or inputs.theta1_dot={poly=[0,1]},0.5); repeatable")
     p.add_argument("--terrain", nargs="+", metavar="DEM", help="DEM files to sweep (terrain.kind = \"dem\")")
-    p.add_argument("--out", default="out", help="output folder for sweep.csv and sweep.png (default: out)")
+    p.add_argument("--out", default=None, help="output folder for sweep.csv and sweep.png (default: out)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: number of CPUs)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on this Dask scheduler (tcp://host:8786) instead of local processes")
@@ -233,7 +402,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("compare", help="run the paper's design comparison (torus tilt, locked, disk, VLA) "
                        "on a vehicle scenario")
     p.add_argument("file", help="3dof vehicle scenario file (.toml)")
-    p.add_argument("--out", default="out", help="output folder for compare.json and the figure (default: out)")
+    p.add_argument("--out", default=None, help="output folder for compare.json and the figure (default: out)")
     p.set_defaults(func=cmd_compare)
     p = sub.add_parser("animate", help="animate a trajectory.npz (wheels, platform, contacts over the terrain)")
     p.add_argument("file", help="trajectory file (.npz, from `wmr simulate` or `wmr plan`)")
@@ -246,22 +415,49 @@ def main(argv=None) -> int:
     p.add_argument("--dpi", type=int, default=80, help="resolution of the frames (default: 80)")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=cmd_animate)
-    args = parser.parse_args(argv)
     try:
-        return args.func(args)
-    except (WmrError, ValueError, TypeError, OSError) as exc:
-        if args.debug:
-            raise
+        args = parser.parse_args(argv)
+    except _UsageError as exc:
         _say_error(str(exc))
         return 1
-    except KeyboardInterrupt:
-        _say_error("interrupted")
-        return 130
-    except Exception as exc:  # noqa: BLE001 - the CLI promises one line, never a traceback
-        if args.debug:
-            raise
-        _say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
-        return 3
+    code = _run(args)
+    if argv is None and code == 130:
+        # an interrupted program exits at once: the interpreter's teardown of CasADi's objects takes
+        # a few tenths of a second, and nothing is left to write
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    return code
+
+
+def _run(args) -> int:
+    """Run the command of ``args``: errors as one line and an exit status (see :func:`main`)."""
+    quiet = contextlib.nullcontext() if args.debug else contextlib.redirect_stderr(_QuietCasadi(sys.stderr))
+    with _signals(), warnings.catch_warnings(), quiet:
+        if not args.debug:
+            warnings.showwarning = _show_warning
+            warnings.simplefilter("always")
+        try:
+            return args.func(args)
+        except OSError as exc:  # the reason in words and the file, not errno's numbers
+            if args.debug:
+                raise
+            where = f" ({exc.filename})" if exc.filename else ""
+            _say_error(f"{os_reason(exc)}{where}")
+            return 1
+        except (WmrError, ValueError, TypeError) as exc:
+            if args.debug:
+                raise
+            _say_error(str(exc))
+            return 1
+        except KeyboardInterrupt:  # before anything was computed to keep: the output folder is unchanged
+            _say_error("interrupted (no output written)")
+            return 130
+        except Exception as exc:  # noqa: BLE001 - the CLI promises one line, never a traceback
+            if args.debug:
+                raise
+            _say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
+            return 3
 
 
 if __name__ == "__main__":

@@ -1,7 +1,6 @@
 """The design comparison (`wmr compare`): five designs on one terrain with the same inputs and placement."""
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +14,7 @@ from ..geometry.terrain import Terrain
 from ..models.vehicle import Vehicle, VehicleParams
 from ..simulation.vehicle import VehicleSimulator
 from ..models.designs import DESIGNS, design
+from .outputs import write_json
 
 
 @dataclass
@@ -85,7 +85,7 @@ class Comparison:
     def to_json(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=2))
+        write_json(path, self.to_dict())  # strict JSON: null for a missing number
         return path
 
     def table(self) -> str:

@@ -44,9 +44,9 @@ __all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "parse_set", "split_valu
            "run_case", "FIGURES"]
 
 #: Columns of every row after the run number and the swept keys, in order.
-FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "max_slip_speed",
+FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "audit_resolved", "max_slip_speed",
            "max_contact_residual", "max_closure_residual", "max_tilt", "final_x", "final_y", "final_z",
-           "final_heading")
+           "final_heading", "transfers")
 
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT = 10.0
@@ -225,29 +225,35 @@ def trajectory_figures(traj) -> dict:
     """The summary figures of a (possibly partial) trajectory, as in a sweep row.
 
     ``max_slip`` is the largest relative slip of any wheel from the independent
-    audit of the exported poses, ``max_tilt`` the largest ``|delta_i|`` of any tilt joint
+    audit of the exported poses (None, with ``audit_resolved`` False, where the
+    samples are too coarse to resolve the motion: see :attr:`SlipAudit.resolved`), ``max_tilt`` the largest ``|delta_i|`` of any tilt joint
     of a vehicle or ``|u - pi/2|`` of a single wheel (its lean against the
     ground normal), the final pose that of P (vehicle) or of the wheel centre,
-    ``final_heading`` the vehicle's heading (rad; none for a single wheel).
+    ``final_heading`` the vehicle's heading (rad; none for a single wheel), ``transfers`` the
+    contact transfers (:mod:`wmr_casadi.simulation.events`).
     """
     n = len(traj.t)
     fig = {"t_final": float(traj.t[-1]) if n else None, "samples": n,
-           "steps": int(traj.stats.get("steps", -1)) if traj.stats.get("steps", -1) >= 0 else None}
+           "steps": int(traj.stats.get("steps", -1)) if traj.stats.get("steps", -1) >= 0 else None,
+           "transfers": 0 if traj.contact_events is None else int(len(traj.contact_events))}
     if n >= 5:  # the audit's finite differences need five samples
         a = traj.audit()
-        fig.update(max_slip=a.max_relative_slip, max_slip_speed=a.max_slip_speed,
+        # slip the samples cannot resolve is the sampling's, not the motion's: no figure then
+        fig.update(max_slip=a.max_relative_slip if a.resolved else None, audit_resolved=a.resolved,
+                   max_slip_speed=a.max_slip_speed if a.resolved else None,
                    max_contact_residual=a.max_contact_residual)
     if traj.closure is not None and n:
         fig["max_closure_residual"] = traj.max_closure_residual()
     if n and traj.joints is not None:
         fig["max_tilt"] = traj.max_tilt()
         P, fwd = traj.platform_p[-1], traj.platform_R[-1][:, 1]
-        fig.update(final_x=float(P[0]), final_y=float(P[1]), final_z=float(P[2]),
+        o = traj.origin  # the file's coordinates, as everything a run writes
+        fig.update(final_x=float(P[0] + o[0]), final_y=float(P[1] + o[1]), final_z=float(P[2]),
                    final_heading=float(np.arctan2(fwd[1], fwd[0])))
     elif n:
         fig["max_tilt"] = float(np.max(np.abs(traj.contact_coords[:, 0, 0] - math.pi / 2)))
         c = traj.wheel_center[-1, 0]
-        fig.update(final_x=float(c[0]), final_y=float(c[1]), final_z=float(c[2]))
+        fig.update(final_x=float(c[0] + traj.origin[0]), final_y=float(c[1] + traj.origin[1]), final_z=float(c[2]))
     return fig
 
 
@@ -287,8 +293,10 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dic
 
 
 def _ignore_sigint() -> None:
-    # Ctrl-C reaches the whole process group: the parent stops the sweep, the workers must not print tracebacks
+    # Ctrl-C reaches the whole process group: the parent stops the sweep, the workers must not print tracebacks;
+    # SIGTERM (how the parent ends running workers) ends a worker at once, whatever handler it inherited
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 # the sweep ---------------------------------------------------------------------------------------
@@ -538,9 +546,12 @@ class Sweep:
         except BaseException:
             # stop now: the pool's own thread drops the queued runs (cancelling futures here races with it
             # in Python 3.11), and the running ones are ended (no public API for that before 3.14)
+            running = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            for proc in running:
                 proc.terminate()
+            for proc in running:  # gone before the caller exits: an orphan would hold its pipes open
+                proc.join(timeout=1.0)
             raise
         pool.shutdown()
 

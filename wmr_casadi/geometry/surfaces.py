@@ -20,7 +20,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
 
 __all__ = ["Surface", "Torus", "geometry_expressions"]
 
@@ -127,9 +127,9 @@ class Torus(Surface):
             if not np.isfinite(val):
                 raise InputError(f"torus `{key}` must be finite, got {val!r}")
         if r1 <= 0:
-            raise InputError(f"torus `r1` must be > 0 (tube radius), got {r1!r}")
+            raise InputError(f"torus `r1` must be > 0 (tube radius), got {echo(r1)}")
         if r2 <= r1:
-            raise InputError(f"torus `r2` must be > r1 = {r1!r} (else the torus self-intersects), got {r2!r}")
+            raise InputError(f"torus `r2` must be > r1 = {echo(r1)} (else the torus self-intersects), got {echo(r2)}")
         self.r1, self.r2 = float(r1), float(r2)
 
         def param(u, v):

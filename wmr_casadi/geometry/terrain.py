@@ -21,15 +21,15 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe, finite_number
+from ..errors import InputError, InputTypeError, describe, echo, finite_number
 from .surfaces import Surface, geometry_expressions
-from ..grids.files import read_grid
-from ..grids.splines import (WAYS_OUT, bspline_basis, check_axis_values, diff_coeffs, fit_spline,
-                             span_table_memory)
+from ..grids.files import read_dem
+from ..grids.splines import (bspline_basis, check_axis_values, diff_coeffs, fit_spline,
+                             span_table_memory, ways_out)
 from ..progress import as_progress
 from ..resources import check_memory
 
-__all__ = ["Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
+__all__ = ["local_origin", "Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
            "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
 
 INF = float("inf")
@@ -48,6 +48,30 @@ def _vector(value, n: int, name: str) -> np.ndarray:
     return arr
 
 
+#: Grids whose corners are all within this distance (m) of (0, 0) keep their coordinates.
+LOCAL_EXTENT = 1.0e4
+
+
+def local_origin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The origin (2,) that a grid's coordinates are taken relative to, for the integrators' sake.
+
+    ``(0, 0)`` for a grid within :data:`LOCAL_EXTENT` of it; otherwise its
+    lower-left corner rounded down to a multiple of 100 m.  Projected
+    coordinates (UTM x ~ 5e5 m, y ~ 5e6 m) would make a relative tolerance
+    of 1e-11 an absolute one of 5e-5 m, and cost the integrator many steps.
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+        Increasing grid abscissae (m).
+    y : ndarray, shape (ny,)
+        Increasing grid ordinates (m).
+    """
+    if max(abs(x[0]), abs(x[-1]), abs(y[0]), abs(y[-1])) <= LOCAL_EXTENT:
+        return np.zeros(2)
+    return np.array([math.floor(x[0] / 100.0) * 100.0, math.floor(y[0] / 100.0) * 100.0])
+
+
 class Terrain(Surface):
     """A height field ``z = h(x, y)`` on a rectangular domain.
 
@@ -62,11 +86,15 @@ class Terrain(Surface):
     """
 
     kind = "expression"
+    #: Where the terrain's (0, 0) lies in its file's coordinates (m): x_file = x + file_origin[0]
+    file_origin = np.zeros(2)
+    #: The CRS of the file's coordinates ("EPSG:32632" or WKT), None if unknown
+    crs: str | None = None
 
     def __init__(self, height: Callable, domain=((-INF, INF), (-INF, INF)), name: str = "terrain"):
         (x0, x1), (y0, y1) = domain
         if not (x0 < x1 and y0 < y1):
-            raise InputError(f"terrain `domain` must have min < max on each axis, got {domain!r}")
+            raise InputError(f"terrain `domain` must have min < max on each axis, got {echo(domain)}")
         self.domain = ((float(x0), float(x1)), (float(y0), float(y1)))
         xs, ys = ca.SX.sym("x"), ca.SX.sym("y")
         self._height_fun = ca.Function(f"{name}_height", [xs, ys], [height(xs, ys)], ["x", "y"], ["z"])
@@ -94,7 +122,11 @@ class Terrain(Surface):
 
     def describe_domain(self) -> str:
         (x0, x1), (y0, y1) = self.domain
-        return f"x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}]"
+        text = f"x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}]"
+        o = self.file_origin
+        if np.any(o):  # messages about the model's coordinates: say how they map to the file's
+            text += f", relative to the origin ({o[0]:.10g}, {o[1]:.10g}) of the file's coordinates"
+        return text
 
     def plot_extent(self, points: np.ndarray | None = None, pad: float = 0.5):
         """A finite rectangle for plotting: the domain, or the points plus ``pad``."""
@@ -152,7 +184,7 @@ class InclinedPlane(Terrain):
                  domain=((-INF, INF), (-INF, INF))):
         self.slope = _number(slope, "slope")
         if not 0 <= self.slope < math.pi / 2:
-            raise InputError(f"`slope` must be in [0, pi/2) rad, got {slope!r}")
+            raise InputError(f"`slope` must be in [0, pi/2) rad, got {echo(slope)}")
         d = _vector(downhill, 2, "downhill")
         if np.linalg.norm(d) == 0:
             raise InputError("`downhill` must be a non-zero direction, got [0, 0]")
@@ -196,10 +228,10 @@ class RampTerrain(Terrain):
                  height: float = 0.0, domain=((-INF, INF), (-INF, INF))):
         self.slope = _number(slope, "slope")
         if not 0 <= self.slope < math.pi / 2:
-            raise InputError(f"`slope` must be in [0, pi/2) rad, got {slope!r}")
+            raise InputError(f"`slope` must be in [0, pi/2) rad, got {echo(slope)}")
         self.blend = _number(blend, "blend")
         if self.blend <= 0:
-            raise InputError(f"`blend` must be > 0 m, got {blend!r}")
+            raise InputError(f"`blend` must be > 0 m, got {echo(blend)}")
         self.crease_point = _vector(crease_point, 2, "crease_point")
         d = _vector(uphill, 2, "uphill")
         if np.linalg.norm(d) == 0:
@@ -293,6 +325,15 @@ class DEMTerrain(Terrain):
         Where the data came from, for error messages (for example a file name).
     progress : Progress or bool, optional
         Reports a long fit (see :mod:`wmr_casadi.progress`).
+    origin : "auto" or array_like, shape (2,)
+        The point ``(x0, y0)`` of the given coordinates that becomes the
+        terrain's ``(0, 0)``: :attr:`x` is ``x - x0``, and the models
+        integrate in these local coordinates.  ``"auto"``:
+        :func:`local_origin` (``(0, 0)`` for a grid near it, else its
+        lower-left corner rounded to 100 m).  Placements
+        (:meth:`Vehicle.place`, :meth:`WheelSimulator.simulate`), goals, files
+        and figures use the given coordinates; a :class:`Trajectory` holds
+        local arrays with this ``origin``.
 
     Raises
     ------
@@ -303,11 +344,15 @@ class DEMTerrain(Terrain):
 
     kind = "dem"
 
-    def __init__(self, x, y, z, degree: int = 3, source: str = "DEM", progress=None):
+    def __init__(self, x, y, z, degree: int = 3, source: str = "DEM", progress=None, origin="auto"):
         if degree not in (3, 5):
-            raise InputError(f"{source}: `degree` must be 3 or 5, got {degree!r}")
+            raise InputError(f"{source}: `degree` must be 3 or 5, got {echo(degree)}")
         x = self._axis(x, "x", degree, source)
         y = self._axis(y, "y", degree, source)
+        self.origin = local_origin(x, y) if isinstance(origin, str) and origin == "auto" else \
+            _vector(origin, 2, "origin")
+        self.file_origin = self.origin  # the name every terrain has (InclinedPlane's `origin` is a point)
+        x, y = x - self.origin[0], y - self.origin[1]
         z = np.asarray(z)
         if z.dtype.kind not in "iuf":
             raise InputTypeError(f"{source}: `z` must be an array of numbers, got dtype {z.dtype}")
@@ -317,12 +362,13 @@ class DEMTerrain(Terrain):
         bad = np.argwhere(~np.isfinite(z))
         if len(bad):
             i, j = bad[0]
-            raise InputError(f"{source}: `z` must be finite, got {z[i, j]!r} at index ({i}, {j}) "
+            raise InputError(f"{source}: `z` must be finite, got {echo(z[i, j])} at index ({i}, {j}) "
                              f"and {len(bad) - 1} more")
-        self.x, self.y, self.z, self.degree = x, y, z, degree
+        self.x, self.y, self.z, self.degree = x, y, z, degree  # x, y relative to `origin`
         # the span table is built when a simulator first needs it: refuse a grid too large for it now
         check_memory(span_table_memory(len(x), len(y), degree),
-                     f"{source}: the span table of a degree-{degree} spline on {len(x)} x {len(y)} points", WAYS_OUT)
+                     f"{source}: the span table of a degree-{degree} spline on {len(x)} x {len(y)} points",
+                     ways_out(degree))
         self._coeffs, self._knots = fit_spline(x, y, z, degree, source=source, progress=as_progress(progress))
         self.jet = self._jet_function()
         super().__init__(lambda u, v: self.jet(ca.vertcat(u, v))[0],
@@ -348,6 +394,20 @@ class DEMTerrain(Terrain):
             C, ty, dy = diff_coeffs(C, ty, dy, 1)
         return ca.Function.bspline(f"dem_d{a}{b}", [tx.tolist(), ty.tolist()], C.ravel(order="F").tolist(),
                                    [dx, dy], 1, {"lookup_mode": ["binary", "binary"]})
+
+    def height(self, x, y) -> np.ndarray:
+        """Height ``h(x, y)`` at arrays of points (numpy broadcasting), from the height B-spline alone
+        (the jet evaluates five derivative splines besides; this is about five times faster)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        if x.size == 0:
+            return np.zeros(x.shape)
+        if not hasattr(self, "_height_spline"):
+            self._height_spline = self._spline(0, 0)
+        inside = self.contains(x, y)
+        out = np.zeros(x.shape)   # zero outside the domain, as the jet gives
+        if inside.any():
+            out[inside] = np.array(self._height_spline(np.vstack([x[inside], y[inside]]))).ravel()
+        return out
 
     def _order(self, q, n: int) -> list:
         """Derivatives of order n at q: entries (n, 0), (n-1, 1), ..., (0, n)."""
@@ -487,6 +547,8 @@ class DEMTerrain(Terrain):
         """
         if not hasattr(self, "_span_rows"):
             tab = self._span_data()["table"]  # CasADi keeps its own copy (the compiled path reads this one)
+            if len(tab) == 1:  # one span (a 4 x 4 bicubic grid): an interpolant needs two grid points
+                tab = np.vstack([tab, tab])
             self._span_rows = ca.interpolant("dem_span_rows", "linear", [np.arange(len(tab), dtype=float)],
                                              tab.ravel(), {"lookup_mode": ["exact"]})
         return self._span_rows
@@ -579,10 +641,15 @@ class DEMTerrain(Terrain):
         ``.npz`` (arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)), ``.npy``,
         ``.csv``, ``.asc`` (ESRI ASCII grid), ``.tif``/``.tiff`` (GeoTIFF);
         ``options`` (``origin``, ``spacing``, ``x``, ``y``, ``crop``,
-        ``resample``, ``z_scale``, ``xy_scale``) are passed to ``read_grid``.
+        ``resample``, ``z_scale``, ``xy_scale``, ``band``, ``crs``,
+        ``fill_holes``) are passed to ``read_grid``; any raster GDAL reads
+        works with rasterio installed.  The terrain's :attr:`crs` is the
+        file's (None for a file without one).
         """
-        x, y, z = read_grid(path, **options)
-        return cls(x, y, z, degree=degree, source=str(path), progress=progress)
+        g = read_dem(path, **options)
+        terrain = cls(g.x, g.y, g.z, degree=degree, source=str(path), progress=progress)
+        terrain.crs = g.crs
+        return terrain
 
 
 # Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).

@@ -30,12 +30,19 @@ format is chosen by the file's extension:
     west to east.  With ``*corner`` the grid points are the cell centres,
     half a cell inside the corner.
 ``.tif``, ``.tiff``
-    GeoTIFF (needs the optional package tifffile:
-    ``pip install 'wmr-casadi[geotiff]'``), one band, north-up: the
+    GeoTIFF (by GDAL with rasterio; else by the optional package tifffile:
+    ``pip install 'wmr-casadi[geotiff]'``), one band, north-up or south-up: the
     ModelPixelScale ``(sx, sy, sz)`` and ModelTiepoint ``(i, j, k, X, Y, Z)``
     tags give ``X(col) = X + (col - i + o) sx`` and ``Y(row) = Y - (row - j + o) sy``,
     with ``o = 1/2`` for pixel-is-area rasters (GeoTIFF's default) and 0 for
     pixel-is-point (GeoKey GTRasterTypeGeoKey = 2); the GDAL_NODATA tag marks holes.
+
+Any other raster GDAL reads (``.hgt``, ``.img``, ``.vrt``, NetCDF, ...), and
+GeoTIFF and ``.asc`` files with a ``.prj`` whenever rasterio is installed, go
+through :mod:`wmr_casadi.grids.rasters` (the ``gdal`` extra): GDAL's masks,
+scale and offset, CRS units converted to metres, geographic rasters
+reprojected, windows read for crops.  Without it the numpy readers refuse
+what they cannot be sure of and name the extra.
 
 Units: the file's axes (and the ``x``, ``y``, ``origin``, ``spacing`` that
 stand in for them) are in the file's horizontal units, its heights in its
@@ -49,15 +56,18 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, not_a_file
 from ..resources import check_memory
+from .rasters import GDAL_HINT, fill_holes as fill, looks_like_degrees, rasterio_module, read_raster
 from .splines import check_axis_values, evaluate_spline, fit_memory, fit_spline, regular_axis
 
-__all__ = ["read_grid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
+__all__ = ["read_grid", "read_dem", "DEMGrid", "write_grid", "resample_grid", "READ_EXTENSIONS", "WRITE_EXTENSIONS"]
 
 READ_EXTENSIONS = (".npz", ".npy", ".csv", ".asc", ".tif", ".tiff")
 WRITE_EXTENSIONS = (".npz", ".asc", ".csv")
@@ -113,14 +123,18 @@ def _user_axis(value, name: str) -> np.ndarray:
 # ---------------------------------------------------------------------------
 
 def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, crop=None, resample=None,
-              z_scale: float = 1.0, xy_scale: float = 1.0):
+              z_scale: float = 1.0, xy_scale: float | None = None, band=None, crs: str | None = None,
+              fill_holes: bool = False):
     """Read a height grid from a DEM file of any supported format (see the module docstring).
 
     Parameters
     ----------
     path : str or Path
         The file; its extension (one of ``.npz, .npy, .csv, .asc, .tif, .tiff``)
-        selects the format; a file with another extension is read as ``.npz``.
+        selects the format; a file with another extension is read as ``.npz``
+        if it is one, else as a raster by GDAL (``.hgt``, ``.img``, ``.vrt``, ...;
+        needs rasterio: ``pip install 'wmr-casadi[gdal]'``).  With rasterio
+        installed, ``.asc`` and GeoTIFF files are read by GDAL too.
     x : array_like, shape (nx,), optional
         Grid abscissae, in the file's units, for a ``.npy`` file or a CSV
         matrix of heights; with ``y``.  Excludes ``origin``/``spacing``.
@@ -132,8 +146,11 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
     spacing : float or array_like, shape (2,), optional
         ``dx = dy`` or ``(dx, dy)``, > 0, in the file's units.
     crop : tuple, optional
-        ``((xmin, xmax), (ymin, ymax))`` in metres: keep the grid points inside
-        (bounds included; either range may be None for no limit).
+        ``((xmin, xmax), (ymin, ymax))`` in metres, in the file's coordinates
+        (after ``xy_scale`` or the CRS's unit; for a reprojected raster in the
+        target CRS): keep the grid points inside (bounds included; either range
+        may be None for no limit).  A raster read by GDAL reads only the window
+        that holds the crop.
     resample : float or array_like, shape (2,), optional
         A new spacing ``d`` or ``(dx, dy)`` in metres: the grid
         ``x[0] + dx * k <= x[-1]`` (likewise y), heights from the bicubic
@@ -141,8 +158,18 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
         :class:`~wmr_casadi.terrain.DEMTerrain` of degree 3.
     z_scale : float
         Factor from the file's height unit to metres, > 0.
-    xy_scale : float
-        Factor from the file's horizontal unit to metres, > 0.
+    xy_scale : float, optional
+        Factor from the file's horizontal unit to metres, > 0 (1 by default);
+        not for a raster whose CRS gives its unit.
+    band : int or str, optional
+        Raster band (1-based number, or GDAL's band name); band 1 by default.
+    crs : str, optional
+        A projected CRS such as ``"EPSG:32632"`` to reproject a raster into; a
+        geographic raster (degrees) goes to the UTM zone of its centre by
+        default (a warning names the resolution chosen).
+    fill_holes : bool
+        Fill holes (NaN, NODATA, masked cells) by GDAL's FillNodata, with a
+        warning naming how many cells, instead of refusing them.
 
     Returns
     -------
@@ -161,44 +188,136 @@ def read_grid(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cr
         cells), bad options.  Messages name the file and, where it applies,
         the line.
     """
+    g = read_dem(path, x=x, y=y, origin=origin, spacing=spacing, crop=crop, resample=resample,
+                 z_scale=z_scale, xy_scale=xy_scale, band=band, crs=crs, fill_holes=fill_holes)
+    return g.x, g.y, g.z
+
+
+@dataclass(frozen=True)
+class DEMGrid:
+    """A height grid read from a file, with where it came from.
+
+    Attributes
+    ----------
+    x : ndarray, shape (nx,)
+        Strictly increasing abscissae (m), in the file's coordinates.
+    y : ndarray, shape (ny,)
+        Strictly increasing ordinates (m).
+    z : ndarray, shape (nx, ny)
+        Finite heights (m).
+    crs : str or None
+        The CRS of ``x``, ``y`` (``"EPSG:32632"`` or WKT), None if the file has none (metres assumed).
+    driver : str
+        ``"numpy"`` for the numpy readers, else GDAL's driver name (``"GTiff"``, ``"SRTMHGT"``, ...).
+    filled : int
+        Holes filled (``fill_holes``).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    crs: str | None = None
+    driver: str = "numpy"
+    filled: int = 0
+
+
+def read_dem(path: str | Path, *, x=None, y=None, origin=None, spacing=None, crop=None, resample=None,
+             z_scale: float = 1.0, xy_scale: float | None = None, band=None, crs: str | None = None,
+             fill_holes: bool = False, keep_holes: bool = False) -> DEMGrid:
+    """:func:`read_grid`, returning the grid with its CRS and driver (:class:`DEMGrid`).
+
+    With ``keep_holes`` the holes are returned as NaN instead of refused (no
+    ``resample`` then): for surveys of a file (``wmr terrain info``).
+    """
     path = Path(path)
     src = f"DEM file {str(path)!r}"
     ext = path.suffix.lower()
     if not path.is_file():
-        raise InputError(f"{src} does not exist")
-    if ext not in READ_EXTENSIONS:  # still read as .npz, as before other formats were known
-        try:
-            load_dem(path)
-        except InputError:
-            raise InputError(f"{src}: unknown extension {path.suffix!r} (allowed: {', '.join(READ_EXTENSIONS)}), "
-                             f"and not a readable .npz file either") from None
-        ext = ".npz"
-    z_scale, xy_scale = _positive(z_scale, "z_scale"), _positive(xy_scale, "xy_scale")
+        raise not_a_file(path, src)
+    z_scale = _positive(z_scale, "z_scale")
+    xy_given = None if xy_scale is None else _positive(xy_scale, "xy_scale")
+    xy_scale = 1.0 if xy_given is None else xy_given
+    if not isinstance(fill_holes, (bool, np.bool_)):
+        raise InputTypeError(f"`fill_holes` must be true or false, got {describe(fill_holes)}")
     crop = _crop_arg(crop)
     step = None if resample is None else _pair(resample, "resample")
     axes = _axes_arg(x, y, origin, spacing)
-    takes_axes = ext == ".npy" or ext == ".csv"
-    if axes is not None and not takes_axes:
-        raise InputError(f"{src}: a {ext} file holds its own axes; `x`, `y`, `origin` and `spacing` "
-                         f"apply only to .npy files and CSV matrices of heights")
-    if ext == ".npz":
+    rio = rasterio_module()
+    if ext not in READ_EXTENSIONS:  # read as .npz, as before other formats were known, else by GDAL
+        try:
+            load_dem(path)
+            ext = ".npz"
+        except InputError:
+            if rio is None:
+                raise InputError(f"{src}: unknown extension {path.suffix!r} (allowed: {', '.join(READ_EXTENSIONS)}), "
+                                 f"and not a readable .npz file either; every raster format GDAL reads (.hgt, "
+                                 f".img, .vrt, .nc, ...) needs rasterio: {GDAL_HINT}") from None
+            ext = "gdal"
+    raster = ext in (".asc", ".tif", ".tiff", "gdal")
+    # an .asc without a CRS file is parsed here (exact line numbers in errors); with one, GDAL reads its CRS
+    gdal = rio is not None and raster and (ext != ".asc" or path.with_suffix(".prj").is_file())
+    if axes is not None and ext not in (".npy", ".csv"):
+        raise InputError(f"{src}: a {ext if ext != 'gdal' else 'raster'} file holds its own axes; `x`, `y`, "
+                         f"`origin` and `spacing` apply only to .npy files and CSV matrices of heights")
+    for key, val in (("band", band), ("crs", crs)):
+        if val is not None and not raster:
+            raise InputError(f"{src}: `{key}` applies only to raster files (.asc, GeoTIFF, any GDAL format), "
+                             f"not to {ext}")
+    meta = {}
+    if gdal:
+        try:
+            r = read_raster(path, band=band, crop=crop, crs=crs, xy_scale=xy_given, fill=fill_holes,
+                            keep_holes=keep_holes)
+        except InputError as exc:
+            if ext in (".tif", ".tiff") and "GDAL cannot open" in str(exc):
+                raise InputError(f"{src}: not a readable TIFF file ({exc})") from None
+            if ext == "gdal" and "GDAL cannot open" in str(exc):
+                raise InputError(f"{src}: unknown extension {path.suffix!r} (allowed: {', '.join(READ_EXTENSIONS)}, "
+                                 f"or any raster GDAL reads), and not a readable .npz file either, nor a raster: "
+                                 f"{str(exc)[len(src) + 2:]}") from None
+            raise
+        gx, gy, gz = r.x, r.y, r.z
+        meta = dict(crs=r.crs, driver=r.driver, filled=r.filled)
+        if xy_given is None:
+            _warn_degrees(gx, gy, src, r.crs)
+        xy_scale = 1.0  # read_raster applied it
+    elif raster:
+        for key, val in (("band", band), ("crs", crs)):
+            if val is not None:
+                raise InputError(f"{src}: `{key}` needs rasterio (GDAL): {GDAL_HINT}"
+                                 if rio is None else f"{src}: `{key}` needs a CRS file "
+                                 f"{path.with_suffix('.prj').name!r} next to it (an .asc has none)")
+        gx, gy, gz = _read_asc(path, src) if ext == ".asc" else _read_geotiff(path, src)
+        if xy_given is None:
+            _warn_degrees(gx, gy, src, None)
+    elif ext == ".npz":
         gx, gy, gz = load_dem(path)
     elif ext == ".npy":
         gx, gy, gz = _read_npy(path, src, axes)
-    elif ext == ".csv":
-        gx, gy, gz = _read_csv(path, src, axes)
-    elif ext == ".asc":
-        gx, gy, gz = _read_asc(path, src)
     else:
-        gx, gy, gz = _read_geotiff(path, src)
+        gx, gy, gz = _read_csv(path, src, axes)
     gx, gy, gz = _as_grid(gx, gy, gz, src)
     gx, gy, gz = gx * xy_scale, gy * xy_scale, gz * z_scale
     if crop is not None:
         gx, gy, gz = _crop(gx, gy, gz, crop, src)
+    if fill_holes and not np.all(np.isfinite(gz)):
+        gz, n = fill(gz, src)
+        meta["filled"] = meta.get("filled", 0) + n
+    if keep_holes:
+        return DEMGrid(gx, gy, gz, **meta)
     _check_holes(gx, gy, gz, str(path))  # worded as DEMTerrain's own check, "<file>: `z` must be finite"
     if step is not None:
         gx, gy, gz = resample_grid(gx, gy, gz, step, source=src)
-    return gx, gy, gz
+    return DEMGrid(gx, gy, gz, **meta)
+
+
+def _warn_degrees(x, y, src: str, crs) -> None:
+    if crs is None and looks_like_degrees(x, y):
+        warnings.warn(f"{src}: has no CRS and its corners look like degrees (x in [{x[0]:.8g}, {x[-1]:.8g}], "
+                      f"y in [{y[0]:.8g}, {y[-1]:.8g}], cells of {abs(x[1] - x[0]) if len(x) > 1 else 0:.3g}); "
+                      f"they are taken as metres.  If they are longitude and latitude, give the file its CRS "
+                      f"(a .prj file next to it, e.g. `gdalsrsinfo -o wkt EPSG:4326 > FILE.prj`) and read it "
+                      f"with rasterio ({GDAL_HINT}), which reprojects it to metres", stacklevel=4)
 
 
 def resample_grid(x, y, z, spacing, *, source: str = "DEM"):
@@ -556,9 +675,9 @@ def _read_asc(path: Path, src: str):
         if not parts:
             k += 1
             continue
-        if not parts[0][0].isalpha():
-            break
         key = parts[0].lower()
+        if key not in _ASC_KEYS and _is_num(parts[0]):  # a data row, even one starting with nan or inf
+            break
         if key not in _ASC_KEYS:
             raise InputError(f"{src}: line {k + 1}: unknown header key {parts[0]!r}; allowed: ncols, nrows, "
                              f"xllcorner or xllcenter, yllcorner or yllcenter, cellsize (or dx and dy), "
@@ -592,13 +711,20 @@ def _read_asc(path: Path, src: str):
         dx, dy = need("dx", "cellsize")[1], need("dy", "cellsize")[1]
     if not (dx > 0 and dy > 0 and math.isfinite(dx) and math.isfinite(dy)):
         raise InputError(f"{src}: the cell size must be > 0, got {dx:g}, {dy:g}")
-    values, starts = [], []
-    for lineno in range(k, len(lines)):
-        parts = lines[lineno].split()
-        if parts:
-            starts.append((lineno + 1, len(parts)))
-            values += [_num(p, src, lineno + 1, c + 1) for c, p in enumerate(parts)]
-    if not values:
+    try:  # one C parse of the whole body; the line-by-line pass below only names what is wrong
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)  # numpy's way of saying "stopped early"
+            values = np.fromstring("\n".join(lines[k:]), dtype=float, sep=" ")
+    except (ValueError, DeprecationWarning):
+        values = None
+    if values is None or len(values) != ncols * nrows:
+        values, starts = [], []
+        for lineno in range(k, len(lines)):
+            parts = lines[lineno].split()
+            if parts:
+                starts.append((lineno + 1, len(parts)))
+                values += [_num(p, src, lineno + 1, c + 1) for c, p in enumerate(parts)]
+    if not len(values):
         raise InputError(f"{src}: no heights below the header (ncols {ncols}, nrows {nrows})")
     if len(values) != ncols * nrows:
         bad = next(((ln, n) for ln, n in starts if n != ncols), None)
@@ -610,48 +736,103 @@ def _read_asc(path: Path, src: str):
         grid[grid == head["nodata_value"][0]] = np.nan
     x = x0 + dx * (np.arange(ncols) + (0.5 if xkey == "xllcorner" else 0.0))
     y = y0 + dy * (np.arange(nrows) + (0.5 if ykey == "yllcorner" else 0.0))
+    if path.with_suffix(".prj").is_file():  # a CRS the numpy reader cannot interpret: refuse, never guess
+        raise InputError(f"{src}: has a CRS file {path.with_suffix('.prj').name!r}, which only GDAL can read "
+                         f"(its unit may be feet or degrees): {GDAL_HINT}")
     return x, y, grid[::-1, :].T  # the last row is the southernmost, y[0]
 
 
 def _read_geotiff(path: Path, src: str):
+    """A plain GeoTIFF by tifffile, refusing what only GDAL can read right (masks, scale/offset, CRS units)."""
     try:
         import tifffile
     except ImportError:
-        raise InputError(f"{src}: reading GeoTIFF needs the optional package tifffile: {GEOTIFF_HINT}") from None
+        raise InputError(f"{src}: reading GeoTIFF needs the optional package tifffile: {GEOTIFF_HINT}, "
+                         f"or rasterio, which reads every GeoTIFF: {GDAL_HINT}") from None
     try:
         with tifffile.TiffFile(path) as tif:
             page = tif.pages[0]
             tags = {t.code: t.value for t in page.tags.values()}
+            masked = any(int(getattr(p, "subfiletype", 0)) & 4 for p in tif.pages[1:])
             raster = page.asarray()
-    except Exception as exc:  # tifffile raises TiffFileError, ValueError, ... for bad files
-        raise InputError(f"{src}: not a readable TIFF file: {exc}") from None
-    raster = np.squeeze(np.asarray(raster))
+    except Exception as exc:  # tifffile raises TiffFileError, ValueError, ... (and needs imagecodecs for LZW)
+        raise InputError(f"{src}: not a readable TIFF file without GDAL ({exc}); rasterio reads every "
+                         f"compression: {GDAL_HINT}") from None
+    if masked:
+        raise InputError(f"{src}: has an internal mask of missing cells, which only GDAL applies: {GDAL_HINT}")
+    meta = str(tags.get(42112, ""))
+    if 'role="scale"' in meta or 'role="offset"' in meta:
+        raise InputError(f"{src}: its GDAL metadata gives a scale or offset for the heights, which only GDAL "
+                         f"applies: {GDAL_HINT}")
+    _check_geokeys(tags.get(34735), src)
+    raster = np.asarray(raster)
+    if raster.ndim == 3 and raster.shape[-1] == 1:  # one sample per pixel, interleaved; never squeeze rows
+        raster = raster[..., 0]
     if raster.ndim != 2:
         raise InputError(f"{src}: must hold one band of heights, got an image of shape {raster.shape}")
-    if 33550 not in tags or 33922 not in tags:
-        extra = " (it has a ModelTransformation tag: rotated or sheared grids are not supported)" \
-            if 34264 in tags else ""
-        raise InputError(f"{src}: not a north-up GeoTIFF: it lacks the ModelPixelScale and ModelTiepoint "
-                         f"tags{extra}")
-    scale, tie = np.asarray(tags[33550], float), np.asarray(tags[33922], float)
-    if len(tie) != 6:
-        raise InputError(f"{src}: has {len(tie) // 6} tie points; only one (a north-up grid) is supported")
-    sx, sy = scale[0], scale[1]
-    if sx == 0 or sy == 0 or not np.isfinite([sx, sy]).all():
-        raise InputError(f"{src}: ModelPixelScale must be non-zero, got {tuple(scale)}")
-    off = 0.0 if _raster_type(tags.get(34735)) == 2 else 0.5  # pixel-is-point: no half-cell shift
-    i0, j0, _, X0, Y0, _ = tie
     nrows, ncols = raster.shape
-    x = X0 + (np.arange(ncols) - i0 + off) * sx
-    y = Y0 - (np.arange(nrows) - j0 + off) * sy
+    off = 0.0 if _raster_type(tags.get(34735)) == 2 else 0.5  # pixel-is-point: no half-cell shift
+    if 33550 in tags and 33922 in tags:
+        scale, tie = np.asarray(tags[33550], float), np.asarray(tags[33922], float)
+        if len(tie) != 6:
+            raise InputError(f"{src}: has {len(tie) // 6} tie points; only one (a north-up grid) is supported")
+        sx, sy = scale[0], scale[1]
+        if sx == 0 or sy == 0 or not np.isfinite([sx, sy]).all():
+            raise InputError(f"{src}: ModelPixelScale must be non-zero, got {tuple(scale)}")
+        i0, j0, _, X0, Y0, _ = tie
+        x = X0 + (np.arange(ncols) - i0 + off) * sx
+        y = Y0 - (np.arange(nrows) - j0 + off) * sy
+    elif 34264 in tags:
+        m = np.asarray(tags[34264], float)
+        if m.shape != (16,) or m[1] != 0 or m[4] != 0 or m[0] == 0 or m[5] == 0:
+            raise InputError(f"{src}: its ModelTransformation {tuple(m[:8])} is rotated or sheared; warp it "
+                             f"onto a north-up grid first (gdalwarp), or read it with rasterio: {GDAL_HINT}")
+        # axis-aligned (north-up or south-up): X = m0 col + m3, Y = m5 row + m7
+        x = m[3] + (np.arange(ncols) + off) * m[0]
+        y = m[7] + (np.arange(nrows) + off) * m[5]
+    else:
+        raise InputError(f"{src}: not a georeferenced GeoTIFF: it lacks the ModelPixelScale and ModelTiepoint "
+                         f"tags and a ModelTransformation")
     z = raster.astype(float)
     nodata = tags.get(42113)
     if nodata is not None:
         try:
-            z[z == float(str(nodata).strip("\x00 "))] = np.nan
+            value = float(str(nodata).strip("\x00 "))
         except ValueError:
             raise InputError(f"{src}: the GDAL_NODATA tag {nodata!r} is not a number") from None
+        if math.isnan(value):
+            hole = np.isnan(z)
+        else:
+            # compared in the band's own type (GDAL's rule): float32 -3.4e38 is not float64 -3.4e38
+            with np.errstate(over="ignore", invalid="ignore"):
+                cast = np.array(value).astype(raster.dtype) if raster.dtype.kind == "f" else value
+            hole = raster == cast
+        z[hole] = np.nan
     return _increasing(x, y, z.T)
+
+
+# GeoKeys: GTModelType 1024 (1 projected, 2 geographic, 3 geocentric), ProjectedCSType 3072,
+# ProjLinearUnits 3076 (9001 metre); UTM on WGS 84 (326zz, 327zz) is in metres
+def _check_geokeys(keys, src: str) -> None:
+    """Refuse a CRS the numpy reader cannot be sure is metric (geographic, feet, unknown units)."""
+    if keys is None:
+        return
+    keys = [int(k) for k in keys]
+    geo = {keys[k]: keys[k + 3] for k in range(4, len(keys) - 3, 4) if keys[k + 1] == 0}
+    model = geo.get(1024)
+    if model is None:
+        return
+    if model == 2:
+        raise InputError(f"{src}: its CRS is geographic (degrees); reprojecting it to metres needs GDAL: "
+                         f"{GDAL_HINT}")
+    if model != 1:
+        raise InputError(f"{src}: its CRS (GeoTIFF model type {model}) is not a projected one: {GDAL_HINT}")
+    unit, code = geo.get(3076), geo.get(3072)
+    utm = code is not None and (32601 <= code <= 32660 or 32701 <= code <= 32760)
+    if unit != 9001 and not (unit is None and utm):
+        what = {9002: "feet", 9003: "US survey feet"}.get(unit, f"unit code {unit}" if unit else "an unknown unit")
+        raise InputError(f"{src}: its projected CRS{f' EPSG:{code}' if code else ''} is in {what}; converting "
+                         f"it needs GDAL: {GDAL_HINT}")
 
 
 def _raster_type(keys) -> int:
@@ -669,7 +850,7 @@ def load_dem(path: str | Path):
     """Read arrays ``x``, ``y``, ``z`` from an ``.npz`` DEM file, with clear errors."""
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"DEM file {str(path)!r} does not exist")
+        raise not_a_file(path, f"DEM file {str(path)!r}")
     try:
         data = np.load(path, allow_pickle=False)
     except Exception as exc:  # numpy raises OSError, ValueError, BadZipFile... for bad files

@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import InputError, InputTypeError, describe
 from .splines import regular_axis
 
-__all__ = ["generate_terrain", "MAX_CELLS"]
+__all__ = ["generate_terrain", "add_rocks", "MAX_CELLS"]
 
 MAX_CELLS = 2 ** 25  # cells of the padded periodic grid (about 0.5 GB of complex work arrays)
 
@@ -115,3 +115,63 @@ def generate_terrain(extent, spacing: float, roughness: float, correlation: floa
     amp = np.sqrt(np.clip(spectrum, 0.0, None))  # negative only at round-off level
     field = np.fft.irfft2(np.fft.rfft2(noise) * amp, s=shape)
     return x, y, field[:len(x), :len(y)].copy()
+
+
+def _pair(value, name: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 2:
+        raise InputError(f"`{name}` must be a pair (min, max) of lengths in m, got {describe(value)}")
+    a, b = (_number(v, name, positive=True) for v in value)
+    if a > b:
+        raise InputError(f"`{name}` must be (min, max) with min <= max, got ({a:g}, {b:g})")
+    return a, b
+
+
+def add_rocks(x, y, z, count: int, height=(0.03, 0.09), width=(0.05, 0.10), seed: int = 0,
+              keep_clear=None) -> np.ndarray:
+    """Heights ``z`` with ``count`` seeded smooth stones added.
+
+    Each stone is the bump ``A (1 - (2 r / w)^2)^3`` for ``r < w / 2`` (zero outside; twice
+    continuously differentiable, so the DEM spline follows it), ``A`` uniform in ``height``,
+    ``w`` (its full width at the base) uniform in ``width``, its centre uniform over the grid
+    (outside the rectangle ``keep_clear`` if given).
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+    y : ndarray, shape (ny,)
+    z : ndarray, shape (nx, ny)
+    count : int
+        Number of stones, >= 0.
+    height, width : pair of float
+        Ranges (m) of the stones' heights and base widths, ``0 < min <= max``.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    keep_clear : tuple ((x0, x1), (y0, y1)), optional
+        No stone centre inside this rectangle (for example where a vehicle is placed).
+
+    Returns
+    -------
+    ndarray, shape (nx, ny)
+    """
+    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 0:
+        raise InputTypeError(f"`rocks` must be a non-negative integer, got {describe(count)}")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InputTypeError(f"`seed` must be a non-negative integer, got {describe(seed)}")
+    (h0, h1), (w0, w1) = _pair(height, "rock_height"), _pair(width, "rock_width")
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    out = np.array(z, float, copy=True)
+    rng = np.random.default_rng(int(seed) + 7919)  # not the same stream as the field of the same seed
+    placed = 0
+    while placed < count:
+        cx, cy = rng.uniform(x[0], x[-1]), rng.uniform(y[0], y[-1])
+        A, w = rng.uniform(h0, h1), rng.uniform(w0, w1)
+        if keep_clear is not None:
+            (a0, a1), (b0, b1) = keep_clear
+            if a0 <= cx <= a1 and b0 <= cy <= b1:
+                continue
+        placed += 1
+        i = slice(np.searchsorted(x, cx - w / 2), np.searchsorted(x, cx + w / 2, side="right"))
+        j = slice(np.searchsorted(y, cy - w / 2), np.searchsorted(y, cy + w / 2, side="right"))
+        r2 = ((x[i, None] - cx) ** 2 + (y[None, j] - cy) ** 2) * (2.0 / w) ** 2
+        out[i, j] += A * np.clip(1.0 - r2, 0.0, None) ** 3
+    return out

@@ -15,9 +15,11 @@ from ..errors import InputError
 from ..progress import Progress
 from ..resources import check_memory
 
-#: What to say when a fit is too large.
-WAYS_OUT = ("crop the grid (`crop_x`, `crop_y` in [terrain]), resample it coarser (`resample`), or use "
-            "degree 3 instead of 5")
+
+def ways_out(degree: int) -> str:
+    """What to say when a fit of ``degree`` is too large: the ways to a smaller one."""
+    coarser = "crop the grid (`crop_x`, `crop_y` in [terrain]) or resample it coarser (`resample`)"
+    return coarser + (", or use degree 3 instead of 5" if degree > 3 else "")
 
 
 def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
@@ -129,7 +131,7 @@ def fit_spline(x: np.ndarray, y: np.ndarray, z: np.ndarray, degree: int, *, sour
     """
     nx, ny = len(x), len(y)
     check_memory(fit_memory(nx, ny), f"{source}: fitting a degree-{degree} spline to {nx} x {ny} points",
-                 WAYS_OUT)
+                 ways_out(degree))
     kx, ky = not_a_knot(x, degree), not_a_knot(y, degree)
     if progress is not None:
         progress.start(f"fitting the {nx} x {ny} DEM spline")

@@ -35,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe, finite_number
+from ..errors import InputError, InputTypeError, describe, echo, finite_number
 from ..layout import JOINT_KINDS, JOINT_MODES, StateLayout, joint_name
 
 __all__ = ["Wheel", "VehicleDescription", "JOINT_KINDS", "JOINT_MODES", "DISK_TUBE"]
@@ -84,17 +84,17 @@ class Wheel:
         where = f"wheel {k + 1}"
         m = np.asarray(self.mount, dtype=float) if not isinstance(self.mount, str) else None
         if m is None or m.shape != (3,) or not np.all(np.isfinite(m)):
-            raise InputError(f"{where}: `mount` must be 3 finite numbers (m, platform frame), got {self.mount!r}")
+            raise InputError(f"{where}: `mount` must be 3 finite numbers (m, platform frame), got {echo(self.mount)}")
         self.mount = m
         if self.shape not in ("torus", "disk"):
             raise InputError(f"{where}: `shape` must be 'torus' or 'disk', got {self.shape!r}")
         self.r2 = finite_number(self.r2, f"{where}: `r2`" if self.shape == "torus" else f"{where}: `r` (disk radius)")
         if self.r2 <= 0:
-            raise InputError(f"{where}: the wheel radius must be > 0, got {self.r2!r}")
+            raise InputError(f"{where}: the wheel radius must be > 0, got {echo(self.r2)}")
         if self.shape == "torus":
             self.r1 = finite_number(self.r1, f"{where}: `r1`")
             if not 0 < self.r1 < self.r2:
-                raise InputError(f"{where}: torus needs 0 < r1 < r2, got r1 = {self.r1!r}, r2 = {self.r2!r}")
+                raise InputError(f"{where}: torus needs 0 < r1 < r2, got r1 = {echo(self.r1)}, r2 = {echo(self.r2)}")
         for kind in JOINT_KINDS:
             mode = getattr(self, kind)
             if mode not in JOINT_MODES:
@@ -105,7 +105,7 @@ class Wheel:
         self.steer0 = finite_number(self.steer0, f"{where}: `steer0`")
         self.trail = finite_number(self.trail, f"{where}: `trail`")
         if self.trail < 0:
-            raise InputError(f"{where}: `trail` must be >= 0 (m behind the steering axis), got {self.trail!r}")
+            raise InputError(f"{where}: `trail` must be >= 0 (m behind the steering axis), got {echo(self.trail)}")
         if self.steer == "passive" and self.trail == 0:
             raise InputError(f"{where}: a passive steering joint needs a caster `trail` > 0; with the steering "
                              f"axis through the wheel centre the steering angle is undetermined")
@@ -159,7 +159,7 @@ class VehicleDescription:
             w.validate(k)
         self.gamma = finite_number(self.gamma, "vehicle `gamma`")
         if self.gamma <= 0:
-            raise InputError(f"vehicle `gamma` must be > 0, got {self.gamma!r}")
+            raise InputError(f"vehicle `gamma` must be > 0, got {echo(self.gamma)}")
         if self.slip not in ("none", "least"):
             raise InputError(f"vehicle `slip` must be 'none' or 'least', got {self.slip!r}")
         joints = []  # (name, kind, wheel index, mode)

@@ -58,7 +58,7 @@ import numpy as np
 
 from ..geometry.contact import ContactModel
 from .description import VehicleDescription, Wheel
-from ..errors import InputError, PlacementError, SimulationError
+from ..errors import InputError, PlacementError, SimulationError, echo
 from ..geometry.surfaces import Torus
 from ..geometry.terrain import Terrain
 
@@ -118,7 +118,7 @@ class VehicleParams:
             if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val <= 0:
                 raise InputError(f"vehicle `{key}` must be a positive number, got {val!r}")
         if self.p_ahead is not None and (not isinstance(self.p_ahead, (int, float)) or not math.isfinite(self.p_ahead)):
-            raise InputError(f"vehicle `p_ahead` must be a number, got {self.p_ahead!r}")
+            raise InputError(f"vehicle `p_ahead` must be a number, got {echo(self.p_ahead)}")
         if self.r2 + self.r1 >= self.la:
             raise InputError(f"vehicle: the rear wheels would overlap: r1 + r2 = {self.r1 + self.r2:g} "
                              f"must be < la = {self.la:g}")
@@ -315,7 +315,7 @@ class Vehicle:
         # the platform pose from wheel 1
         Rp = ca.mtimes(R[0], Rj[0].T)
         P = c[0] - ca.mtimes(Rp, mnt[0])
-        slips, omegas, closure_pos, closure_rot = [], [], [], []
+        slips, omegas, cdots, closure_pos, closure_rot = [], [], [], [], []
         for i in range(W):
             ph, de = val["steer"][i], val["tilt"][i]
             # joint angular velocity of wheel i relative to the platform, in platform coordinates
@@ -329,6 +329,7 @@ class Vehicle:
             cdot = V + ca.cross(Om, arm) + ca.mtimes(Rp, mnt_dot[i]) - desc.gamma * err_c
             slips.append(cdot + ca.cross(omega, e[i]["contact"] - c[i]))
             omegas.append(omega)
+            cdots.append(cdot)
             if i > 0:
                 closure_pos.append(err_c)
                 closure_rot.append(err_R)
@@ -366,7 +367,7 @@ class Vehicle:
         xdot = ca.vertcat(*qdot, *jdot)
         kmin = [ei["kmin"] for ei in e]  # depends on the geometry only, not on the angular velocity
         return {"xdot": xdot, "alg": alg, "R": R, "c": c, "p": [ei["contact"] for ei in e], "n": normals,
-                "Rp": Rp, "P": P, "closure": closure, "kmin": kmin,
+                "Rp": Rp, "P": P, "closure": closure, "kmin": kmin, "omega": omegas, "cdot": cdots,
                 "slip_speed": ca.vertcat(*[ca.norm_2(s) for s in tangential])}
 
     # placement -----------------------------------------------------------
@@ -382,7 +383,8 @@ class Vehicle:
         Parameters
         ----------
         x, y : float
-            Horizontal position of P (m).
+            Horizontal position of P (m), in the terrain file's coordinates (the
+            placement returned is relative to ``terrain.file_origin``).
         heading : float
             Angle of the platform's forward axis from world +x (rad, counter-clockwise).
         phi3, delta1, delta2, **joints : float
@@ -409,6 +411,7 @@ class Vehicle:
                 raise InputError(f"placement: vehicle '{desc.name}' has no joint `{key}` to set; "
                                  f"its settable joints: {settable}")
         tic = time.perf_counter()
+        x, y = x - float(self.terrain.file_origin[0]), y - float(self.terrain.file_origin[1])  # file -> terrain
         W = self.nw
         jval = np.array([float(given.get(n, 0.0)) if kind != "spin" else 0.0 for n, kind, _, _ in desc.joints])
         per = desc.per_wheel(jval)

@@ -21,7 +21,14 @@ of Radau collocation of degree ``d``:
   extra points in between (the collocation polynomial), with a small
   back-off so that the re-simulation stays inside; rates at the nodes (hence
   everywhere); every contact inside the terrain's domain;
-* goal: P's horizontal position within the tolerance (and the heading, if given).
+* goal: P's horizontal position within the tolerance (and the heading, if given);
+* obstacles (:mod:`wmr_casadi.planning.obstacles`): per interval and obstacle a separating line
+  that keeps every contact point (hence the footprint, their triangle) ``obstacle_margin`` away.
+
+Any vehicle description plans (the inputs are its actuated joint rates); the limits apply by class
+(``tilt``, ``steering``, ``wheel_rate``, ``steering_rate``) or by joint name (``joint_limits``).
+:meth:`Planner.replan` re-solves from the full state of a running vehicle, warm-started from the
+plan being executed (:mod:`wmr_casadi.planning.receding` runs the closed loop).
 
 The NLP's Jacobian and the exact Hessian of its Lagrangian are assembled
 from the derivative blocks of one interval, built once, so that an IPOPT
@@ -35,21 +42,23 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Optional
+from typing import Mapping, Optional, Sequence
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InputError, SimulationError
 from ..simulation.integrators import IntegratorOptions
+from ..interrupts import interruptible
 from ..progress import as_progress
 from ..results.trajectory import Trajectory
 from ..models.signals import Signal
 from ..models.vehicle import Placement, Vehicle
 from ..simulation.vehicle import VehicleSimulator
-from .collocation import JET_SIZE, IntervalBlock, VariableLayout
+from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_interval, lagrange_weights
+from .obstacles import Obstacle, clearance, signed_distance
 from .settings import Goal, Limits, PlannerSettings
 
 __all__ = ["Plan", "Planner", "plan_motion"]
@@ -80,11 +89,22 @@ class Plan:
         Distance of P from the goal at the end (m), plan and re-simulation.
     max_tilt_sim, max_steering_sim : float
         Largest |delta_i| and |phi_i| along the re-simulation (rad), between nodes too.
+    max_joint_sim, joint_limits : dict
+        The largest |value| in re-simulation and the limit (before the back-off) of each tilt and
+        steering joint, by name (rad).
+    clearance_sim : dict
+        The least distance between the re-simulated footprint (the contacts' triangle) and each
+        obstacle (m), by its number (1, 2, ...).
     deviation : float
         Largest distance between planned and re-simulated P at the nodes (m).
     simulation : Trajectory or None
     violations : dict
         Largest violation of each constraint group at the returned iterate.
+    origin : ndarray, shape (2,)
+        The terrain's local origin in its file's coordinates: the arrays here are relative
+        to it; :meth:`to_npz` and :meth:`plot` give the file's coordinates.
+    crs : str or None
+        The CRS of the terrain file's coordinates.
     """
 
     success: bool
@@ -111,6 +131,11 @@ class Plan:
     input_names: tuple = ()
     state_names: tuple = ()
     warm_start: dict = field(default_factory=dict, repr=False)
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    crs: Optional[str] = None
+    max_joint_sim: dict = field(default_factory=dict)
+    joint_limits: dict = field(default_factory=dict)
+    clearance_sim: dict = field(default_factory=dict)
 
     def input_signals(self) -> list:
         """The inputs as table Signals (piecewise linear with the plan's knots)."""
@@ -124,21 +149,43 @@ class Plan:
                 "goal_error_simulation": float(self.goal_error_sim), "goal_tolerance": self.goal.tolerance,
                 "max_tilt_simulation": float(self.max_tilt_sim), "tilt_limit": self.limits.tilt,
                 "plan_simulation_deviation": float(self.deviation),
-                "constraint_violations": {k: float(v) for k, v in self.violations.items()}}
+                "max_joint_simulation": {k: float(v) for k, v in self.max_joint_sim.items()},
+                "joint_limits": {k: float(v) for k, v in self.joint_limits.items()},
+                "obstacle_clearance_simulation": {str(k): float(v) for k, v in self.clearance_sim.items()},
+                "constraint_violations": {k: float(v) for k, v in self.violations.items()},
+                # the re-simulation moves a wheel's contact where it meets the ground at a second point,
+                # which the plan's one-contact model does not foresee; it is accepted only if the limits hold
+                "contact_transfers_simulation": self.contact_transfers()}
+
+    def contact_transfers(self) -> int:
+        """How many times the re-simulation moved a wheel's contact to a second point of the ground."""
+        ev = None if self.simulation is None else self.simulation.contact_events
+        return 0 if ev is None else int(len(ev))
 
     def to_npz(self, path) -> Path:
-        """Write ``t``, ``inputs`` (M, nu), ``input_names``, ``states`` (M, nx), ``state_names``, ``platform_p``."""
+        """Write ``t``, ``inputs`` (M, nu), ``input_names``, ``states`` (M, nx), ``state_names``, ``platform_p``,
+        in the terrain file's coordinates (``ug``, ``vg`` and P's x, y plus ``origin``), with ``origin`` and
+        ``crs``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        states = np.array(self.states, dtype=float, copy=True)
+        for k, name in enumerate(self.state_names):
+            if name.startswith(("ug", "vg")):
+                states[:, k] += self.origin[0 if name.startswith("ug") else 1]
+        platform_p = np.array(self.platform_p, dtype=float, copy=True)
+        platform_p[:, :2] += self.origin
         np.savez(path, t=self.t, inputs=self.inputs, input_names=np.array(self.input_names),
-                 states=self.states, state_names=np.array(self.state_names), platform_p=self.platform_p,
-                 final_time=self.final_time)
+                 states=states, state_names=np.array(self.state_names), platform_p=platform_p,
+                 final_time=self.final_time, origin=self.origin, crs=np.array(self.crs or ""))
         return path
 
     def plot(self, out_dir=None, compare: Optional[Trajectory] = None) -> dict:
         """Inputs over time, tilts with the limit lines, the path over the terrain."""
         from ..viz import plots
         figs = plots.plot_plan(self, compare)
+        if np.any(self.origin):  # drawn in the terrain's coordinates, labelled in the file's
+            from ..viz.maps import label_file_coordinates
+            label_file_coordinates(figs, self.origin)
         if out_dir is not None:
             plots.save_figures(figs, out_dir)
         return figs
@@ -157,11 +204,19 @@ class Planner:
         Used for the initial guess and the re-simulation.
     dt_out : float
         Output spacing of the re-simulation (s).
+    joint_limits : mapping, optional
+        Limits of single tilt or steering joints (``delta1``) or inputs (``theta1_dot``) by name.
+    obstacles : sequence of Obstacle, optional
+        Discs and convex polygons that the footprint keeps ``limits.obstacle_margin`` from.
     """
 
     def __init__(self, vehicle: Vehicle, goal: Goal, limits: Limits, settings: PlannerSettings | None = None,
-                 sim_options: IntegratorOptions | None = None, dt_out: float = 0.01):
+                 sim_options: IntegratorOptions | None = None, dt_out: float = 0.01,
+                 joint_limits: Mapping[str, float] | None = None, obstacles: Sequence[Obstacle] = ()):
         self.vehicle, self.goal, self.limits = vehicle, goal, limits
+        self.obstacles = tuple(obstacles)
+        #: Limits of single joints by name, over the class limits of ``limits`` (see :meth:`joint_bounds`)
+        self.joint_limits = dict(joint_limits or {})
         self.settings = settings or PlannerSettings()
         self.settings.validate()
         self.sim_options = sim_options or IntegratorOptions()
@@ -175,6 +230,32 @@ class Planner:
                              f"has slip = {self.vehicle.description.slip!r}")
         self.limits.validate()
         self.goal.validate()
+        o = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
+        if o[0] or o[1]:
+            self.goal = replace(self.goal, x=self.goal.x - float(o[0]), y=self.goal.y - float(o[1]))
+        margin, tol = self.limits.obstacle_margin, self.goal.tolerance
+        for j, o in enumerate(self.obstacles):
+            if not isinstance(o, Obstacle):
+                raise InputError(f"obstacles[{j}] must be an Obstacle, got {type(o).__name__}")
+            sd = float(signed_distance(o, [self.goal.x, self.goal.y]))
+            # the distance from a convex obstacle is 1-Lipschitz: within the tolerance of the goal it is at
+            # most sd + tol, and P (inside the footprint) must keep the margin
+            if sd + tol < margin:
+                where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
+                raise InputError(f"planning is infeasible: obstacle {j + 1} ({o.describe()}) covers the goal "
+                                 f"({self.goal.x:g}, {self.goal.y:g}): the goal is {where}, but the platform "
+                                 f"footprint must keep obstacle_margin = {margin:g} m from it and P end within "
+                                 f"{tol:g} m of the goal")
+        lay = self.vehicle.layout
+        named = [lay.joint_names[k] for kind in ("tilt", "steer") for k in lay.joint_columns(kind)]
+        named += list(self.vehicle.input_names)
+        for name, value in self.joint_limits.items():
+            if name not in named:
+                raise InputError(f"limits: `{name}` is not a tilt or steering joint or an input of vehicle "
+                                 f"'{self.vehicle.description.name}'; limits by name: {named}")
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) \
+                    or value <= 0:
+                raise InputError(f"limits `{name}` must be a finite number > 0, got {value!r}")
         terr = self.vehicle.terrain
         if not terr.contains(self.goal.x, self.goal.y):
             raise InputError(f"goal ({self.goal.x:g}, {self.goal.y:g}) is outside the terrain "
@@ -182,22 +263,34 @@ class Planner:
 
     # transcription ---------------------------------------------------------
     def _rate_limits(self) -> list:
-        """Bound on each input: ``wheel_rate`` for wheel spins, ``steering_rate`` for steering joints."""
-        lim = self.limits
-        return [lim.wheel_rate if n.startswith("theta") else lim.steering_rate for n in self.vehicle.input_names]
+        """Bound on each input: by its name (``theta1_dot``) in ``joint_limits``, else ``wheel_rate`` for
+        wheel spins and ``steering_rate`` for every other actuated joint."""
+        lim, lay = self.limits, self.vehicle.layout
+        kinds = {j[0]: j[1] for j in lay.joints}
+        return [self.joint_limits.get(f"{n}_dot", lim.wheel_rate if kinds[n] == "spin" else lim.steering_rate)
+                for n in lay.actuated]
+
+    def joint_bounds(self, kind: str) -> np.ndarray:
+        """The limit of each free joint of ``kind`` ('tilt' or 'steer'), shape (n_kind,), in state order:
+        its own from ``joint_limits`` (by name, ``delta1``), else the class limit (``tilt``, ``steering``)."""
+        lay = self.vehicle.layout
+        default = self.limits.tilt if kind == "tilt" else self.limits.steering
+        return np.array([self.joint_limits.get(lay.joint_names[k], default) for k in lay.joint_columns(kind)],
+                        float)
 
     def _backed_off_limits(self) -> tuple:
-        """Tilt and steering bounds of the plan: the limits less the back-off."""
+        """Tilt and steering bounds of the plan, per joint (arrays in state order): the limits less the back-off."""
         s = self.settings
-        # phi3 is quadratic between nodes (phi3' is linear): a smaller back-off suffices
-        return self.limits.tilt * (1 - s.backoff), self.limits.steering * (1 - 0.1 * s.backoff)
+        # a steering angle is quadratic between nodes (its rate is linear): a smaller back-off suffices
+        return self.joint_bounds("tilt") * (1 - s.backoff), self.joint_bounds("steer") * (1 - 0.1 * s.backoff)
 
     def _build(self) -> None:
         """The NLP on ``V``, its exact derivatives and the IPOPT solver."""
         veh, s = self.vehicle, self.settings
         self._N, self._d = s.intervals, s.degree
-        self._interval = IntervalBlock(veh, s.intervals, s.degree, s.check_points)
-        self._variables = VariableLayout(veh, s.intervals, s.degree)
+        block = compiled_interval if s.jit else IntervalBlock
+        self._interval = block(veh, s.degree, s.check_points, tuple(o.structure for o in self.obstacles))
+        self._variables = VariableLayout(veh, s.intervals, s.degree, len(self.obstacles))
         self._tau = self._interval.tau
         self._shapes = self._variables.shapes  # (name, (rows, cols)) of each block of V, for older callers
         self._tilt_eff, self._steer_eff = self._backed_off_limits()
@@ -259,7 +352,7 @@ class Planner:
         ``[(name, [(start, stop), ...]), ...]``."""
         interval, N = self._interval, self._N
         nc, ng = interval.n_residuals, len(goal.lower)
-        lower, upper = interval.bounds(self._tilt_eff, self._steer_eff)
+        lower, upper = interval.bounds(self._tilt_eff, self._steer_eff, self.limits.obstacle_margin)
         lbg = np.concatenate([np.tile(lower, N), goal.lower])
         ubg = np.concatenate([np.tile(upper, N), goal.upper])
         groups = [(name, [(k * nc + a, k * nc + b) for k in range(N)]) for name, a, b in interval.groups]
@@ -293,21 +386,28 @@ class Planner:
         nc, nV = interval.n_residuals, variables.size
         idx, idxN = variables.interval_index, variables.columns("X", N)
         w = variables.interval_variables(V)
+        w = ca.vertcat(w[0, :] / N, w[1:, :])  # the blocks take the interval's length h = T / N
+        # d/dT = d/dh / N: the nonzeros in the column (and the row) of h scale by 1 / N each
+        j_scale = ca.DM(np.tile(np.where(interval.jac_cols == 0, 1.0 / N, 1.0)[:, None], (1, N)))
+        h_scale = ca.DM(np.tile((1.0 / N) ** ((interval.hess_rows == 0).astype(int)
+                                              + (interval.hess_cols == 0).astype(int))[:, None], (1, N)))
         jets, D, E = self._site_jets(V)
         xN = V[idxN.tolist()]
-        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets)), goal.value(xN)[0])
+        data = np.concatenate([o.data for o in self.obstacles]) if self.obstacles else np.zeros(0)
+        O = ca.repmat(ca.DM(data), 1, N)  # the obstacles' numbers, the same in every interval
+        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets, O)), goal.value(xN)[0])
         nG = int(g.numel())
         # Jacobian: every nonzero belongs to exactly one block
         rows = np.concatenate([k * nc + interval.jac_rows for k in range(N)] + [N * nc + goal.jac[0]])
         cols = np.concatenate([idx[interval.jac_cols, k] for k in range(N)] + [idxN[goal.jac[1]]])
-        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D)), goal.value(xN)[1])
+        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D, O) * j_scale), goal.value(xN)[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
         Jmat = ca.MX(spJ, values[order.tolist()])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nG)
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
         lam_k = ca.reshape(lam_g[:N * nc], nc, N)
-        hv = ca.vertcat(ca.vec(self._map_intervals(interval.hessian)(w, lam_k, jets, D, E)),
+        hv = ca.vertcat(ca.vec(self._map_intervals(interval.hessian)(w, lam_k, jets, D, E, O) * h_scale),
                         goal.hessian(xN, lam_g[N * nc:]), lam_f * objective.hessian(V))
         hrow = np.concatenate([idx[interval.hess_rows, k] for k in range(N)] + [idxN[goal.hess[0]], objective.hess[0]])
         hcol = np.concatenate([idx[interval.hess_cols, k] for k in range(N)] + [idxN[goal.hess[1]], objective.hess[1]])
@@ -324,7 +424,7 @@ class Planner:
                 "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
                 "error_on_fail": False, "jac_g": jac_g, "ipopt.mu_init": s.mu_init,
                 # QAMD ordering copes with the dense column of the final time (2x faster factorisations)
-                "ipopt.mumps_pivot_order": 6}
+                "ipopt.mumps_pivot_order": 6, "calc_lam_p": False}
         if s.hessian == "exact":
             opts["hess_lag"] = hess_lag
         return opts
@@ -348,10 +448,11 @@ class Planner:
         lb = {"T": [T_lo], "X": np.tile(lbx_state[:, None], (1, N + 1)),
               "XC": np.tile(lbx_state[:, None], (1, N * d)), "ZC": -np.inf * np.ones((veh.nz, N * d)),
               "U": np.tile(-np.array(self._rate_limits())[:, None], (1, N + 1)),
-              "MU": -np.inf * np.ones((lay.n_rigid_closure, N))}
+              "MU": -np.inf * np.ones((lay.n_rigid_closure, N)),
+              "S": np.tile(np.tile([-1.0, -1.0, -np.inf], len(self.obstacles))[:, None], (1, N))}
         ub = {"T": [s.t_max], "X": np.tile(ubx_state[:, None], (1, N + 1)),
               "XC": np.tile(ubx_state[:, None], (1, N * d)), "ZC": np.inf * np.ones((veh.nz, N * d)),
-              "U": -lb["U"], "MU": np.inf * np.ones((lay.n_rigid_closure, N))}
+              "U": -lb["U"], "MU": np.inf * np.ones((lay.n_rigid_closure, N)), "S": -lb["S"]}
         lb["X"][:, 0] = placement.x0
         ub["X"][:, 0] = placement.x0
         return self._pack(lb), self._pack(ub)
@@ -363,19 +464,97 @@ class Planner:
         return self._variables.pack(parts)
 
     # initial guess -------------------------------------------------------------
+    def forward_inputs(self, placement: Placement) -> np.ndarray:
+        """The inputs that drive P forward at 1 m/s with every joint but the wheel spins held, on flat ground.
+
+        The platform moves in its plane (P's forward speed 1, its sideways speed and yaw rate by least
+        squares, so that no wheel with a held steering joint moves along its axle; a caster follows),
+        every actuated spin rolls its wheel at its centre's forward speed over its outer radius, and
+        every other actuated rate is zero.  On the 3-DOF vehicle with phi3 = 0: ``(1/rho, 1/rho, 0)``.
+
+        Parameters
+        ----------
+        placement : Placement
+            The joint values (steering angles, axle offsets) are read from ``placement.x0``.
+
+        Returns
+        -------
+        ndarray, shape (nu,)
+            Input rates per unit speed of P (rad/s per m/s).
+        """
+        desc, lay = self.vehicle.description, self.vehicle.layout
+        val = desc.per_wheel(np.asarray(placement.x0)[lay.joint_slice])
+        rows, rhs, forward = [], [], []
+        for i, wh in enumerate(desc.wheels):
+            phi, s_ax = float(val["steer"][i]), float(val["axle"][i])
+            c = np.asarray(wh.mount, float) + np.array([s_ax, 0.0, 0.0]) + wh.trail * np.array([math.sin(phi), -math.cos(phi), 0.0])
+            # centre velocity (vx - w c_y, 1 + w c_x) in the platform plane; the axle along (cos phi, sin phi)
+            forward.append((c, phi))
+            if wh.steer != "passive":
+                rows.append([math.cos(phi), c[0] * math.sin(phi) - c[1] * math.cos(phi)])
+                rhs.append(-math.sin(phi))
+        vx, w = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0] if rows else (0.0, 0.0)
+        kinds = {j[0]: (j[1], j[2]) for j in lay.joints}
+        out = np.zeros(lay.nu)
+        for k, name in enumerate(lay.actuated):
+            kind, i = kinds[name]
+            if kind == "spin":
+                c, phi = forward[i]
+                out[k] = (-(vx - w * c[1]) * math.sin(phi) + (1.0 + w * c[0]) * math.cos(phi)) / \
+                    desc.wheels[i].outer_radius
+        return out
+
+    def check_start(self, placement: Placement) -> None:
+        """Refuse a start where the vehicle's velocity equations are singular, saying which free motion
+        makes them so (a plan cannot start there, nor its re-simulation).
+
+        Raises
+        ------
+        InputError
+            If the smallest singular value of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of
+            its largest.
+        """
+        veh, lay = self.vehicle, self.vehicle.layout
+        A, _ = veh.velocity_system(placement.x0, np.zeros(veh.nu))
+        _, sv, Vt = np.linalg.svd(np.array(A))
+        if sv[-1] > 1e-6 * sv[0]:
+            return
+        names = ([f"Omega_{a}" for a in "xyz"] + [f"V_{a}" for a in "xyz"] + [f"{n}'" for n in lay.passive])
+        mode = Vt[-1] / np.max(np.abs(Vt[-1]))
+        mode = mode * np.sign(mode[np.argmax(np.abs(mode))])
+        motion = ", ".join(f"{n} = {m:.3g}" for n, m in zip(names, mode) if abs(m) > 1e-3)
+        desc = veh.description
+        val = desc.per_wheel(np.asarray(placement.x0)[lay.joint_slice])
+        tilting = all(wh.tilt == "passive" for wh in desc.wheels)
+        parallel = np.ptp(np.asarray(val["steer"], float)) < 1e-9
+        why = ("every wheel tilts freely and all the axles are parallel (equal steering angles): the vehicle "
+               "can roll sideways on its wheels' tubes (the tilts turning together, the platform moving along "
+               "its axles) with no wheel slipping, so the passive tilts are not determined by the inputs, and "
+               "the rolling rates of the wheels are no longer independent; steer the wheels apart at the start "
+               "(for example phi3 = 0.165 rad, the steering of paper eq. 10 for rear rates 0.5 and 0.4)"
+               if tilting and parallel else
+               "the inputs do not determine the passive rates there")
+        raise InputError(f"planning: the start is a singular configuration of vehicle '{desc.name}' (smallest "
+                         f"singular value {sv[-1]:.2e} of {sv[0]:.3g} in its velocity equations): the motion "
+                         f"{motion} keeps every wheel rolling without slip with the inputs at zero; {why}")
+
     def initial_guess(self, placement: Placement) -> np.ndarray:
-        """A simulated straight drive (equal rear rates, steering held) toward the goal's distance."""
-        veh, lim, s = self.vehicle, self.limits, self.settings
+        """A simulated drive with every joint but the wheel spins held (:meth:`forward_inputs`; on the
+        3-DOF vehicle with phi3 = 0, equal rear rates), at the top speed the rate limits allow (for
+        'effort', the speed that covers the goal's distance in t_max), for the goal's distance."""
+        veh, s = self.vehicle, self.settings
         N, d = self._N, self._d
-        rho = min(wh.outer_radius for wh in veh.description.wheels)
         dist = math.hypot(self.goal.x - placement.platform_p[0], self.goal.y - placement.platform_p[1])
-        w = lim.wheel_rate
-        T = s.t_max if s.objective == "effort" else min(max(dist / (rho * w), 0.1), s.t_max)
+        per_speed = self.forward_inputs(placement)
+        rates = np.array(self._rate_limits())
+        moving = np.abs(per_speed) > 1e-12
+        speed = float(np.min(rates[moving] / np.abs(per_speed[moving]))) if moving.any() else 0.0
+        T = s.t_max if s.objective == "effort" else min(max(dist / max(speed, 1e-300), 0.1), s.t_max)
         if s.objective == "effort":
-            w = min(lim.wheel_rate, dist / (rho * T))
+            speed = min(speed, dist / T)
         times = np.unique(np.concatenate([np.linspace(0, T, N + 1)[:, None] + T / N * self._tau[None, :]]).ravel())
         times = times[times <= T + 1e-12]
-        u_straight = [w if n.startswith("theta") else 0.0 for n in veh.input_names]
+        u_straight = list(speed * per_speed)
         sim = VehicleSimulator(veh, u_straight, self.sim_options)
         try:  # a drive that stops early gives its samples up to the stop; later nodes hold the last one
             traj = sim.simulate(placement, times=times)
@@ -387,13 +566,153 @@ class Planner:
             return xs[k]
         X = np.stack([at(T * k / N) for k in range(N + 1)], 1)
         XC = np.stack([at(T * (k + self._tau[j]) / N) for k in range(N) for j in range(1, d + 1)], 1)
-        A, b = veh.velocity_system.map(N * d)(XC, np.tile(np.array(u_straight)[:, None], (1, N * d)))
+        return self._guess(T, X, XC, np.tile(np.array(u_straight)[:, None], (1, N + 1)))
+
+    def _guess(self, T: float, X: np.ndarray, XC: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """``V`` from the final time, the node states ``X`` (nx, N+1), the collocation states ``XC``
+        (nx, N d) and the node inputs ``U`` (nu, N+1): the algebraic states solve the velocity
+        equations at the collocation points (inputs linear between the nodes), the multipliers are zero."""
+        veh, N, d = self.vehicle, self._N, self._d
+        tau = np.tile(self._tau[1:], N)
+        k = np.repeat(np.arange(N), d)
+        UC = U[:, k] + (U[:, k + 1] - U[:, k]) * tau
+        A, b = veh.velocity_system.map(N * d)(XC, UC)
         A = np.array(A).reshape(veh.nz, N * d, veh.nz).transpose(1, 0, 2)
         ZC = np.linalg.solve(A, np.array(b).T[..., None])[..., 0].T
-        U = np.tile(np.array(u_straight)[:, None], (1, N + 1))
-        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U, "MU": np.zeros((veh.layout.n_rigid_closure, N))})
+        return self._pack({"T": [T], "X": X, "XC": XC, "ZC": ZC, "U": U,
+                           "MU": np.zeros((veh.layout.n_rigid_closure, N)), "S": self._separating_lines(X)})
+
+    def _separating_lines(self, X: np.ndarray) -> np.ndarray:
+        """A separating line ``(a_x, a_y, b)`` (|a| = 1) of each obstacle in each interval, shape (3 n_obs, N):
+        across the direction from the contacts' centroid at the interval's first node to the obstacle's
+        centre, half-way between the two."""
+        lay, N = self.vehicle.layout, self._N
+        out = np.zeros((3 * len(self.obstacles), N))
+        for k in range(N):
+            q = np.stack([X[lay.ground_point(i), k] for i in range(lay.n_wheels)])     # (W, 2)
+            for j, o in enumerate(self.obstacles):
+                pts = np.array([o.center]) if o.vertices is None else np.asarray(o.vertices)
+                a = pts.mean(0) - q.mean(0)
+                a = a / max(np.linalg.norm(a), 1e-12)
+                near = np.min(pts @ a) - (o.radius or 0.0)
+                out[3 * j:3 * j + 3, k] = [a[0], a[1], 0.5 * (np.max(q @ a) + near)]
+        return out
+
+    # receding horizon ---------------------------------------------------------
+    def placement_of(self, state) -> Placement:
+        """The :class:`Placement` of a full state ``x`` (nx,) of a running vehicle (contact coordinates,
+        then the joints: ``np.r_[traj.contact_coords[k].ravel(), traj.joints[k]]``), its platform pose
+        from the vehicle's outputs and ``residual`` its largest closure residual."""
+        veh = self.vehicle
+        x = np.asarray(state, float).ravel()
+        if x.shape != (veh.nx,) or not np.all(np.isfinite(x)):
+            raise InputError(f"replan: `state` must be {veh.nx} finite numbers (the state {veh.layout.state_names[0]}, "
+                             f"..., {veh.layout.state_names[-1]}), got shape {x.shape}")
+        o = veh.outputs(x)
+        return Placement(x, np.zeros(veh.nz), np.array(o[4]), np.array(o[5]).ravel(),
+                         float(np.max(np.abs(np.array(o[6])))))
+
+    def shifted_guess(self, previous: Plan, t: float, state=None) -> np.ndarray:
+        """``V`` from ``previous`` shifted by ``t`` (s): the remaining ``T - t`` of it on this planner's N
+        intervals, its states from its collocation polynomials, its inputs linear between its nodes;
+        the first node at ``state`` (nx,) when given.
+
+        Parameters
+        ----------
+        previous : Plan
+            A plan of this planner (same N and d).
+        t : float
+            Time since the start of ``previous`` (s).
+        state : array_like, shape (nx,), optional
+
+        Returns
+        -------
+        ndarray, shape (size of V,)
+        """
+        N, d = self._N, self._d
+        x = previous.warm_start.get("x")
+        if x is None or len(x) != self._variables.size:
+            raise InputError(f"replan: `previous` must be a plan of this planner (N = {N}, degree {d})")
+        parts = self._unpack(np.asarray(x))
+        Tp = float(parts["T"][0, 0])
+        Tn = max(Tp - t, 0.05 * Tp, 1e-2)
+        hp = Tp / N
+
+        def states_at(times):
+            # a node's state is the node variable (the polynomial's end differs from it by the closure
+            # projection), so the interval of a time starts at or just before it
+            out = []
+            for s in np.clip(times, 0.0, Tp):
+                i = int(s / hp + 1e-9)
+                if i >= N:
+                    out.append(parts["X"][:, N])
+                    continue
+                Y = np.c_[parts["X"][:, i], parts["XC"][:, i * d:(i + 1) * d]]
+                out.append(Y @ lagrange_weights(self._tau, [max(s - i * hp, 0.0) / hp])[:, 0])
+            return np.stack(out, 1)
+
+        nodes = t + Tn * np.arange(N + 1) / N
+        colloc = t + Tn * (np.arange(N)[:, None] + self._tau[None, 1:]).ravel() / N
+        X = states_at(nodes)
+        if state is not None:
+            X[:, 0] = np.asarray(state, float).ravel()
+        U = np.stack([np.interp(nodes, previous.t, previous.inputs[:, k]) for k in range(self.vehicle.nu)])
+        return self._guess(Tn, X, states_at(colloc), U)
+
+    def _shifted_multipliers(self, previous: Plan, t: float, T_new: float) -> tuple:
+        """``lam_g`` and ``lam_x`` of ``previous`` moved with its time shift: each new interval (node)
+        takes the multipliers of the previous interval (node) where it starts, in time."""
+        N, nc = self._N, self._interval.n_residuals
+        Tp = float(previous.final_time)
+        node = np.minimum(np.rint((t + T_new * np.arange(N + 1) / N) / Tp * N).astype(int), N)
+        interval = np.minimum(((t + T_new * np.arange(N) / N) / Tp * N + 1e-9).astype(int), N - 1)
+        lam_g = np.asarray(previous.warm_start["lam_g"])
+        lam_g = np.concatenate([lam_g[:N * nc].reshape(N, nc)[interval].ravel(), lam_g[N * nc:]])
+        lx = self._unpack(np.asarray(previous.warm_start["lam_x"]))
+        d = self._d
+        cols = (interval[:, None] * d + np.arange(d)[None, :]).ravel()
+        moved = {"T": lx["T"], "X": lx["X"][:, node], "XC": lx["XC"][:, cols], "ZC": lx["ZC"][:, cols],
+                 "U": lx["U"][:, node], "MU": lx["MU"][:, interval], "S": lx["S"][:, interval]}
+        return lam_g, self._pack(moved)
+
+    def replan(self, state, t: float, previous: Plan, validate: bool = True, progress=None) -> Plan:
+        """Re-plan from the full state of a running vehicle, warm-started from ``previous`` shifted by ``t``.
+
+        The NLP is the one built (same goal, limits, N): only the initial state (a bound) and the start
+        point change, so nothing is rebuilt.  No refinement re-solves (see :meth:`solve`).
+
+        Parameters
+        ----------
+        state : array_like, shape (nx,)
+            The vehicle's state now (see :meth:`placement_of`), e.g. from a simulation on the true terrain.
+        t : float
+            Time since the start of ``previous`` (s).
+        previous : Plan
+            The plan being executed (of this planner).
+        validate : bool
+            Re-simulate the new plan from ``state`` on the planner's terrain (:meth:`validate`); without
+            it the plan's ``success`` is the solver's convergence.
+        progress
+            As for :meth:`solve`.
+
+        Returns
+        -------
+        Plan
+            Its times start at 0 (now).
+        """
+        placement = self.placement_of(state)
+        guess = self.shifted_guess(previous, float(t), placement.x0)
+        lam_g, lam_x = self._shifted_multipliers(previous, float(t), float(guess[self._variables.offsets["T"]]))
+        start = Plan(False, "", "", previous.t, previous.inputs, previous.states, previous.platform_p, 0.0, 0.0, 0, 0.0,
+                     self.goal, self.limits, warm_start={"x": guess, "lam_g": lam_g, "lam_x": lam_x})
+        self._set_limits(*self._backed_off_limits())
+        plan = self._solve_once(placement, warm=start, validate=validate, progress=as_progress(progress))
+        if not validate and plan.solver_converged:
+            plan.success, plan.message = True, "re-plan converged (not re-simulated)"
+        return plan
 
     # solve ------------------------------------------------------------------
+    @interruptible  # IPOPT reports Ctrl-C as NonIpopt_Exception_Thrown: raise Interrupted with the best iterate
     def solve(self, placement: Placement, warm: Optional[Plan] = None, progress=None) -> Plan:
         """Plan from a consistent placement; ``warm`` re-uses an earlier plan (same N and d).
 
@@ -405,15 +724,13 @@ class Planner:
         overshoot and the problem solved again from the plan (at most
         ``settings.refinements`` times); iterations and solve time add up.
         """
-        self._set_limits(self.limits.tilt * (1 - self.settings.backoff),
-                         self.limits.steering * (1 - 0.1 * self.settings.backoff))
+        self._set_limits(*self._backed_off_limits())
         progress = as_progress(progress)
         plan = self._solve_once(placement, warm, progress=progress)
         for _ in range(self.settings.refinements):
             if plan.success or not plan.solver_converged or plan.simulation is None:
                 break
-            tilt_ratio = self.limits.tilt / max(plan.max_tilt_sim, 1e-300)
-            steer_ratio = self.limits.steering / max(plan.max_steering_sim, 1e-300)
+            tilt_ratio, steer_ratio = self._limit_ratios(plan)
             if min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or \
                     plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9):
                 break  # the failure is not an overshoot between check points
@@ -434,12 +751,26 @@ class Planner:
             plan = again
         return plan
 
-    def _set_limits(self, tilt: float, steering: float) -> None:
-        """Bounds the plan imposes on the tilts and the steering (in g and on the states)."""
-        self._tilt_eff, self._steer_eff = tilt, steering
-        for name, value in (("tilt", tilt), ("steering", steering)):
+    def _limit_ratios(self, plan: Plan) -> tuple:
+        """The smallest ratio of limit to re-simulated extreme over the tilt joints, and over the
+        steering joints (inf for a kind without joints): below 1, a joint overshoots its limit."""
+        out = []
+        for kind in ("tilt", "steer"):
+            names = [self.vehicle.layout.joint_names[k] for k in self.vehicle.layout.joint_columns(kind)]
+            ratios = [lim / max(plan.max_joint_sim.get(n, 0.0), 1e-300) for n, lim in zip(names, self.joint_bounds(kind))]
+            out.append(min(ratios, default=math.inf))
+        return tuple(out)
+
+    def _set_limits(self, tilt, steering) -> None:
+        """Bounds the plan imposes on the tilts and the steering (in g and on the states): one a joint
+        (arrays in state order; a float bounds every joint of its kind)."""
+        lay = self.vehicle.layout
+        self._tilt_eff = np.broadcast_to(np.asarray(tilt, float), (len(lay.joint_columns("tilt")),)).copy()
+        self._steer_eff = np.broadcast_to(np.asarray(steering, float), (len(lay.joint_columns("steer")),)).copy()
+        for name, value in (("tilt", self._tilt_eff), ("steering", self._steer_eff)):
+            rows = self._interval.group_values(name, value)
             for a, b in dict(self._g_groups)[name]:
-                self._lbg[a:b], self._ubg[a:b] = -value, value
+                self._lbg[a:b], self._ubg[a:b] = -rows, rows
 
     def _variant_options(self, kind: str) -> dict:
         """IPOPT options of the solver variants: 'default', 'robust' (default barrier start), 'warm'."""
@@ -464,7 +795,8 @@ class Planner:
         return solver
 
     def _solve_once(self, placement: Placement, warm: Optional[Plan] = None, robust: bool = False,
-                    progress=None) -> Plan:
+                    progress=None, guess: Optional[np.ndarray] = None, validate: bool = True) -> Plan:
+        self.check_start(placement)
         lbx, ubx = self._bounds(placement)
         solver, kind = self._solver, "default"
         if robust:
@@ -478,7 +810,7 @@ class Planner:
             solver, kind = self._warm_solver, "warm"
             args.update(x0=warm.warm_start["x"], lam_g0=warm.warm_start["lam_g"], lam_x0=warm.warm_start["lam_x"])
         else:
-            args["x0"] = np.clip(self.initial_guess(placement), lbx, ubx)
+            args["x0"] = np.clip(self.initial_guess(placement) if guess is None else guess, lbx, ubx)
         if progress is not None and progress.enabled:
             # only a reported run pays for the callback (a copy of the iterate per iteration)
             solver = self._reporting_solver(kind, progress)
@@ -513,6 +845,8 @@ class Planner:
                     solve_time=solve_time, goal=self.goal, limits=self.limits, goal_error_plan=goal_err,
                     violations=viol, solver_converged=converged, input_names=self.vehicle.input_names,
                     state_names=self.vehicle.layout.state_names,
+                    origin=np.array(getattr(self.vehicle.terrain, "file_origin", np.zeros(2)), dtype=float),
+                    crs=getattr(self.vehicle.terrain, "crs", None),
                     warm_start={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
         if not converged:
             worst = max(viol, key=viol.get)
@@ -520,7 +854,8 @@ class Planner:
             plan.message = (f"planner {kind}: IPOPT status {status} after {plan.iterations} iterations; most "
                             f"violated constraint group: {worst} ({viol[worst]:.2e})")
             return plan
-        self.validate(plan, placement, progress=progress)
+        if validate:
+            self.validate(plan, placement, progress=progress)
         return plan
 
     def validate(self, plan: Plan, placement: Placement, progress=None) -> Plan:
@@ -552,12 +887,20 @@ class Planner:
         if plan.goal_error_sim > self.goal.tolerance + slack(self.goal.tolerance):
             problems.append(f"the re-simulation misses the goal by {plan.goal_error_sim:.4g} m "
                             f"(tolerance {self.goal.tolerance:g} m)")
-        if plan.max_tilt_sim > self.limits.tilt + slack(self.limits.tilt):
-            problems.append(f"the re-simulated tilt reaches {plan.max_tilt_sim:.4g} rad "
-                            f"(limit {self.limits.tilt:g} rad)")
-        plan.max_steering_sim = phi = float(np.max(np.abs(traj.joints[:, steer_cols]), initial=0.0))
-        if phi > self.limits.steering + slack(self.limits.steering):
-            problems.append(f"the re-simulated steering reaches {phi:.4g} rad (limit {self.limits.steering:g})")
+        plan.max_steering_sim = float(np.max(np.abs(traj.joints[:, steer_cols]), initial=0.0))
+        names = self.vehicle.layout.joint_names
+        for kind, what, cols in (("tilt", "tilt", tilt_cols), ("steer", "steering", steer_cols)):
+            for k, limit in zip(cols, self.joint_bounds(kind)):
+                plan.joint_limits[names[k]] = float(limit)
+                plan.max_joint_sim[names[k]] = peak = float(np.max(np.abs(traj.joints[:, k]), initial=0.0))
+                if peak > limit + slack(limit):
+                    problems.append(f"the re-simulated {what} {names[k]} reaches {peak:.4g} rad (limit {limit:g} rad)")
+        margin = self.limits.obstacle_margin
+        for j, o in enumerate(self.obstacles):
+            plan.clearance_sim[j + 1] = gap = float(np.min(clearance(o, traj.contact_point[:, :, :2])))
+            if gap < margin - 1e-9 * max(1.0, margin):
+                problems.append(f"the re-simulated footprint comes within {gap:.4g} m of obstacle {j + 1} "
+                                f"({o.describe()}; obstacle_margin {margin:g} m)")
         plan.success = not problems
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                         else "plan rejected: " + "; ".join(problems))

@@ -38,7 +38,12 @@ class Limits(Settings):
     wheel_rate: float = setting(2.0, positive=True)
     """|theta_i'| <= wheel_rate (rad/s) for every actuated wheel spin."""
     steering_rate: float = setting(0.5, positive=True)
-    """|phi_i'| <= steering_rate (rad/s) for every actuated steering joint."""
+    """|phi_i'| <= steering_rate (rad/s) for every actuated steering joint (and any other actuated
+    joint that is not a wheel spin).  Every limit of this class can be overridden for one joint or
+    input by its name (``Planner(joint_limits=...)``, ``[limits] delta1 = 0.02``)."""
+    obstacle_margin: float = setting(0.0, minimum=0)
+    """Least distance (m) between the platform footprint (the triangle of the wheel contacts) and
+    every obstacle."""
 
 
 @dataclass
@@ -74,6 +79,10 @@ class PlannerSettings(Settings):
     """IPOPT print level (0 = silent)."""
     threads: int = setting(min(2, os.cpu_count() or 1), minimum=1)
     """Threads that evaluate the interval blocks (residuals and their derivatives) in parallel."""
+    jit: bool = setting(True)
+    """Compile the interval blocks (residual, Jacobian, Hessian) to C and cache them on disk (spline
+    terrains; :func:`~wmr_casadi.planning.collocation.compiled_interval`); the same numbers as CasADi's
+    virtual machine, faster.  ``WMR_JIT=0`` or no compiler leaves them uncompiled."""
     mu_init: float = setting(1e-3, positive=True)
     """IPOPT's initial barrier parameter; the initial guess is a simulated, consistent motion, so a
     small value (IPOPT's default is 0.1) saves a third of the iterations."""

@@ -24,11 +24,12 @@ how often to sample instead of a slip it cannot see.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ["SlipAudit", "audit_poses", "fd_derivative", "RESOLUTION_LIMIT", "MAX_ROTATION_PER_SAMPLE"]
+__all__ = ["SlipAudit", "audit_poses", "fd_derivative", "clearance_check", "ClearanceCheck", "RESOLUTION_LIMIT",
+           "MAX_ROTATION_PER_SAMPLE"]
 
 #: Largest finite-difference error of the slip, relative to the centre speed, at which the audit
 #: still judges slip: the library's slip-free threshold is a relative slip of 1e-6.
@@ -65,8 +66,10 @@ def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5, breakpoints=())
 
     Each derivative uses the ``points`` nearest samples (centred inside,
     one-sided at the ends); for 5 points the error is O(dt^4).  A stencil
-    never straddles a time in ``breakpoints`` (where an input has a kink and
-    the motion is only once differentiable), unless the piece is too short.
+    never straddles a time in ``breakpoints`` (where an input has a kink, or a
+    contact moves to another point, and the motion is only once
+    differentiable): a piece with fewer than ``points`` samples uses its own
+    (a lower order), a single sample between two breakpoints the whole grid.
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)
@@ -74,22 +77,32 @@ def fd_derivative(t: np.ndarray, y: np.ndarray, points: int = 5, breakpoints=())
     if n < points:
         raise ValueError(f"finite differences need at least {points} samples, got {n}")
     out = np.empty_like(y)
-    h = points // 2
     dt = np.diff(t)
     uniform = np.allclose(dt, dt[0], rtol=1e-9, atol=0)
-    # smooth pieces [start, end] (sample indices) between breakpoints
-    cuts = sorted({int(np.argmin(np.abs(t - b))) for b in breakpoints if t[0] < b < t[-1]})
-    starts = np.array([0] + cuts)
-    ends = np.array(cuts + [n - 1])
+    # smooth pieces [start, end] (sample indices) between breakpoints: a breakpoint at a sample (an
+    # input's knot) belongs to both pieces; one between two samples (a contact transfer) splits them
+    cuts = set()
+    for b in breakpoints:
+        if t[0] < b < t[-1]:
+            j = int(np.searchsorted(t, b))
+            near = j if abs(t[j] - b) <= abs(t[j - 1] - b) else j - 1
+            cuts.add((near, near) if abs(t[near] - b) <= 1e-9 * dt[min(near, n - 2)] else (j - 1, j))
+    cuts = sorted(cuts)
+    starts = np.array([0] + [c[1] for c in cuts])
+    ends = np.array([c[0] for c in cuts] + [n - 1])
     cache = {}
     for i in range(n):
         seg = int(np.searchsorted(ends, i))  # first piece whose end is >= i (a cut sample opens the left one)
         a, b = starts[seg], ends[seg]
+        m = points
         if b - a + 1 < points:
-            a, b = 0, n - 1
-        lo = min(max(i - h, a), b - points + 1)
-        idx = slice(lo, lo + points)
-        if uniform:
+            if b - a + 1 >= 2:
+                m = b - a + 1    # a short piece between transfers: its own samples, a lower order
+            else:
+                a, b = 0, n - 1
+        lo = min(max(i - m // 2, a), b - m + 1)
+        idx = slice(lo, lo + m)
+        if uniform and m == points:
             key = i - lo
             if key not in cache:
                 cache[key] = _fornberg(float(key), np.arange(points, dtype=float)) / dt[0]
@@ -129,6 +142,8 @@ class SlipAudit:
     resolved_mask : ndarray of bool
         Where the samples resolve the motion well enough to judge slip (see the
         module docstring); the slip elsewhere may be finite-difference error.
+    dense_check : callable, optional
+        Computes :attr:`clearance` when first asked for.
     """
 
     t: np.ndarray
@@ -143,6 +158,23 @@ class SlipAudit:
     fd_error: Optional[np.ndarray] = None
     rotation_per_sample: Optional[np.ndarray] = None
     resolved_mask: Optional[np.ndarray] = None
+    dense_check: Optional[Callable] = field(default=None, repr=False)
+    _clearance: Optional["ClearanceCheck"] = field(default=None, repr=False)
+
+    @property
+    def clearance(self) -> Optional["ClearanceCheck"]:
+        """The dense clearance check of the poses (:func:`clearance_check`), computed on first use
+        (it samples every torus every 5 mm at every sample: seconds to a minute for a long run);
+        None without a terrain."""
+        if self._clearance is None and self.dense_check is not None:
+            self._clearance = self.dense_check()
+        return self._clearance
+
+    @property
+    def max_penetration(self) -> float:
+        """Depth (m) of the deepest point of any torus below the terrain over all samples (dense check)."""
+        c = self.clearance
+        return float("nan") if c is None else c.max_penetration
 
     @property
     def resolved(self) -> bool:
@@ -312,3 +344,132 @@ def audit_poses(t, wheel_R, wheel_center, contact_point, r1: float, r2: float, t
     angle = np.arctan2(np.linalg.norm(np.cross(n_wheel, -n_g), axis=-1), cosang)
     return SlipAudit(t, slip, slip_speed, centre_speed, relative, torus_distance, terrain_distance, angle,
                      fd_error=fd_error, rotation_per_sample=rotation, resolved_mask=resolved)
+
+
+@dataclass
+class ClearanceCheck:
+    """Result of :func:`clearance_check`: the smallest vertical clearance of each torus above the terrain.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+    clearance : ndarray, shape (N, W)
+        Smallest ``z - h(x, y)`` over the ground-facing half of each torus (m); negative is a
+        point below the ground.
+    spacing : float
+        Largest distance (m) between neighbouring points of the dense sampling.
+    """
+
+    t: np.ndarray
+    clearance: np.ndarray
+    spacing: float
+
+    @property
+    def max_penetration(self) -> float:
+        """Depth (m) of the deepest torus point below the terrain over all samples (0 if none)."""
+        return float(max(0.0, -np.min(self.clearance))) if self.clearance.size else 0.0
+
+    @property
+    def max_gap(self) -> float:
+        """Largest smallest-clearance (m): how far a wheel floats above the ground at worst."""
+        return float(np.max(self.clearance)) if self.clearance.size else 0.0
+
+
+def _torus_world(R, c, r1, r2, u, v):
+    """World points of the torus at ``(u, v)`` (..., k) for poses ``R`` (..., 3, 3), ``c`` (..., 3)."""
+    rho = r2 + r1 * np.sin(u)
+    Xw = np.stack([r1 * np.cos(u), np.cos(v) * rho, np.sin(v) * rho], -1)
+    return np.einsum("...ij,...kj->...ki", R, Xw) + c[..., None, :]
+
+
+def clearance_check(t, wheel_R, wheel_center, r1, r2, terrain, spacing: float = 0.005,
+                    refine: int = 6) -> ClearanceCheck:
+    """Smallest clearance of every torus above the terrain, from the exported poses alone.
+
+    The ground-facing half of each torus (the outer half of the tube, ``0 <= u <= pi``, over the
+    half of the wheel below its centre) is sampled with neighbouring points at most ``spacing``
+    apart; from each sample's four lowest local minima of the grid a few Newton steps on finite
+    differences of the same function find the minima between the grid points (a grid alone overestimates it by about
+    ``curvature * spacing^2 / 8``).  Nothing of the model is used: the torus in closed form and
+    ``terrain.height``.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+    wheel_R : array_like, shape (N, W, 3, 3)
+    wheel_center : array_like, shape (N, W, 3)
+    r1, r2 : float or array_like, shape (W,)
+    terrain : Terrain
+    spacing : float
+        Largest distance between neighbouring sample points on the torus (m).
+    refine : int
+        Newton steps from each of the lowest grid minima.
+
+    Returns
+    -------
+    ClearanceCheck
+    """
+    R = np.asarray(wheel_R, float)
+    c = np.asarray(wheel_center, float)
+    N, W = c.shape[:2]
+    r1s, r2s = np.broadcast_to(r1, (W,)), np.broadcast_to(r2, (W,))
+    out = np.empty((N, W))
+    for i in range(W):
+        a, b = float(r1s[i]), float(r2s[i])
+        nu = int(np.ceil(np.pi * a / spacing)) + 1
+        nv = int(np.ceil(np.pi * (a + b) / spacing)) + 1
+        uu = np.linspace(0.0, np.pi, nu)
+        off = np.linspace(-0.5 * np.pi, 0.5 * np.pi, nv)
+        d = -R[:, i, 2, :]                                   # world down in the wheel frame
+        v_low = np.arctan2(d[:, 2], d[:, 1])
+
+        def gap(u, v, rows):
+            X = _torus_world(R[rows, i], c[rows, i], a, b, u, v)
+            inside = terrain.contains(X[..., 0], X[..., 1])
+            g = np.full(X.shape[:-1], np.inf)
+            g[inside] = X[..., 2][inside] - terrain.height(X[..., 0][inside], X[..., 1][inside])
+            return g
+
+        U = np.repeat(uu, nv)[None, :]
+        step = max(1, int(2e6 // (nu * nv)))                # samples per chunk: bounded memory
+        M = 4                                               # the lowest local minima refined per sample
+        best_u, best_v, grid_min = np.empty((N, M)), np.empty((N, M)), np.empty(N)
+        for s0 in range(0, N, step):
+            rows = np.arange(s0, min(N, s0 + step))
+            V = v_low[rows, None] + np.tile(off, nu)[None, :]
+            g = gap(np.broadcast_to(U, V.shape), V, rows)
+            grid_min[rows] = np.min(g, axis=1)
+            G = g.reshape(len(rows), nu, nv)
+            pad = np.pad(G, [(0, 0), (1, 1), (1, 1)], constant_values=np.inf)
+            is_min = np.ones(G.shape, bool)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    if di or dj:
+                        is_min &= G <= pad[:, 1 + di:1 + di + nu, 1 + dj:1 + dj + nv]
+            score = np.where(is_min.reshape(len(rows), -1), g, np.inf)
+            k = np.argsort(score, axis=1)[:, :M]
+            k = np.where(np.isfinite(np.take_along_axis(score, k, 1)), k, k[:, :1])   # fewer minima: repeat
+            best_u[rows], best_v[rows] = U[0, k], np.take_along_axis(V, k, 1)
+        # Newton on central differences (steps of a tenth of the spacing), from each of the lowest minima
+        uv = np.stack([best_u.ravel(), best_v.ravel()], -1)
+        hs = np.array([0.1 * spacing / a, 0.1 * spacing / (a + b)])
+        rows = np.repeat(np.arange(N), M)
+        for _ in range(refine):
+            du, dv = hs
+            pts = np.array([[0, 0], [du, 0], [-du, 0], [0, dv], [0, -dv], [du, dv], [du, -dv], [-du, dv], [-du, -dv]])
+            P = uv[:, None, :] + pts[None]
+            g = gap(P[..., 0], P[..., 1], rows)
+            g0 = g[:, 0]
+            gu, gv = (g[:, 1] - g[:, 2]) / (2 * du), (g[:, 3] - g[:, 4]) / (2 * dv)
+            guu, gvv = (g[:, 1] - 2 * g0 + g[:, 2]) / du ** 2, (g[:, 3] - 2 * g0 + g[:, 4]) / dv ** 2
+            guv = (g[:, 5] - g[:, 6] - g[:, 7] + g[:, 8]) / (4 * du * dv)
+            det = guu * gvv - guv ** 2
+            ok = (det > 0) & (guu > 0) & np.isfinite(det)
+            su = np.where(ok, -(gvv * gu - guv * gv) / np.where(ok, det, 1.0), 0.0)
+            sv = np.where(ok, -(guu * gv - guv * gu) / np.where(ok, det, 1.0), 0.0)
+            lim = 2 * np.array([spacing / a, spacing / (a + b)])
+            uv = uv + np.stack([np.clip(su, -lim[0], lim[0]), np.clip(sv, -lim[1], lim[1])], -1)
+            uv[:, 0] = np.clip(uv[:, 0], 0.0, np.pi)
+        g_ref = gap(uv[:, None, 0], uv[:, None, 1], rows)[:, 0].reshape(N, M).min(axis=1)
+        out[:, i] = np.minimum(g_ref, grid_min)   # a refinement that wandered off never makes it larger
+    return ClearanceCheck(np.asarray(t, float), out, spacing)

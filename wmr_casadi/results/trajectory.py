@@ -7,8 +7,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-from .audit import SlipAudit, audit_poses
-from ..errors import InputError
+from .audit import SlipAudit, audit_poses, clearance_check
+from ..errors import InputError, not_a_file
 from ..layout import StateLayout
 
 __all__ = ["Trajectory"]
@@ -17,11 +17,31 @@ __all__ = ["Trajectory"]
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
             "platform_R", "platform_p", "joints", "joint_names", "closure", "closure_names",
             "inputs", "input_names", "kmin", "breakpoints", "slip_speed", "terrain_x", "terrain_y", "terrain_z",
-            "success", "status", "message")
+            "success", "status", "message", "contact_events", "origin", "crs")
 
 #: Arrays every trajectory file holds (checked by :meth:`Trajectory.from_npz`).
 REQUIRED_NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal",
                      "contact_coords", "kmin")
+
+#: Position arrays and their x, y columns (x, y alternating): shifted by the origin in files.
+_POSITIONS = (("wheel_center", (0, 1)), ("contact_point", (0, 1)), ("contact_coords", (2, 3)),
+              ("platform_p", (0, 1)), ("contact_events", (2, 3, 5, 6)))
+
+
+def _shifted(arrays: dict, origin: np.ndarray) -> dict:
+    """Copies of the position arrays in ``arrays`` (keys of ``_POSITIONS``) with ``origin`` (2,) added."""
+    cols = dict(_POSITIONS)
+    out = {}
+    for key, val in arrays.items():
+        if val is None:
+            continue
+        val = np.array(val, dtype=float)
+        if val.size:
+            for k, c in enumerate(cols[key]):
+                val[..., c] += origin[k % 2]
+        out[key] = val
+    return out
+
 
 #: Grid points per axis of the terrain heights saved with a trajectory.
 TERRAIN_GRID_N = 60
@@ -55,7 +75,8 @@ class Trajectory:
         ``'completed'``, or one line naming the time and the cause of the stop.
     status : str
         ``'completed'`` for a full run, else the cause of the stop: ``'domain'``
-        (a wheel left the terrain), ``'singular_contact'``, ``'singular_velocity'``
+        (a wheel left the terrain), ``'singular_contact'``, ``'singular_velocity'``,
+        ``'wedged'`` (a wheel touches the ground at two points and the motion closes both)
         or ``'integrator'``.
     platform_R, platform_p, joints, joint_names, closure, closure_names, inputs, input_names
         Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3), the
@@ -73,6 +94,10 @@ class Trajectory:
         differences do not straddle them.
     stats : dict
         Wall times (s) and integrator steps.
+    contact_events : ndarray, shape (E, 8), optional
+        One row per contact transfer (:mod:`wmr_casadi.simulation.events`): time, wheel index
+        (0-based), the old ground point (x, y, z), the new one; their times are also in
+        ``breakpoints``.
     terrain_x, terrain_y, terrain_z : ndarray, shape (n,), (m,), (n, m), optional
         Terrain heights ``z[i, j] = h(x[i], y[j])`` sampled around the motion;
         set by :meth:`from_npz` (files hold them when the run had a terrain),
@@ -103,10 +128,33 @@ class Trajectory:
     breakpoints: tuple = ()
     slip_speed: Optional[np.ndarray] = None
     stats: dict = field(default_factory=dict)
+    contact_events: Optional[np.ndarray] = None
     terrain_x: Optional[np.ndarray] = None
     terrain_y: Optional[np.ndarray] = None
     terrain_z: Optional[np.ndarray] = None
+    origin: Optional[np.ndarray] = None
+    crs: Optional[str] = None
     _audit: Optional[SlipAudit] = field(default=None, repr=False)
+
+    def __post_init__(self):
+        # the terrain's local origin and CRS travel with the run (positions here are relative to it)
+        if self.origin is None:
+            self.origin = np.array(getattr(self.terrain, "file_origin", np.zeros(2)), dtype=float)
+        self.origin = np.asarray(self.origin, dtype=float).reshape(2)
+        if self.crs is None:
+            self.crs = getattr(self.terrain, "crs", None)
+
+    def file_coordinates(self) -> dict:
+        """The position arrays shifted by :attr:`origin` into the terrain file's coordinates.
+
+        Returns
+        -------
+        dict
+            ``wheel_center``, ``contact_point`` (N, W, 3), ``contact_coords`` (N, W, 5)
+            (``ug, vg`` shifted), ``platform_p`` (N, 3) for a vehicle, ``contact_events``
+            (E, 8) if present: copies with x and y plus ``origin``.
+        """
+        return _shifted({k: getattr(self, k) for k, _ in _POSITIONS}, self.origin)
 
     @property
     def n_wheels(self) -> int:
@@ -169,6 +217,9 @@ class Trajectory:
             self._audit = audit_poses(self.t, self.wheel_R, self.wheel_center, self.contact_point,
                                       self.r1, self.r2, terrain=self.terrain,
                                       ground_normal=self.ground_normal, breakpoints=self.breakpoints)
+            if self.terrain is not None:  # the dense penetration check, run when first asked for
+                self._audit.dense_check = lambda: clearance_check(self.t, self.wheel_R, self.wheel_center,
+                                                                  self.r1, self.r2, self.terrain)
         return self._audit
 
     def max_closure_residual(self) -> float:
@@ -190,6 +241,16 @@ class Trajectory:
                 for i, row in a.per_wheel().items():
                     lines.append(f"wheel {i}: max relative slip {row['relative_slip']:.2e}, "
                                  f"contact residual {max(row['torus_distance'], row.get('terrain_distance', 0)):.2e} m")
+            if not a.resolved:  # the slip above is then partly the sampling's, not the motion's
+                lines.append(a.resolution_note())
+        ev = self.contact_events
+        if ev is not None and len(ev):
+            per = np.bincount(ev[:, 1].astype(int), minlength=self.n_wheels)
+            lines.append(f"contact transfers: {len(ev)} (" + ", ".join(f"wheel {i + 1} {n}" for i, n in enumerate(per))
+                         + ")")
+            if len(self.t) >= 5 and self.terrain is not None:
+                lines.append(f"deepest torus point below the terrain (dense check every 5 mm): "
+                             f"{self.audit().max_penetration:.2e} m")
         if self.closure is not None:
             lines.append(f"max closure residual {self.max_closure_residual():.2e}")
         if self.slip_speed is not None and np.max(self.slip_speed, initial=0.0) > 0 and len(self.t):
@@ -200,7 +261,7 @@ class Trajectory:
             if tilts:
                 lines.append("max |tilt| " + ", ".join(f"{self.joint_names[k]} {np.max(np.abs(self.joints[:, k])):.4f}"
                                                        for k in tilts) + " rad")
-            P = self.platform_p[-1]
+            P = self.platform_p[-1] + np.r_[self.origin, 0.0]  # in the file's coordinates
             y = self.platform_R[-1][:, 1]
             steer = ", ".join(f"{self.joint_names[k]} {self.joints[-1, k]:.4f}"
                               for k in self.layout.joint_columns("steer"))
@@ -218,11 +279,16 @@ class Trajectory:
         """The exported arrays (the keys of :meth:`to_npz`)."""
         out = {}
         grid = self.terrain_grid()
+        shifted = self.file_coordinates()
         for key in NPZ_KEYS:
-            val = grid.get(key) if key.startswith("terrain_") else getattr(self, key)
+            val = grid.get(key) if key.startswith("terrain_") else shifted.get(key, getattr(self, key))
             if val is None or (isinstance(val, tuple) and not val):
                 continue
             out[key] = np.asarray(val)
+        # the files hold the file's coordinates (x + origin); from_npz takes the origin off again
+        for key, k in (("terrain_x", 0), ("terrain_y", 1)):
+            if key in out:
+                out[key] = out[key] + self.origin[k]
         return out
 
     def to_npz(self, path: str | Path) -> Path:
@@ -295,7 +361,7 @@ class Trajectory:
         """
         path = Path(path)
         if not path.is_file():
-            raise InputError(f"trajectory file {str(path)!r} does not exist")
+            raise not_a_file(path, f"trajectory file {str(path)!r}")
         with open(path, "rb") as fh:
             magic = fh.read(6)
         if magic == b"\x93NUMPY":
@@ -349,10 +415,18 @@ class Trajectory:
                 kw[key] = tuple(float(v) for v in val)
             elif key == "success":
                 kw[key] = bool(val)
-            elif key in ("status", "message"):
+            elif key in ("status", "message", "crs"):
                 kw[key] = str(val)
             else:
                 kw[key] = val
+        if "origin" in kw:  # the file holds the file's coordinates: back to those relative to the origin
+            if np.shape(kw["origin"]) != (2,):
+                raise InputError(f"trajectory file {str(path)!r}: `origin` must have shape (2,), got "
+                                 f"{np.shape(kw['origin'])}")
+            kw.update(_shifted({k: kw.get(k) for k, _ in _POSITIONS}, -np.asarray(kw["origin"], dtype=float)))
+            for key, k in (("terrain_x", 0), ("terrain_y", 1)):
+                if key in kw:
+                    kw[key] = kw[key] - kw["origin"][k]
         return cls(**kw)
 
     def animate(self, out: str | Path | None = None, **options):
@@ -375,6 +449,9 @@ class Trajectory:
         """
         from ..viz import plots
         figs = plots.plot_wheel(self) if self.n_wheels == 1 else plots.plot_vehicle(self)
+        if np.any(self.origin):  # drawn in the terrain's coordinates, labelled in the file's
+            from ..viz.maps import label_file_coordinates
+            label_file_coordinates(figs, self.origin)
         if out_dir is not None:
             plots.save_figures(figs, out_dir)
         return figs

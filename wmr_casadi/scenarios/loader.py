@@ -4,12 +4,13 @@ from __future__ import annotations
 from pathlib import Path
 from ..errors import InputError, InputTypeError, describe
 from .schema import read_toml
+from .sections import terrain_progress
 from .plan import plan_scenario
 from .vehicle import is_planning, vehicle_scenario
 from .wheel import wheel_scenario
 
 
-def load_scenario(path: str | Path):
+def load_scenario(path: str | Path, progress=None):
     """Read a scenario file.
 
     Parameters
@@ -18,13 +19,17 @@ def load_scenario(path: str | Path):
         A TOML file with a ``[wheel]`` section (single wheel) or a
         ``[vehicle]`` section (vehicle; with ``[goal]`` it is also a planning
         problem).
+    progress : Progress or bool, optional
+        Reports the fit of a DEM terrain that takes longer than a second
+        (see :mod:`wmr_casadi.progress`).
 
     Returns
     -------
     WheelScenario or VehicleScenario or PlanScenario
     """
     path = Path(path)
-    return scenario_from_dict(read_toml(path), path)
+    with terrain_progress(progress):
+        return scenario_from_dict(read_toml(path), path)
 
 
 def scenario_from_dict(data: dict, path: str | Path):

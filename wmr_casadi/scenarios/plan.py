@@ -1,12 +1,14 @@
 """Planning files: a vehicle file with [goal], [limits] and [planner] sections."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
-from ..errors import InputError
+from ..errors import InputError, WmrError
 from ..simulation.integrators import IntegratorOptions
-from ..models.vehicle import INPUT_NAMES, Vehicle
+from ..models.description import VehicleDescription
+from ..models.vehicle import Vehicle
+from ..planning.obstacles import Obstacle
 from ..planning.planner import Planner
 from ..planning.settings import Goal, Limits, PlannerSettings
 from .schema import Section
@@ -27,20 +29,31 @@ class PlanScenario:
     dt_out: float
     options: IntegratorOptions
     compare_inputs: Optional[list] = None
+    description: Optional[VehicleDescription] = None
+    """The vehicle (``[vehicle] kind`` '3dof', '6dof' or 'custom'); None: the 3-DOF vehicle of ``params``."""
+    joint_limits: dict = field(default_factory=dict)
+    """Limits of single joints and inputs by name (``[limits] delta1 = 0.02``, ``theta1_dot = 1.5``)."""
+    obstacles: tuple = ()
+    """The ``[[obstacles]]`` (:class:`~wmr_casadi.planning.obstacles.Obstacle`), in file order."""
 
     def vehicle(self) -> Vehicle:
-        return Vehicle(self.terrain, self.params)
+        return Vehicle(self.terrain, self.description or self.params)
 
     def planner(self, vehicle: Vehicle | None = None) -> Planner:
-        return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out)
+        return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out,
+                       joint_limits=self.joint_limits, obstacles=self.obstacles)
 
 
 def plan_scenario(data: dict, path: Path) -> PlanScenario:
     """A planning file: a vehicle file (without [inputs]) with ``[goal]``, ``[limits]`` and ``[planner]``.
 
     Every field of :class:`~wmr_casadi.planning.settings.Goal`, ``Limits`` and ``PlannerSettings``
-    is a key of its section, by its name; ``[planner]`` also takes ``compare_inputs`` (the inputs
-    of the straight drive that the figures compare the plan with).
+    is a key of its section, by its name; ``[limits]`` also takes the limit of any tilt or steering
+    joint (``delta1 = 0.02``) or input (``theta1_dot = 1.5``) of the vehicle by its name, over the
+    class limits (``tilt``, ``steering``, ``wheel_rate``, ``steering_rate``); ``[planner]`` also takes
+    ``compare_inputs`` (the inputs of the straight drive that the figures compare the plan with).
+    Each ``[[obstacles]]`` table is a disc (``center = [x, y]``, ``radius``) or a convex polygon
+    (``vertices = [[x, y], ...]``) that the footprint keeps ``[limits] obstacle_margin`` from.
 
     Parameters
     ----------
@@ -61,13 +74,36 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     g.done()
     lsec = Section(data.get("limits", {}), "limits", src)
     limits = lsec.settings(Limits)
+    desc = parts.description or parts.params.description(parts.vehicle_kind)
+    lay = desc.layout
+    named = [lay.joint_names[k] for kind in ("tilt", "steer") for k in lay.joint_columns(kind)]
+    joint_limits = {n: lsec.number(n, positive=True) for n in named + list(desc.input_names) if lsec.has(n)}
     lsec.done()
     p = Section(data.get("planner", {}), "planner", src)
     settings = p.settings(PlannerSettings)
-    compare = p.signals("compare_inputs", INPUT_NAMES)
+    compare = p.signals("compare_inputs", desc.input_names)
     p.done()
+    obstacles = _obstacles(data.get("obstacles", []), src)
     if not terrain.contains(goal.x, goal.y):
         raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
                          f"({terrain.describe_domain()})")
     return PlanScenario(path, parts.params, terrain, parts.initial, goal, limits, settings, parts.dt_out,
-                        parts.options, compare)
+                        parts.options, compare, desc, joint_limits, obstacles)
+
+
+def _obstacles(raw, src: str) -> tuple:
+    """The ``[[obstacles]]`` tables as Obstacles (each a disc or a convex polygon), checked key by key."""
+    if not isinstance(raw, list) or not all(isinstance(o, dict) for o in raw):
+        raise InputError(f"{src}: `obstacles` must be [[obstacles]] tables (center and radius, or vertices), "
+                         f"got {raw!r}")
+    out = []
+    for k, table in enumerate(raw):
+        sec = Section(table, f"obstacles[{k}]", src)
+        center, radius = sec.vector("center", 2), sec.number("radius", None)
+        vertices = sec.raw("vertices", None)
+        sec.done()
+        try:
+            out.append(Obstacle(center=None if center is None else tuple(center), radius=radius, vertices=vertices))
+        except WmrError as exc:
+            raise type(exc)(f"{src}: [[obstacles]] {k + 1}: {exc}") from None
+    return tuple(out)

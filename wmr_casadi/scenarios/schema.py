@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, WmrError, describe
+from ..errors import InputError, InputTypeError, WmrError, describe, not_a_file
 from ..fields import check_value, setting_specs
 from ..models.signals import as_signal
 
@@ -198,7 +198,7 @@ class Section:
 
 def read_toml(path: Path) -> dict:
     if not path.is_file():
-        raise InputError(f"scenario file {str(path)!r} does not exist")
+        raise not_a_file(path, f"scenario file {str(path)!r}")
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)

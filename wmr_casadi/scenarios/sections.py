@@ -1,10 +1,13 @@
 """The sections every scenario kind shares: [terrain] and [simulation]."""
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 from pathlib import Path
+from typing import Iterator
 import numpy as np
-from ..errors import InputError, WmrError
+from ..errors import InputError, InputTypeError, WmrError, describe
 from ..simulation.integrators import IntegratorOptions
 from ..geometry.terrain import BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain, Terrain
 from .schema import Section
@@ -13,8 +16,27 @@ from .schema import Section
 TERRAIN_KINDS = ("flat", "incline", "ramp", "bicubic_patch", "dem", "expression")
 
 
+#: The progress reporter of the DEM fits of the scenario being read (set by :func:`terrain_progress`).
+_FIT_PROGRESS: contextvars.ContextVar = contextvars.ContextVar("wmr_fit_progress", default=None)
+
+
+@contextlib.contextmanager
+def terrain_progress(progress) -> Iterator[None]:
+    """Report the DEM fits of the terrains built in the block to ``progress`` (see :class:`DEMTerrain`).
+
+    The file readers between :func:`~wmr_casadi.scenarios.loader.load_scenario` and
+    :func:`build_terrain` need not pass it on.
+    """
+    token = _FIT_PROGRESS.set(progress)
+    try:
+        yield
+    finally:
+        _FIT_PROGRESS.reset(token)
+
+
 def build_terrain(sec: Section, base: Path) -> Terrain:
-    """Make the terrain described by a ``[terrain]`` section (files relative to ``base``)."""
+    """Make the terrain described by a ``[terrain]`` section (files relative to ``base``); a DEM fit
+    reports to the progress of :func:`terrain_progress`."""
     kind = sec.string("kind", required=True, allowed=TERRAIN_KINDS)
     try:
         if kind == "flat":
@@ -41,7 +63,7 @@ def build_terrain(sec: Section, base: Path) -> Terrain:
             file = sec.string("file", required=True)
             degree = sec.integer("degree", 3, allowed=(3, 5))
             path = (base / file) if not Path(file).is_absolute() else Path(file)
-            t = DEMTerrain.from_file(path, degree=degree, **dem_file_options(sec))
+            t = DEMTerrain.from_file(path, degree=degree, progress=_FIT_PROGRESS.get(), **dem_file_options(sec))
         else:
             t = ExpressionTerrain(sec.string("z", required=True), domain=sec.domain())
     except WmrError as exc:
@@ -68,7 +90,8 @@ def dem_file_options(sec: Section) -> dict:
 
     Keys: ``origin = [x0, y0]`` and ``spacing = d`` or ``[dx, dy]`` (axes of a .npy file or
     a CSV matrix of heights, in the file's units), ``crop_x = [xmin, xmax]``, ``crop_y``,
-    ``resample = d`` or ``[dx, dy]`` (m), ``z_scale``, ``xy_scale`` (file units to metres).
+    ``resample = d`` or ``[dx, dy]`` (m), ``z_scale``, ``xy_scale`` (file units to metres),
+    ``band`` (number or name), ``crs = "EPSG:..."`` (reproject into), ``fill_holes = true``.
     """
     opts: dict = {}
     origin, spacing = sec.vector("origin", 2), _number_or_pair(sec, "spacing")
@@ -92,6 +115,17 @@ def dem_file_options(sec: Section) -> dict:
         val = sec.number(key, positive=True)
         if val is not None:
             opts[key] = val
+    band = sec.raw("band")
+    if band is not None:
+        opts["band"] = sec.string("band") if isinstance(band, str) else sec.integer("band")
+    crs = sec.string("crs")
+    if crs is not None:
+        opts["crs"] = crs
+    fill = sec.raw("fill_holes")
+    if fill is not None:
+        if not isinstance(fill, bool):
+            raise InputTypeError(f"{sec.where('fill_holes')} must be true or false, got {describe(fill)}")
+        opts["fill_holes"] = fill
     return opts
 
 

@@ -5,7 +5,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError, WmrError
+from ..errors import InputError, WmrError, echo
 from ..simulation.integrators import IntegratorOptions
 from .schema import Section, check_sections
 from .sections import build_terrain, simulation_section
@@ -91,15 +91,14 @@ def read_vehicle_parts(data: dict, path: Path) -> VehicleParts:
     planning = is_planning(data)
     allowed = ("vehicle", "terrain", "inputs", "initial", "simulation")
     if planning:
-        allowed = ("vehicle", "terrain", "initial", "goal", "limits", "planner", "simulation")
-    check_sections(data, allowed, src)
+        allowed = ("vehicle", "terrain", "initial", "goal", "limits", "planner", "simulation", "obstacles")
+    # [[obstacles]] is a list of tables (read by scenarios.plan)
+    check_sections({k: v for k, v in data.items() if not (planning and k == "obstacles")}, allowed, src)
     for req in ("terrain", "initial") + (("inputs",) if not planning else ("goal",)):
         if req not in data:
             raise InputError(f"{src}: missing section [{req}]")
     v = Section(data.get("vehicle", {}), "vehicle", src)
     vkind = v.string("kind", "3dof", allowed=("3dof", "6dof", "custom"))
-    if planning and vkind != "3dof":
-        raise InputError(f"{src}: [vehicle] `kind` = {vkind!r}: planning files support the 3dof vehicle")
     desc = None
     if vkind == "custom":
         desc = _custom_description(v, src)
@@ -112,7 +111,7 @@ def read_vehicle_parts(data: dict, path: Path) -> VehicleParts:
     try:
         params.validate()
         if params.r2 <= params.r1:
-            raise InputError(f"torus `r2` must be > r1 = {params.r1!r}, got {params.r2!r}")
+            raise InputError(f"torus `r2` must be > r1 = {echo(params.r1)}, got {echo(params.r2)}")
     except WmrError as exc:
         raise type(exc)(f"{src}: [vehicle] {exc}") from None
     terrain = build_terrain(Section(data["terrain"], "terrain", src), path.parent)

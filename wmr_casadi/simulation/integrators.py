@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from . import lookups
+from ..interrupts import Interrupted, swallowed, watch
 from ..errors import InputError
 from ..fields import Settings, setting
 from .jit import compiled, compiled_library
@@ -133,14 +134,50 @@ def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict]:
         buf.set_arg(i, memoryview(a))
     out = {}
     for i, name in enumerate(F.name_out()):
-        out[name] = np.zeros(F.nnz_out(i))
+        # NaN until written: the integrator fills the samples in order, so after an interrupt the
+        # rows without NaN are the samples computed up to there
+        out[name] = np.full(F.nnz_out(i), np.nan)
         buf.set_res(i, memoryview(out[name]))
-    with captured_stderr(sink):
-        trigger()
     shape = {name: F.size1_out(name) for name in ("xf", "zf")}
-    xs = out["xf"].reshape(-1, shape["xf"])  # column-major nx x N: sample k is row k
-    zs = out["zf"].reshape(-1, shape["zf"]) if shape["zf"] else np.zeros((len(xs), 0))
+
+    def samples():
+        xs = out["xf"].reshape(-1, shape["xf"])  # column-major nx x N: sample k is row k
+        zs = out["zf"].reshape(-1, shape["zf"]) if shape["zf"] else np.zeros((len(xs), 0))
+        return xs, zs
+
+    with watch() as w:
+        try:
+            with captured_stderr(sink):
+                trigger()
+        except RuntimeError as exc:
+            if not swallowed(w, exc, sink):
+                raise
+            interrupted = True
+        except KeyboardInterrupt:
+            interrupted = True
+        else:
+            interrupted = w.fired
+    if interrupted:  # never a failure to retry: hand on the samples done
+        xs, zs = samples()
+        done = np.all(np.isfinite(xs), axis=1) & np.all(np.isfinite(zs), axis=1)
+        k = int(np.argmin(done)) if not done.all() else len(done)
+        raise Interrupted(partial=(xs[:k].copy(), zs[:k].copy()))
+    xs, zs = samples()
     return xs, zs, buf.stats()
+
+
+def _interrupted_run(times: np.ndarray, xs: list, zs: list, exc: Interrupted) -> Interrupted:
+    """``exc`` with the samples before it (rows ``xs``, ``zs``) and those of the interrupted call as a GridRun."""
+    if isinstance(exc.partial, GridRun):  # a run from the last of xs: its first sample is that one
+        xs = list(xs) + list(exc.partial.x[1:])
+        zs = list(zs) + list(exc.partial.z[1:])
+    elif isinstance(exc.partial, tuple):  # the rows after the last of xs
+        xs = list(xs) + list(exc.partial[0])
+        zs = list(zs) + list(exc.partial[1])
+    k = len(xs)
+    exc.partial = GridRun(times[:k], np.array(xs).reshape(k, -1), np.array(zs).reshape(k, -1), "interrupted",
+                          {"steps": -1})
+    return exc
 
 
 def clean_message(exc: BaseException, printed: list | None = None) -> str:
@@ -228,14 +265,14 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     printed: list = []
     try:
         xs, zs, stats = _call(F, args, printed)
-        run = GridRun(times, np.vstack([x0, xs]), np.vstack([z0v, zs]),
-                      None, {"steps": _steps(stats)})
-        if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
-            return run
-        first_message = "the solution became NaN or inf"
+    except Interrupted as exc:
+        raise _interrupted_run(times, [x0], [z0v], exc) from None
     except RuntimeError as exc:
-        first_message = clean_message(exc, printed)
-    return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, first_message)
+        return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, clean_message(exc, printed))
+    run = GridRun(times, np.vstack([x0, xs]), np.vstack([z0v, zs]), None, {"steps": _steps(stats)})
+    if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
+        return run
+    return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, "the solution became NaN or inf")
 
 
 def _integrator(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool, cache: dict | None):
@@ -310,6 +347,8 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
             steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
             progress.update(f"t = {chunk[-1]:.4g} / {times[-1]:.4g} s "
                             f"({100 * (chunk[-1] - times[0]) / span:.0f}%), {steps} integrator steps")
+    except KeyboardInterrupt as exc:  # keep the chunks done, and the samples of the interrupted one
+        raise _interrupted_run(times, xs, zs, exc if isinstance(exc, Interrupted) else Interrupted()) from None
     finally:
         progress.finish()
     return GridRun(times, np.array(xs), np.array(zs).reshape(n + 1, -1), None, {"steps": steps})
@@ -326,6 +365,7 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
     xs, zs = [x0], [z0]
     failed = first_message
     cache = {}
+    steps = 0  # summed over the kept intervals (the contact-event loop bounds its error by them)
     for k in range(len(times) - 1):
         dt = times[k + 1] - times[k]
         key = round(dt, 15)
@@ -337,7 +377,9 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
             args["z0"] = zs[-1]
         printed = []
         try:
-            x, z, _ = _call(F, args, printed)
+            x, z, st = _call(F, args, printed)
+        except Interrupted as exc:
+            raise _interrupted_run(times, xs, zs, exc) from None
         except RuntimeError as exc:
             failed = clean_message(exc, printed)
             break
@@ -347,10 +389,11 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
             break
         xs.append(x)
         zs.append(z)
+        steps = -1 if steps < 0 or _steps(st) < 0 else steps + _steps(st)
     else:
         failed = None
     n = len(xs)
-    return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": -1})
+    return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": steps})
 
 
 def eliminate_linear(x, z, u, ode, alg):

@@ -4,7 +4,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 import numpy as np
-from ..errors import InputError, SimulationError
+from ..errors import InputError, SimulationError, echo
+from ..interrupts import Interrupted
 from ..results.trajectory import Trajectory
 from ..geometry.terrain import Terrain
 
@@ -21,7 +22,7 @@ def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
         if not isinstance(val, (int, float)) or isinstance(val, bool) or not np.isfinite(val) or val <= 0:
             raise InputError(f"`{key}` must be a positive number, got {val!r}")
     if dt_out > t_end:
-        raise InputError(f"`dt_out` = {dt_out!r} must not exceed `t_end` = {t_end!r}")
+        raise InputError(f"`dt_out` = {echo(dt_out)} must not exceed `t_end` = {echo(t_end)}")
     n = t_end / dt_out
     if n > 1e6:
         raise InputError(f"`t_end / dt_out` = {n:.3g} samples is too many (at most 1e6)")
@@ -42,8 +43,12 @@ class StopChecks:
     """On an integrator failure, a fall of kmin below this fraction of its start value names the cause."""
 
 
-def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels):
+def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_labels, contacts=None,
+               coords=None):
     """First sample at which a wheel is off the terrain or its contact is singular.
+
+    With ``contacts`` (one ContactModel a wheel) and ``coords`` (N, W, 5) a singular contact's message
+    also gives the terrain's and the wheel's curvatures there (:func:`curvature_note`).
 
     Returns ``(index, cause, message)`` or ``None``.
     """
@@ -60,9 +65,10 @@ def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_
         x, y = contact_xy[k, i]
         return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
                              f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
+    note = "" if contacts is None else "; " + curvature_note(contacts[i], coords[k, i])
     return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
                                    f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
-                                   f"the wheel's, and Montana's equations do not hold there")
+                                   f"the wheel's, and Montana's equations do not hold there{note}")
 
 
 def stop_run(traj: Trajectory, k: int, cause: str, message: str) -> Trajectory:
@@ -85,6 +91,59 @@ def truncate(traj: Trajectory, k: int) -> Trajectory:
     kw = {}
     for f in dataclasses.fields(traj):
         val = getattr(traj, f.name)
-        if isinstance(val, np.ndarray) and val.ndim >= 1 and len(val) == len(traj.t) and f.name != "joint_names":
+        if f.name == "contact_events" and val is not None and len(traj.t):
+            kw[f.name] = val[val[:, 0] <= traj.t[k - 1]] if k >= 1 else val[:0]  # the transfers before the cut
+        elif isinstance(val, np.ndarray) and val.ndim >= 1 and len(val) == len(traj.t) and f.name != "joint_names":
             kw[f.name] = val[:k]
     return dataclasses.replace(traj, **kw, _audit=None)
+
+
+def interrupted_run(exc: Interrupted, trajectory) -> Interrupted:
+    """``exc`` with its partial run (a GridRun) made a Trajectory by ``trajectory(run)``, marked stopped.
+
+    ``status`` is ``'interrupted'`` and ``message`` names the time; a run
+    interrupted before its first sample has no partial trajectory (None).
+    """
+    run = exc.partial
+    traj = None
+    if run is not None and not isinstance(run, tuple) and len(run.t):
+        traj = trajectory(run)
+        traj.success, traj.status = False, "interrupted"
+        traj.message = f"interrupted at t = {traj.t[-1]:.4g} s"
+    exc.partial = traj
+    return exc
+
+
+def falling_to_singular(kmin: np.ndarray, checks: StopChecks) -> np.ndarray:
+    """Per wheel, whether its contact was becoming singular at the last samples of ``kmin`` (N, W).
+
+    True where ``kmin`` fell below ``checks.kmin_drop`` of its start value, or where its fall over
+    the last two intervals, continued for two more, reaches the floor (IDAS gives up on the way to a
+    singular contact before the samples show it).
+    """
+    k = np.asarray(kmin, float)
+    low = k[-1] < checks.kmin_drop * k[0]
+    if len(k) >= 3:
+        fall = k[-1] - k[-3]
+        low |= (fall < 0) & (k[-1] + fall <= checks.kmin_floor)
+    return low
+
+
+def curvature_note(contact, q) -> str:
+    """Where and how a contact is singular: the ground more curved than the wheel, with both curvatures.
+
+    ``contact`` is the wheel's :class:`~wmr_casadi.geometry.contact.ContactModel`, ``q`` (5,) its
+    contact coordinates.  The direction is the eigenvector of ``K1 + K*`` for its smallest
+    eigenvalue; there the terrain's concave curvature approaches the wheel's own.
+    """
+    q = np.asarray(q, float)
+    _, _, _, K1, _ = contact.wheel.geometry(q[0:2])
+    _, _, _, K2, _ = contact.ground.geometry(q[2:4])
+    c, s = np.cos(q[4]), np.sin(q[4])
+    Rpsi = np.array([[c, -s], [-s, -c]])
+    K1, Ks = np.array(K1), Rpsi @ np.array(K2) @ Rpsi
+    w, V = np.linalg.eigh(K1 + Ks)
+    d = V[:, 0]
+    return (f"the ground at (x, y) = ({q[2]:.4g}, {q[3]:.4g}) is more curved than the wheel: concave curvature "
+            f"{-d @ Ks @ d:.3g} 1/m against the wheel's {d @ K1 @ d:.3g} 1/m in that direction (K1 + K* smallest "
+            f"eigenvalue {w[0]:.3g} 1/m)")

@@ -8,13 +8,15 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 from ..models.description import VehicleDescription
-from ..errors import InputError
-from .integrators import IntegratorOptions, eliminate_linear, run_grid, spline_dae
+from ..errors import InputError, InputTypeError, describe
+from .integrators import IntegratorOptions, eliminate_linear, spline_dae
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.terrain import Terrain
-from .stops import StopChecks, first_stop, output_grid, stop_run
+from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
+from ..interrupts import Interrupted
 from ..models.vehicle import Placement, Vehicle, VehicleParams
+from .events import EventModel, EventSettings, event_breakpoints, run_with_events
 
 
 class VehicleSimulator:
@@ -46,6 +48,8 @@ class VehicleSimulator:
         self._maps: dict = {}
         #: Limits that stop a run early (singular contact)
         self.checks = StopChecks()
+        #: How second contacts are found and located (``events.enabled = False``: one contact point for ever)
+        self.events = EventSettings()
         #: What the integrator runs: :attr:`dae`, or the ODE with z solved for (``options.form``)
         self.problem = self._problem(self.form)
 
@@ -117,17 +121,25 @@ class VehicleSimulator:
             ``status`` names the cause (``'domain'``: a wheel leaves the
             terrain, ``'singular_contact'``: a wheel's K1 + K* becomes
             singular, ``'singular_velocity'``: the inputs no longer determine
-            the motion, ``'integrator'``: IDAS or CVODES fails for another
+            the motion, ``'wedged'``: a wheel touches two points and the motion
+            closes both (see :mod:`wmr_casadi.simulation.events`), ``'integrator'``: IDAS or CVODES fails for another
             reason) and ``message`` says which wheel, where and when, in one line.
 
         Raises
         ------
+        InputTypeError
+            If ``placement`` is not a :class:`Placement`.
         InputError
             If ``t_end``, ``dt_out`` or ``times`` is not allowed.
+        KeyboardInterrupt
+            :class:`~wmr_casadi.interrupts.Interrupted` on Ctrl-C, with the run up to there as
+            ``partial`` (``status`` ``'interrupted'``).
         SimulationError
             If the velocity system is singular (or a contact singular) at the
             start: nothing is computed, there is no trajectory to return.
         """
+        if not isinstance(placement, Placement):
+            raise InputTypeError(f"`placement` must be a Placement (from Vehicle.place), got {describe(placement)}")
         veh = self.vehicle
         if times is None:
             times = output_grid(t_end, dt_out, t0)
@@ -139,8 +151,11 @@ class VehicleSimulator:
         z0 = veh.solve_velocities(placement.x0, self.u_at(t0)[0], t0)
         ode = self.form == "ode"
         tic = time.perf_counter()
-        run = run_grid(self.problem, placement.x0, None if ode else z0, times, self.options, cache=self._cache,
-                       progress=progress)
+        try:
+            run = run_with_events(self._event_model(), placement.x0, None if ode else z0, times, self.events,
+                                  progress=progress)
+        except Interrupted as exc:  # propagates, with the samples done as a trajectory
+            raise interrupted_run(exc, lambda r: self.trajectory(r.t, r.x, None if ode else r.z)) from None
         wall = time.perf_counter() - tic
         A, b = self._velocity_samples(run.x, run.t)
         ratio = self._singular_ratios(A)
@@ -152,9 +167,13 @@ class VehicleSimulator:
         traj = self.trajectory(run.t, run.x, run.z)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
-        traj.breakpoints = breakpoints(self.inputs)
+        traj.breakpoints = tuple(sorted(breakpoints(self.inputs) + event_breakpoints(run.events)))
+        traj.contact_events = np.array([e.row() for e in run.events]).reshape(-1, 8)
+        if run.stop is not None:
+            return stop_run(traj, len(traj.t), *run.stop)
         labels = [f"wheel {i + 1}" for i in range(veh.nw)]
-        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, self.checks, labels)
+        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, veh.terrain, self.checks, labels,
+                          veh.contacts, traj.contact_coords)
         sing = self._singular_velocity(ratio, traj.t)
         if sing is not None and (stop is None or sing[0] < stop[0]):
             stop = sing
@@ -167,6 +186,41 @@ class VehicleSimulator:
             return stop_run(traj, k, cause, f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
                                               f"{self._method_name()}: {run.failed}")
         return traj
+
+    def _event_model(self) -> EventModel:
+        """The simulator as the contact-event loop sees it (:mod:`wmr_casadi.simulation.events`)."""
+        if not hasattr(self, "_emodel"):
+            veh = self.vehicle
+            x, z, u = ca.SX.sym("x", veh.nx), ca.SX.sym("z", veh.nz), ca.SX.sym("u", veh.nu)
+            e = veh.kinematics(x, z, u)
+            twist = ca.Function("wheel_twists", [x, z, u], [ca.horzcat(*e["omega"]), ca.horzcat(*e["cdot"])])
+            ode = self.form == "ode"
+
+            def velocities(xk, t):
+                zk = veh.solve_velocities(xk, self.u_at(t)[0], t)
+                return np.zeros(0) if ode else zk
+
+            def twists(xk, zk, t):
+                uk = self.u_at(t)[0]
+                if not zk.size:
+                    zk = veh.solve_velocities(xk, uk, t)
+                om, cd = twist(xk, zk, uk)
+                return np.array(om).T, np.array(cd).T
+
+            def poses(X):
+                tr = self.trajectory(np.zeros(len(X)), X)
+                return tr.wheel_R, tr.wheel_center, tr.ground_normal
+
+            def stop_index(t, X):
+                kmin = np.array(self._mapped(veh.outputs, len(X))(X.T)[7]).T
+                stop = first_stop(t, X[:, :veh.layout.n_contact].reshape(len(X), veh.nw, 5)[..., 2:4], kmin,
+                                  veh.terrain, self.checks, [f"wheel {i + 1}" for i in range(veh.nw)])
+                return None if stop is None else stop[0]
+
+            self._emodel = EventModel(self.problem, self.options, list(veh.contacts),
+                                      [veh.layout.contact(i) for i in range(veh.nw)], poses, velocities, twists,
+                                      stop_index, self._cache)
+        return self._emodel
 
     def _method_name(self) -> str:
         method = self.options.method
@@ -197,9 +251,11 @@ class VehicleSimulator:
     def _explain(self, traj, run, times):
         k = len(traj.t) - 1
         kmin = traj.kmin
-        if np.any(kmin[-1] < self.checks.kmin_drop * kmin[0]):
-            i = int(np.argmin(kmin[-1] / kmin[0]))
-            return "singular_contact", f"wheel {i + 1}: K1 + K* is becoming singular"
+        falling = falling_to_singular(kmin, self.checks)
+        if np.any(falling):
+            i = int(np.argmin(np.where(falling, kmin[-1] / kmin[0], np.inf)))
+            note = curvature_note(self.vehicle.contacts[i], traj.contact_coords[-1, i])
+            return "singular_contact", f"wheel {i + 1}'s contact is becoming singular: {note}"
         ratios = []
         for xk, tk in ((run.x[0], traj.t[0]), (run.x[-1], traj.t[-1])):
             A, _ = self.vehicle.velocity_system(xk, self.u_at(tk)[0])

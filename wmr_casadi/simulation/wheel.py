@@ -2,7 +2,9 @@
 
 The input is the wheel's angular velocity relative to the ground, in the
 wheel's contact frame ``{e1, e2, n1}``: ``omega = (wx, wy, wz)``; each
-component is a :class:`~wmr_casadi.signals.Signal`.  The state is the
+component is a :class:`~wmr_casadi.signals.Signal`.  Where the wheel meets the
+ground at a second point its contact moves there (:mod:`wmr_casadi.simulation.events`);
+from then on ``omega`` is read in the contact frame of the new point.  The state is the
 contact coordinates ``q = (u, v, ug, vg, psi)`` and obeys Montana's
 equations with zero slip (an ODE, integrated by CVODES by default).
 """
@@ -16,13 +18,15 @@ import casadi as ca
 import numpy as np
 
 from ..geometry.contact import ContactModel
-from ..errors import InputError
-from .integrators import IntegratorOptions, run_grid, spline_dae
+from ..errors import InputError, InputTypeError, describe, echo
+from .integrators import IntegratorOptions, spline_dae
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.surfaces import Torus
 from ..geometry.terrain import Terrain
-from .stops import StopChecks, first_stop, output_grid, stop_run
+from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
+from ..interrupts import Interrupted
+from .events import EventModel, EventSettings, event_breakpoints, run_with_events
 
 __all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
 
@@ -76,6 +80,9 @@ class WheelSimulator:
             self.dae = {"x": q, "p": t0, "t": t, "ode": qdot}
         self._cache: dict = {}
         self.checks = StopChecks()
+        #: How second contacts are found and located (``events.enabled = False``: one contact point for ever)
+        self.events = EventSettings()
+        self._maps: dict = {}
 
     def simulate(self, q0: Sequence[float] = PAPER_WHEEL_Q0, t_end: float = 10.0, dt_out: float = 0.01,
                  t0: float = 0.0, progress=None) -> Trajectory:
@@ -84,7 +91,8 @@ class WheelSimulator:
         Parameters
         ----------
         q0 : array_like, shape (5,)
-            Initial ``(u, v, ug, vg, psi)``.
+            Initial ``(u, v, ug, vg, psi)``, ``ug, vg`` in the terrain file's
+            coordinates (the trajectory's are relative to ``terrain.file_origin``).
         t_end : float
             Duration (s).
         dt_out : float
@@ -102,34 +110,50 @@ class WheelSimulator:
             sample: ``success`` is True and ``status`` ``'completed'`` for a
             run to ``t_end``; otherwise ``success`` is False, ``status`` names
             the cause (``'domain'``: the wheel leaves the terrain,
-            ``'singular_contact'``: K1 + K* becomes singular, ``'integrator'``:
+            ``'singular_contact'``: K1 + K* becomes singular, ``'wedged'``: the
+            wheel touches two points and the motion closes both, ``'integrator'``:
             the integrator fails for another reason) and ``message`` says
             where and when, in one line.
 
         Raises
         ------
+        InputTypeError
+            If ``q0`` is not a sequence of numbers (None, a string).
         InputError
             If ``q0``, ``t_end`` or ``dt_out`` is not allowed.
+        KeyboardInterrupt
+            :class:`~wmr_casadi.interrupts.Interrupted` on Ctrl-C, with the run up to there as
+            ``partial`` (``status`` ``'interrupted'``).
         SimulationError
             If the contact is already singular at ``q0``: nothing to return.
         """
+        if q0 is None or isinstance(q0, (str, bytes, dict)):
+            raise InputTypeError(f"`q0` must be 5 numbers (u, v, ug, vg, psi), got {describe(q0)}")
         try:
             q0 = np.asarray(q0, dtype=float).ravel()
         except (TypeError, ValueError):
-            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {q0!r}") from None
+            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {echo(q0)}") from None
         if q0.shape != (5,) or not np.all(np.isfinite(q0)):
-            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {q0.tolist()!r}")
+            raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {echo(q0.tolist())}")
+        q0 = q0 - np.r_[0.0, 0.0, self.terrain.file_origin, 0.0]  # file -> terrain coordinates
         if not self.terrain.contains(q0[2], q0[3]):
             raise InputError(f"initial contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain's "
                              f"domain {self.terrain.describe_domain()}")
         times = output_grid(t_end, dt_out, t0)
         tic = time.perf_counter()
-        run = run_grid(self.dae, q0, None, times, self.options, cache=self._cache, progress=progress)
+        try:
+            run = run_with_events(self._event_model(), q0, None, times, self.events, progress=progress)
+        except Interrupted as exc:  # propagates, with the samples done as a trajectory
+            raise interrupted_run(exc, lambda r: self._trajectory(r.t, r.x)) from None
         wall = time.perf_counter() - tic
         traj = self._trajectory(run.t, run.x)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
-        traj.breakpoints = breakpoints(self.omega)
-        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"])
+        traj.breakpoints = tuple(sorted(breakpoints(self.omega) + event_breakpoints(run.events)))
+        traj.contact_events = np.array([e.row() for e in run.events]).reshape(-1, 8)
+        if run.stop is not None:
+            return stop_run(traj, len(traj.t), *run.stop)
+        stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"],
+                          [self.contact], traj.contact_coords)
         if stop is not None:
             k, cause, msg = stop
             return stop_run(traj, k, cause, msg)
@@ -141,11 +165,40 @@ class WheelSimulator:
             return stop_run(traj, k + 1, cause, msg)
         return traj
 
+    def _mapped(self, f, N: int):
+        if (f.name(), N) not in self._maps:
+            self._maps[(f.name(), N)] = f.map(N)
+        return self._maps[(f.name(), N)]
+
+    def _poses(self, Q):
+        N = len(Q)
+        R, c, p, n, _ = self._mapped(self.contact.pose, N)(Q.T)
+        R = np.array(R).reshape(3, N, 3).transpose(1, 0, 2)
+        return R[:, None], np.array(c).T[:, None], np.array(n).T[:, None]
+
+    def _twists(self, q, z, t):
+        """The wheel's angular velocity (the input, in the contact frame) and centre velocity, world frame."""
+        R, c, p, n, Fc = (np.array(a) for a in self.contact.pose(q))
+        w = np.array([s(np.atleast_1d(t))[0] for s in self.omega])
+        om = Fc @ w
+        return om[None], np.cross(om, c.ravel() - p.ravel())[None]
+
+    def _stop_index(self, t, Q):
+        kmin = np.array(self._mapped(self._diag, len(Q))(Q.T)).reshape(-1, 1)
+        stop = first_stop(t, Q[:, None, 2:4], kmin, self.terrain, self.checks, ["wheel"])
+        return None if stop is None else stop[0]
+
+    def _event_model(self) -> EventModel:
+        if not hasattr(self, "_emodel"):
+            self._emodel = EventModel(self.dae, self.options, [self.contact], [slice(0, 5)], self._poses,
+                                      lambda x, t: np.zeros(0), self._twists, self._stop_index, self._cache)
+        return self._emodel
+
     def _explain(self, traj, x_last, times, k):
         """Name the likely cause of an integrator failure from the last good sample."""
-        kmin = traj.kmin[:, 0]
-        if kmin[-1] < self.checks.kmin_drop * kmin[0]:
-            return "singular_contact", f"K1 + K* is becoming singular: smallest eigenvalue {kmin[-1]:.3g} 1/m"
+        if falling_to_singular(traj.kmin, self.checks)[0]:
+            return "singular_contact", (f"the contact is becoming singular: "
+                                        f"{curvature_note(self.contact, traj.contact_coords[-1, 0])}")
         if k + 1 < len(times):
             dt = times[k + 1] - times[k]
             qdot = np.array(self._rhs(x_last, 0.0, times[k])).ravel()

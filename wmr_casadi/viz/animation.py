@@ -27,7 +27,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
 from ..progress import as_progress
 
 __all__ = ["animate", "frame_indices", "torus_mesh", "FORMATS"]
@@ -181,9 +181,9 @@ def animate(traj, out: str | Path | None = None, *, frames: Optional[int] = None
     fps = _positive(fps, "fps")
     _positive(dpi, "dpi")
     if not (len(figsize) == 2 and all(_positive(v, "figsize") for v in figsize)):
-        raise InputError(f"`figsize` must be (width, height) in inches, got {figsize!r}")
+        raise InputError(f"`figsize` must be (width, height) in inches, got {echo(figsize)}")
     if not (len(mesh) == 2 and all(isinstance(m, (int, np.integer)) and m >= 3 for m in mesh)):
-        raise InputError(f"`mesh` must be two integers >= 3 (n_tube, n_around), got {mesh!r}")
+        raise InputError(f"`mesh` must be two integers >= 3 (n_tube, n_around), got {echo(mesh)}")
     idx = frame_indices(traj.t, frames, fps, speed)
     scene = _Scene(traj, figsize, elev, azim, mesh)
     anim = FuncAnimation(scene.fig, scene.draw, frames=list(idx), init_func=lambda: [], blit=False,

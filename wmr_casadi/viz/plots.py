@@ -11,7 +11,7 @@ if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.b
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_wheel", "plot_vehicle", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
+__all__ = ["plot_wheel", "plot_vehicle", "plot_transfers", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
@@ -75,6 +75,7 @@ def plot_wheel(traj) -> dict:
     ax.legend()
     ax.set_title("Traces of wheel centre and contact point")
     figs["traces"] = fig
+    figs.update(plot_transfers(traj))
     return figs
 
 
@@ -141,6 +142,50 @@ def plot_vehicle(traj) -> dict:
     fig.suptitle("Platform coordinates (P and R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll))", fontsize=10)
     fig.tight_layout()
     figs["platform"] = fig
+    figs.update(plot_transfers(traj))
+    return figs
+
+
+def plot_transfers(traj) -> dict:
+    """Where and when contacts moved to another point of the ground (empty without transfers).
+
+    ``centre_heights``: each wheel centre's height over time, a vertical line at each transfer of
+    that wheel; ``transfer_points``: the plan view of the contact paths with each transfer's old
+    point (open circle) joined to its new one (dot).
+    """
+    ev = traj.contact_events
+    if ev is None or not len(ev):
+        return {}
+    figs = {}
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for i in range(traj.n_wheels):
+        col = WHEEL_COLOURS[i % len(WHEEL_COLOURS)]
+        ax.plot(traj.t, traj.wheel_center[:, i, 2], color=col, label=f"centre {i + 1}")
+        for te in ev[ev[:, 1] == i, 0]:
+            ax.axvline(te, color=col, ls=":", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("z (m)")
+    ax.set_title(f"Wheel centre heights ({len(ev)} contact transfers, dotted)")
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    figs["centre_heights"] = fig
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
+    if traj.terrain is not None:
+        terrain_contours(fig, ax, traj.terrain, pts, 0.3)
+    for i in range(traj.n_wheels):
+        col = WHEEL_COLOURS[i % len(WHEEL_COLOURS)]
+        p = traj.contact_point[:, i]
+        ax.plot(p[:, 0], p[:, 1], color=col, lw=0.8, label=f"contact {i + 1}")
+        e = ev[ev[:, 1] == i]
+        for row in e:
+            ax.plot([row[2], row[5]], [row[3], row[6]], color=col, lw=0.8)
+        ax.plot(e[:, 2], e[:, 3], "o", mfc="none", color=col, ms=5)
+        ax.plot(e[:, 5], e[:, 6], "o", color=col, ms=3)
+    _finish_plan_view(fig, ax, "Contact transfers (open: old point, filled: new)")
+    figs["transfer_points"] = fig
     return figs
 
 

@@ -1,0 +1,78 @@
+"""Receding-horizon planning: re-plans from a full state, warm-started from the previous plan
+shifted in time, and the closed loop of ``examples/closed_loop.py`` (a short version).
+
+References known before the code runs:
+
+* a collocation polynomial evaluated at its own nodes returns its values (Lagrange interpolation), so
+  the previous plan shifted by 0 s holds its states and inputs at the nodes exactly (round-off);
+* Bellman's principle: the tail of a minimum-time plan is a minimum-time plan from its first state,
+  so a re-plan from the state of node k at time t_k ends at T - t_k; the objective adds the input
+  smoothing (weight 1e-3, ``PlannerSettings.smoothing``), which can move the optimum by that order,
+  hence T - t_k to 1e-3 T, and P along the tail to a tenth of the goal tolerance (2 mm);
+* the closed loop's goal tolerance (0.05 m) and tilt limit (0.01 rad), set in the example.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmr_casadi.errors import InputError
+from wmr_casadi.scenarios.loader import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bumps_plan():
+    scen = load_scenario(ROOT / "problems" / "plan_bumps_tilt.toml")
+    scen.settings.intervals, scen.settings.threads = 20, 1
+    veh = scen.vehicle()
+    planner = scen.planner(veh)
+    plan = planner.solve(veh.place(**scen.initial))
+    assert plan.success, plan.message
+    return planner, plan
+
+
+def test_shift_by_zero_holds_the_plan_at_its_nodes(bumps_plan):
+    planner, plan = bumps_plan
+    parts = planner._unpack(planner.shifted_guess(plan, 0.0))
+    np.testing.assert_allclose(parts["X"], plan.states.T, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(parts["U"], plan.inputs.T, rtol=0, atol=1e-12)
+    assert parts["T"][0, 0] == plan.final_time
+
+
+def test_replan_from_a_state_on_the_plan_reproduces_its_tail(bumps_plan):
+    planner, plan = bumps_plan
+    k = 6
+    new = planner.replan(plan.states[k], plan.t[k], plan)
+    assert new.success, new.message                     # re-simulated from that state, within every limit
+    assert abs(new.final_time - (plan.final_time - plan.t[k])) <= 1e-3 * plan.final_time
+    t_prev = plan.t[k] + new.t
+    tail = np.stack([np.interp(t_prev, plan.t, plan.platform_p[:, j]) for j in range(3)], 1)
+    assert np.max(np.linalg.norm(new.platform_p - tail, axis=1)) <= 0.1 * planner.goal.tolerance
+    np.testing.assert_array_equal(new.states[0], plan.states[k])   # it starts from the given state
+
+
+def test_replan_refuses_a_state_of_the_wrong_size(bumps_plan):
+    planner, plan = bumps_plan
+    with pytest.raises(InputError, match=r"replan: `state` must be 21 finite numbers .* got shape \(20,\)"):
+        planner.replan(plan.states[3][:-1], plan.t[3], plan)
+
+
+def test_closed_loop_example_reaches_its_goal_keeping_its_limits():
+    spec = importlib.util.spec_from_file_location("closed_loop_example", ROOT / "examples" / "closed_loop.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    loop, planner, plant = example.run(goal_y=1.5)      # the short version: 2 m instead of 4 m
+    assert loop.success, loop.message
+    assert len(loop.plans) >= 2                          # it did re-plan
+    P = loop.platform_p[-1]
+    assert np.hypot(P[0] - 0.0, P[1] - 1.5) <= 0.05 * (1 + 1e-9)
+    tilts = [k for k, n in enumerate(loop.joint_names) if n.startswith("delta")]
+    assert np.max(np.abs(loop.joints[:, tilts])) <= 0.01 + 1e-9
+    # the executed motion is continuous across re-plans (each piece starts where the last ended)
+    for a, b in zip(loop.pieces[:-1], loop.pieces[1:]):
+        np.testing.assert_allclose(b.platform_p[0], a.platform_p[-1], rtol=0, atol=1e-12)

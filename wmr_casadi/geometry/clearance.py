@@ -1,0 +1,292 @@
+"""Clearance of a torus wheel above a terrain, and the wheel's other candidate contacts.
+
+For a wheel pose ``(R, c)`` (rotation of {w} in the world, centre) the torus point
+``(u, v)`` sits at ``X = c + R X_w(u, v)``; its vertical clearance is
+
+    g(u, v) = X_z - h(X_x, X_y).
+
+At an interior local minimum of ``g`` with ``g = 0`` the two surfaces are tangent (there the
+torus normal and the terrain normal are opposite), so the minima of ``g`` over the part of
+the torus that faces the ground are the places where the wheel can touch: the current
+contact, and candidates for a second one.  ``g`` is not convex over ``(u, v)``: a coarse
+grid finds its basins, Newton on the CasADi graph (gradient and Hessian by AD) finds the
+minima.  Only the outer half of the tube, ``0 <= u <= pi``, is searched: a point of the
+inner half lies straight above a point of the outer half on the same meridian plane when
+the wheel is near upright, so its vertical clearance is never the smaller one there.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .surfaces import Torus
+from .terrain import Terrain
+
+__all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima"]
+
+
+def torus_points(r1, r2, u, v):
+    """Torus points ``X_w(u, v)`` and outward normals in {w}, closed form (paper eq. 3).
+
+    Parameters
+    ----------
+    r1, r2 : float
+    u, v : ndarray, same shape S
+
+    Returns
+    -------
+    X, n : ndarray, shape S + (3,)
+    """
+    su, cu, sv, cv = np.sin(u), np.cos(u), np.sin(v), np.cos(v)
+    rho = r2 + r1 * su
+    X = np.stack([r1 * cu, cv * rho, sv * rho], -1)
+    n = np.stack([cu, su * cv, su * sv], -1)
+    return X, n
+
+
+def local_minima(G: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Discrete local minima of ``G`` (..., nu, nv) over the last two axes.
+
+    A point is a minimum if it is ``valid`` and not larger than any valid neighbour of
+    its 3 x 3 block (points on the edges have fewer neighbours).
+
+    Returns
+    -------
+    ndarray of bool, shape of ``G``
+    """
+    big = np.where(valid, G, np.inf)
+    pad = np.pad(big, [(0, 0)] * (G.ndim - 2) + [(1, 1), (1, 1)], constant_values=np.inf)
+    is_min = valid.copy()
+    nu, nv = G.shape[-2:]
+    for du in (-1, 0, 1):
+        for dv in (-1, 0, 1):
+            if du or dv:
+                is_min &= big <= pad[..., 1 + du:1 + du + nu, 1 + dv:1 + dv + nv]
+    return is_min
+
+
+@dataclass
+class Candidate:
+    """A local minimum of a wheel's clearance: torus coordinates, clearance (m), ground point."""
+
+    uv: np.ndarray
+    clearance: float
+    point: np.ndarray
+
+
+class Clearance:
+    """Vertical clearance of one torus above a terrain, as CasADi Functions, and its minima.
+
+    Parameters
+    ----------
+    wheel : Torus
+    terrain : Terrain
+    nu, nv : int
+        Coarse grid over ``u`` in [0, pi] and ``v`` over the lower half of the wheel, for the
+        search of minima.
+
+    Attributes
+    ----------
+    newton : casadi.Function
+        ``newton(uv (2,), R (3, 3), c (3,)) -> (g, grad (2,), hess (2, 2), X (3,), n_z)``:
+        the clearance, its derivatives in ``(u, v)``, the world point and the world
+        ``z`` of the torus's outward normal there.
+    """
+
+    def __init__(self, wheel: Torus, terrain: Terrain, nu: int = 13, nv: int = 49):
+        self.wheel, self.terrain = wheel, terrain
+        self.nu, self.nv = nu, nv
+        self.apart = 1e-4
+        uv, c = ca.SX.sym("uv", 2), ca.SX.sym("c", 3)
+        R = ca.SX.sym("R", 3, 3)
+        Xw = wheel.point(uv)
+        X = c + ca.mtimes(R, Xw)
+        g = X[2] - terrain.point(X[0:2])[2]
+        H, grad = ca.hessian(g, uv)
+        nz = ca.mtimes(R[2, :], ca.vertcat(ca.cos(uv[0]), ca.sin(uv[0]) * ca.cos(uv[1]),
+                                           ca.sin(uv[0]) * ca.sin(uv[1])))
+        self.newton = ca.Function("clearance_newton", [uv, R, c], [g, grad, H, X, nz],
+                                  ["uv", "R", "c"], ["g", "grad", "hess", "X", "nz"])
+        self.u_grid = np.linspace(0.0, np.pi, nu)
+        #: offsets of the v grid from the wheel's lowest direction: the half of the wheel below its centre
+        self.v_offsets = np.linspace(-0.5 * np.pi, 0.5 * np.pi, nv)
+
+    def grid(self, R: np.ndarray, c: np.ndarray, skip=None):
+        """Clearance on the coarse grid for poses ``R`` (M, 3, 3), ``c`` (M, 3).
+
+        The grid is ``u`` in [0, pi] by ``v`` over the half of the wheel below its centre (centred
+        on the wheel's lowest direction, ``v_low``).
+
+        Parameters
+        ----------
+        skip : callable, optional
+            ``skip(X (M, nu, nv, 3)) -> bool (M, nu, nv)``: points known not to be near the
+            ground (a height bound of the terrain); their clearance is not evaluated (``inf``).
+
+        Returns
+        -------
+        G : ndarray, shape (M, nu, nv)
+            Vertical clearance (m); ``inf`` outside the terrain's domain or where skipped.
+        down : ndarray of bool, shape (M, nu, nv)
+            Where the torus's outward normal points down (the ground-facing part).
+        U, V : ndarray, shape (M, nu, nv)
+            The grid's torus coordinates.
+        """
+        d = -R[:, 2, :]                                  # world down in each wheel frame
+        v_low = np.arctan2(d[:, 2], d[:, 1])
+        U = np.broadcast_to(self.u_grid[None, :, None], (len(R), self.nu, self.nv))
+        V = np.broadcast_to(v_low[:, None, None] + self.v_offsets[None, None, :], U.shape)
+        Xw, nw = torus_points(self.wheel.r1, self.wheel.r2, U, V)
+        X = np.einsum("mij,muvj->muvi", R, Xw) + c[:, None, None, :]
+        nz = np.einsum("mj,muvj->muv", R[:, 2, :], nw)
+        use = self.terrain.contains(X[..., 0], X[..., 1])
+        if skip is not None:
+            use &= ~skip(X)
+        G = np.full(X.shape[:-1], np.inf)
+        if use.any():
+            G[use] = X[..., 2][use] - self.terrain.height(X[..., 0][use], X[..., 1][use])
+        return G, nz < 0, U, V
+
+    def minimise(self, uv0, R, c, iterations: int = 30, tol: float = 1e-13):
+        """Newton on the clearance from ``uv0`` for one pose: a local minimum, or None.
+
+        Steps are limited to 0.2 rad; where the Hessian is not positive definite the step
+        follows the gradient.  None if it does not converge, leaves ``0 <= u <= pi`` by more
+        than a step, reaches a point whose normal does not point down, or leaves the map.
+        """
+        uv = np.array(uv0, float)
+        R, c = np.asarray(R, float), np.asarray(c, float)
+        for _ in range(iterations):
+            g, grad, H, X, nz = self.newton(uv, R, c)
+            grad, H = np.array(grad).ravel(), np.array(H)
+            if not np.all(np.isfinite(grad)):
+                return None
+            try:
+                w = np.linalg.eigvalsh(H)
+                step = -np.linalg.solve(H, grad) if w[0] > 0 else -grad / max(abs(w[-1]), 1e-3 * self.wheel.r1)
+            except np.linalg.LinAlgError:
+                step = -grad / self.wheel.r1
+            n = np.linalg.norm(step)
+            if n > 0.2:
+                step *= 0.2 / n
+            uv = uv + step
+            if not -0.2 <= uv[0] <= np.pi + 0.2:
+                return None
+            if n < tol:
+                break
+        else:
+            return None
+        g, grad, H, X, nz = self.newton(uv, R, c)
+        X = np.array(X).ravel()
+        if float(nz) >= 0 or not self.terrain.contains(X[0], X[1]):
+            return None
+        if np.linalg.eigvalsh(np.array(H))[0] <= 0:
+            return None
+        uv[1] = uv[1] % (2 * np.pi)
+        return Candidate(uv, float(g), X)
+
+    def candidates(self, R, c, uv_contact, starts=None, apart: float = 1e-4):
+        """Local minima of the clearance other than the current contact, for one pose.
+
+        Parameters
+        ----------
+        R : ndarray, shape (3, 3)
+        c : ndarray, shape (3,)
+        uv_contact : ndarray, shape (2,)
+            Torus coordinates of the current contact.
+        starts : ndarray, shape (k, 2), optional
+            Torus coordinates to start Newton from; by default every ground-facing local
+            minimum of the coarse grid (:meth:`grid`, :func:`local_minima`).
+        apart : float
+            A minimum closer than this (m, on the torus) to the current contact is that contact.
+
+        Returns
+        -------
+        list of Candidate
+        """
+        if starts is None:
+            G, down, U, V = (a[0] for a in self.grid(np.asarray(R)[None], np.asarray(c)[None]))
+            m = local_minima(G, down)
+            starts = np.stack([U[m], V[m]], -1)
+        out: list = []
+        Xc, _ = torus_points(self.wheel.r1, self.wheel.r2, *np.asarray(uv_contact, float))
+        for uv0 in starts:
+            cand = self.minimise(uv0, R, c)
+            if cand is None:
+                continue
+            Xk, _ = torus_points(self.wheel.r1, self.wheel.r2, *cand.uv)
+            if np.linalg.norm(Xk - Xc) < apart:
+                continue
+            if any(np.linalg.norm(Xk - torus_points(self.wheel.r1, self.wheel.r2, *o.uv)[0]) < apart for o in out):
+                continue
+            out.append(cand)
+        return out
+
+
+class SpanBounds:
+    """Upper bounds of a spline terrain's height and concave curvature on each knot span.
+
+    From the span polynomials ``h = sum P[a, b] s^a t^b`` (``s, t`` in [0, 1] on a span, see
+    :meth:`~wmr_casadi.geometry.terrain.DEMTerrain.span_table`): a polynomial is at most its
+    constant term plus its positive other coefficients there, so
+
+    * ``hmax`` bounds the height on the span;
+    * ``kmax`` bounds the largest eigenvalue of the height's Hessian (Gershgorin, with bounds of
+      ``h_xx``, ``h_yy`` and ``|h_xy|``): where it is below the wheel's own curvature the
+      ground is nowhere more concave than the wheel.
+
+    Parameters
+    ----------
+    terrain : DEMTerrain
+    """
+
+    def __init__(self, terrain):
+        d = terrain.span_arrays()
+        tab = d["table"]
+        n = tab.shape[1] - 4
+        k = int(round(math.sqrt(n))) - 1
+        P = tab[:, :n].reshape(-1, k + 1, k + 1)          # P[span, b, a]
+        ix, iy = tab[:, n + 1], tab[:, n + 3]
+
+        def upper(C):   # C[span, b, a]: coefficients of a polynomial in s^a t^b
+            pos = np.clip(C, 0.0, None)
+            return C[:, 0, 0] + pos.sum(axis=(1, 2)) - pos[:, 0, 0]
+
+        def shift(C, da, db):   # coefficients of d^(da + db) / ds^da dt^db
+            out = C.copy()
+            for _ in range(da):
+                out = out[:, :, 1:] * np.arange(1, out.shape[2])[None, None, :]
+            for _ in range(db):
+                out = out[:, 1:, :] * np.arange(1, out.shape[1])[None, :, None]
+            return out
+
+        hxx = ix ** 2 * upper(shift(P, 2, 0))
+        hyy = iy ** 2 * upper(shift(P, 0, 2))
+        hxy = ix * iy * np.abs(shift(P, 1, 1)).sum(axis=(1, 2))
+        self.nx, self.ny = d["nx"], d["ny"]
+        self.hmax = upper(P).reshape(self.nx, self.ny)
+        self.kmax = (np.maximum(hxx, hyy) + hxy).reshape(self.nx, self.ny)
+        self._d = d
+
+    def _index(self, v, axis: int) -> np.ndarray:
+        d = self._d
+        if d["uniform"]:
+            i = np.floor((np.asarray(v) - d["origin"][axis]) / d["step"][axis]).astype(int) - d["off"]
+        else:
+            i = np.searchsorted(d["knots"][axis], v, side="right") - 1
+        return np.clip(i, 0, (self.nx, self.ny)[axis] - 1)
+
+    def footprint(self, centre: np.ndarray, radius: float):
+        """``(hmax, kmax)`` over the spans within ``radius`` of ``centre`` (M, 3) horizontally, each (M,)."""
+        c = np.atleast_2d(centre)
+        i0, i1 = self._index(c[:, 0] - radius, 0), self._index(c[:, 0] + radius, 0)
+        j0, j1 = self._index(c[:, 1] - radius, 1), self._index(c[:, 1] + radius, 1)
+        h = np.empty(len(c))
+        kk = np.empty(len(c))
+        for m in range(len(c)):
+            h[m] = self.hmax[i0[m]:i1[m] + 1, j0[m]:j1[m] + 1].max()
+            kk[m] = self.kmax[i0[m]:i1[m] + 1, j0[m]:j1[m] + 1].max()
+        return h, kk

@@ -1,0 +1,144 @@
+"""Obstacles in the ground plane: discs and convex polygons that the platform footprint keeps out of.
+
+The footprint is the triangle (the convex hull) of the wheels' contact points, grown by the margin
+``Limits.obstacle_margin``; it stays out of an obstacle exactly when its distance from the obstacle
+is at least the margin.  The planner imposes that by a separating line per interval and obstacle
+(:mod:`wmr_casadi.planning.collocation`); :func:`clearance` measures it on a run.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Obstacle", "clearance", "signed_distance"]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A disc (``center``, ``radius``) or a convex polygon (``vertices``) in the ground plane (m).
+
+    Attributes
+    ----------
+    center : tuple of float or None
+        The disc's centre ``(x, y)``.
+    radius : float or None
+        The disc's radius.
+    vertices : tuple of (float, float) or None
+        The polygon's corners, in order (either sense; stored counter-clockwise).
+    """
+
+    center: tuple | None = None
+    radius: float | None = None
+    vertices: tuple | None = None
+
+    def __post_init__(self):
+        if (self.vertices is None) == (self.center is None):
+            raise InputError(f"obstacle: give `center` and `radius` (a disc) or `vertices` (a convex polygon), "
+                             f"got center = {self.center!r}, vertices = {self.vertices!r}")
+        if self.vertices is None:
+            c = np.asarray(self.center, float)
+            if c.shape != (2,) or not np.all(np.isfinite(c)):
+                raise InputError(f"obstacle `center` must be [x, y] (m), got {self.center!r}")
+            r = self.radius
+            if not isinstance(r, (int, float)) or isinstance(r, bool) or not math.isfinite(r) or r <= 0:
+                raise InputError(f"obstacle `radius` must be a finite number > 0 (m), got {r!r}")
+            object.__setattr__(self, "center", (float(c[0]), float(c[1])))
+            object.__setattr__(self, "radius", float(r))
+            return
+        if self.radius is not None:
+            raise InputError(f"obstacle: a polygon takes no `radius`, got {self.radius!r}")
+        try:
+            v = np.asarray(self.vertices, float)
+        except (TypeError, ValueError):
+            v = np.zeros((0,))
+        if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3 or not np.all(np.isfinite(v)):
+            raise InputError(f"obstacle `vertices` must be at least 3 points [x, y] (m), got {self.vertices!r}")
+        e = np.roll(v, -1, axis=0) - v
+        cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+        if np.all(cross < 0):
+            v = v[::-1]
+        elif not np.all(cross > 0):
+            raise InputError(f"obstacle `vertices` must be a convex polygon (corners in order, no three in a line), "
+                             f"got {self.vertices!r}")
+        object.__setattr__(self, "vertices", tuple((float(a), float(b)) for a, b in v))
+
+    @property
+    def kind(self) -> str:
+        """'disc' or 'polygon'."""
+        return "disc" if self.vertices is None else "polygon"
+
+    @property
+    def structure(self) -> tuple:
+        """What the transcription's graph depends on: ``('disc',)`` or ``('polygon', n_vertices)``."""
+        return ("disc",) if self.vertices is None else ("polygon", len(self.vertices))
+
+    @property
+    def data(self) -> np.ndarray:
+        """The numbers the transcription reads: ``(cx, cy, r)`` or the vertices ``(x1, y1, x2, ...)``."""
+        return np.array([*self.center, self.radius]) if self.vertices is None else np.ravel(self.vertices)
+
+    def describe(self) -> str:
+        if self.vertices is None:
+            return f"disc at ({self.center[0]:g}, {self.center[1]:g}), radius {self.radius:g} m"
+        return "polygon " + ", ".join(f"({a:g}, {b:g})" for a, b in self.vertices)
+
+
+def signed_distance(obstacle: Obstacle, points) -> np.ndarray:
+    """Distance of ``points`` (..., 2) from the obstacle (m), negative inside: shape (...)."""
+    p = np.asarray(points, float)
+    if obstacle.vertices is None:
+        return np.linalg.norm(p - np.asarray(obstacle.center), axis=-1) - obstacle.radius
+    v = np.asarray(obstacle.vertices)
+    e = np.roll(v, -1, axis=0) - v
+    rel = p[..., None, :] - v                                           # (..., n, 2)
+    s = np.clip(np.einsum("...ni,ni->...n", rel, e) / np.einsum("ni,ni->n", e, e), 0.0, 1.0)
+    d = np.linalg.norm(rel - s[..., None] * e, axis=-1).min(axis=-1)
+    inside = np.all(e[:, 0] * rel[..., 1] - e[:, 1] * rel[..., 0] >= 0, axis=-1)
+    return np.where(inside, -d, d)
+
+
+def _segment_distance(a, b, c, d) -> np.ndarray:
+    """Distance between segments a-b and c-d, each (..., 2): 0 where they cross, else the least of the
+    four point-segment distances."""
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+    crossing = (orient(a, b, c) * orient(a, b, d) < 0) & (orient(c, d, a) * orient(c, d, b) < 0)
+    def point_seg(p, q0, q1):
+        e = q1 - q0
+        t = np.clip(np.einsum("...i,...i->...", p - q0, e) / np.maximum(np.einsum("...i,...i->...", e, e), 1e-300),
+                    0.0, 1.0)
+        return np.linalg.norm(p - q0 - t[..., None] * e, axis=-1)
+    dist = np.minimum.reduce([point_seg(a, c, d), point_seg(b, c, d), point_seg(c, a, b), point_seg(d, a, b)])
+    return np.where(crossing, 0.0, dist)
+
+
+def clearance(obstacle: Obstacle, footprint) -> np.ndarray:
+    """Distance between the footprint triangles ``footprint`` (M, W, 2) (the contact points) and the
+    obstacle, at each of the M samples (m); 0 where they overlap."""
+    f = np.asarray(footprint, float)
+    W = f.shape[1]
+    edges = [(f[:, i], f[:, (i + 1) % W]) for i in range(W)]
+    if obstacle.vertices is None:
+        c = np.broadcast_to(np.asarray(obstacle.center), f[:, 0].shape)
+        d = np.min([_segment_distance(a, b, c, c) for a, b in edges], axis=0)
+        inside = _inside_triangle(f, c)
+        return np.where(inside, 0.0, np.maximum(d - obstacle.radius, 0.0))
+    v = np.asarray(obstacle.vertices)
+    n = len(v)
+    d = np.min([_segment_distance(a, b, np.broadcast_to(v[j], a.shape), np.broadcast_to(v[(j + 1) % n], a.shape))
+                for a, b in edges for j in range(n)], axis=0)
+    overlap = np.any(signed_distance(obstacle, f) <= 0, axis=1) | np.any(
+        [_inside_triangle(f, np.broadcast_to(v[j], f[:, 0].shape)) for j in range(n)], axis=0)
+    return np.where(overlap, 0.0, d)
+
+
+def _inside_triangle(f, p) -> np.ndarray:
+    """Whether points ``p`` (M, 2) lie in the convex polygons ``f`` (M, W, 2) (either orientation)."""
+    W = f.shape[1]
+    cr = np.stack([(f[:, (i + 1) % W, 0] - f[:, i, 0]) * (p[:, 1] - f[:, i, 1])
+                   - (f[:, (i + 1) % W, 1] - f[:, i, 1]) * (p[:, 0] - f[:, i, 0]) for i in range(W)], 1)
+    return np.all(cr >= 0, axis=1) | np.all(cr <= 0, axis=1)

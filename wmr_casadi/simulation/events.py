@@ -1,0 +1,543 @@
+"""Contact transfer: the run loop that moves a wheel's contact to a second point of the ground.
+
+Montana's equations follow one contact point that moves smoothly.  Where the ground is more
+concave than the wheel, or a stone rises ahead of it, the wheel meets the ground at a second
+point first (physics-notes section 6).  The loop here keeps the fast path (one integrator call
+over the output grid, :func:`~wmr_casadi.simulation.integrators.run_grid`), then checks each
+sample for a second contact: the local minima of the wheel's clearance above the terrain
+(:class:`~wmr_casadi.geometry.clearance.Clearance`) other than the current contact.  At the
+first sample where one is below the ground, the crossing is located between that sample and the
+one before, by integrating again from there and root finding to :attr:`EventSettings.clearance_tol`
+in clearance.  There the wheel's contact coordinates jump to the new point (the wheel pose, the
+platform and the joints do not change; ``psi`` follows from ``R12(psi) = F2^T R_0w F1``), the
+velocities are solved again, and the integration restarts on the rest of the grid.  The old point
+must open under the new motion; if it would close as well the wheel is wedged, and the run stops.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..errors import SimulationError
+from ..fields import Settings, setting
+from ..geometry.clearance import Clearance, SpanBounds, local_minima, torus_points
+from ..geometry.contact import ContactModel
+from .integrators import GridRun, IntegratorOptions, run_grid
+
+__all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "contact_for_pose",
+           "event_breakpoints", "CHUNK", "OPENING"]
+
+
+@dataclass
+class EventSettings(Settings):
+    """How second contacts are searched for and located."""
+
+    LABEL = "contact events"
+
+    enabled: bool = setting(True)
+    """Search for second contacts and transfer the contact there (off: one contact point for ever)."""
+    grid_u: int = setting(13, minimum=3)
+    """Coarse grid points over the tube angle ``u`` in [0, pi]."""
+    grid_v: int = setting(49, minimum=5)
+    """Coarse grid points over the wheel angle ``v`` on the lower half of the wheel."""
+    refine_below: float = setting(0.03, above=0)
+    """Coarse basins whose clearance on the grid is below this (m) are refined by Newton; it bounds how much
+    the grid can overestimate a minimum between its points (about ``curvature * spacing^2 / 2``)."""
+    clearance_tol: float = setting(1e-10, above=0)
+    """The root finding aims at ``|clearance| <= clearance_tol`` (m) at the new point; a transfer it cannot
+    locate to ten times this stops the run (status ``'integrator'``, saying so)."""
+    max_events: int = setting(1000, minimum=0)
+    """Most transfers in one run (a run that needs more stops with status ``'events'``)."""
+
+
+@dataclass
+class ContactEvent:
+    """One transfer: at time ``t`` wheel ``wheel`` (0-based) moved its contact from ``old`` to ``new``.
+
+    ``old``, ``new`` (3,) are the ground points; ``old_uv``, ``new_uv`` (2,) the torus coordinates;
+    ``centre`` (3,) the wheel centre at ``t``.
+    """
+
+    t: float
+    wheel: int
+    old: np.ndarray
+    new: np.ndarray
+    old_uv: np.ndarray
+    new_uv: np.ndarray
+    centre: np.ndarray
+
+    def row(self) -> np.ndarray:
+        """``(t, wheel, old x, y, z, new x, y, z)``: one row of ``contact_events``."""
+        return np.r_[self.t, self.wheel, self.old, self.new]
+
+
+@dataclass
+class EventModel:
+    """What the loop needs to know of a simulator.
+
+    Attributes
+    ----------
+    dae : dict
+        The DAE (or ODE) that :func:`run_grid` integrates; ``p[0]`` the time offset.
+    options : IntegratorOptions
+    contacts : list of ContactModel
+        One per wheel (its torus and the terrain).
+    slices : list of slice
+        Each wheel's contact coordinates ``(u, v, ug, vg, psi)`` in ``x``.
+    poses : callable
+        ``poses(X (N, nx)) -> (R (N, W, 3, 3), c (N, W, 3), normal (N, W, 3))``.
+    velocities : callable
+        ``velocities(x (nx,), t) -> z (nz,)``: the algebraic state for a state (empty for an ODE).
+    twists : callable
+        ``twists(x, z, t) -> (omega (W, 3), cdot (W, 3))``: each wheel's angular velocity and
+        centre velocity in the world.
+    stop_index : callable or None
+        ``stop_index(t (N,), X (N, nx)) -> int or None``: first sample at which the simulator will
+        stop the run anyway (singular contact, off the map); no transfer is looked for after it.
+    """
+
+    dae: dict
+    options: IntegratorOptions
+    contacts: list
+    slices: list
+    poses: Callable
+    velocities: Callable
+    twists: Callable
+    stop_index: Callable | None = None
+    cache: dict = field(default_factory=dict)
+
+
+@dataclass
+class EventRun(GridRun):
+    """A :class:`GridRun` with the transfers; ``stop`` is None or ``(cause, message)`` (a wedged wheel)."""
+
+    events: list = field(default_factory=list)
+    stop: tuple | None = None
+
+
+def contact_for_pose(contact: ContactModel, R: np.ndarray, uv: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Contact coordinates ``(u, v, ug, vg, psi)`` of a wheel with rotation ``R`` touching at torus point ``uv``.
+
+    The ground point is the world point's ``(x, y)``; ``psi`` solves ``R12(psi) = F2^T R F1``
+    (physics-notes section 2), read from its first row ``(cos psi, -sin psi)``.
+
+    Parameters
+    ----------
+    contact : ContactModel
+    R : ndarray, shape (3, 3)
+        The wheel's rotation (unchanged by the transfer).
+    uv : ndarray, shape (2,)
+        The new contact on the torus.
+    point : ndarray, shape (3,)
+        Its world position (on the terrain to the located clearance).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+    """
+    F1 = np.array(contact.wheel.geometry(ca.DM(uv))[1])
+    F2 = np.array(contact.ground.geometry(ca.DM(point[:2]))[1])
+    M = F2.T @ R @ F1
+    psi = math.atan2(-M[0, 1], M[0, 0])
+    return np.array([uv[0], uv[1], point[0], point[1], psi])
+
+
+def _scaled(dae: dict) -> dict:
+    """The DAE on ``tau`` in [0, 1] for a step of length ``s`` from ``t_a``: ``p = (0, t_a, s, p...)``.
+
+    One integrator over the grid [0, 1] then serves every step of the root finding.
+    """
+    x, p, t = dae["x"], dae["p"], dae["t"]
+    z = dae.get("z", ca.MX(0, 1) if isinstance(x, ca.MX) else ca.SX(0, 1))
+    alg = dae.get("alg", type(x)(0, 1))
+    f = ca.Function("dae_scaled_inner", [x, z, p, t], [dae["ode"], alg])
+    sym = type(x)
+    xs, zs, ts = sym.sym("x", x.numel()), sym.sym("z", z.numel()), sym.sym("tau")
+    ps = sym.sym("p", p.numel() + 2)
+    ode, al = f(xs, zs, ca.vertcat(ps[1], ps[3:]), ts * ps[2])
+    out = {"x": xs, "p": ps, "t": ts, "ode": ps[2] * ode}
+    if z.numel():
+        out.update(z=zs, alg=al)
+    return out
+
+
+class _Loop:
+    """State of one run with events (see :func:`run_with_events`)."""
+
+    def __init__(self, model: EventModel, settings: EventSettings):
+        self.m, self.s = model, settings
+        self._clear = None
+        terrain = model.contacts[0].ground
+        # the screen: no search where the ground is less concave than the wheel (a circle of radius R
+        # touches a profile with h'' < 1/R at one point only; half that for the torus's flanks).  On
+        # spline terrains from bounds of the span polynomials, on others from samples of the Hessian
+        self.bounds = SpanBounds(terrain) if hasattr(terrain, "span_arrays") else None
+        self.kappa = [0.5 / (c.wheel.r1 + c.wheel.r2) for c in model.contacts]
+        self.reach = max(c.wheel.r1 + c.wheel.r2 for c in model.contacts)
+        self._hess = None
+        self.scaled = _scaled(model.dae)
+        self.scaled_integrators: dict = {}
+
+    @property
+    def clear(self) -> list:
+        """One :class:`Clearance` per wheel (built when first needed: a smooth run never needs them)."""
+        if self._clear is None:
+            self._clear = [Clearance(c.wheel, c.ground, self.s.grid_u, self.s.grid_v) for c in self.m.contacts]
+        return self._clear
+
+    def may_touch(self, X: np.ndarray) -> bool:
+        """Whether a second contact is possible anywhere near the wheels' contacts in the samples ``X``."""
+        if self.bounds is not None:
+            return float(self.bounds.kmax.max()) >= min(self.kappa)
+        terrain = self.m.contacts[0].ground
+        xy = np.concatenate([X[:, sl][:, 2:4] for sl in self.m.slices])
+        (x0, x1), (y0, y1) = terrain.domain
+        lo = np.maximum(xy.min(axis=0) - self.reach, (x0, y0))
+        hi = np.minimum(xy.max(axis=0) + self.reach, (x1, y1))
+        # sampled every centimetre (coarser on a large area: at most 250 000 points)
+        step = max(0.01, float(np.sqrt(np.prod(hi - lo) / 2.5e5)))
+        gx, gy = (np.linspace(a, b, max(2, int(np.ceil((b - a) / step)) + 1)) for a, b in zip(lo, hi))
+        if self._hess is None:
+            q = ca.SX.sym("q", 2)
+            H = ca.hessian(terrain.point(q)[2], q)[0]
+            lam = 0.5 * (H[0, 0] + H[1, 1]) + ca.sqrt(0.25 * (H[0, 0] - H[1, 1]) ** 2 + H[0, 1] ** 2)
+            self._hess = ca.Function("terrain_concavity", [q], [lam])
+            # a plane or an incline: the same curvature everywhere, one evaluation says it all
+            self._hess_const = not ca.depends_on(lam, q)
+        if self._hess_const:
+            return float(self._hess(ca.DM.zeros(2))) >= min(self.kappa)
+        G = np.stack(np.meshgrid(gx, gy, indexing="ij"), 0).reshape(2, -1)
+        lam = np.array(self._hess.map(G.shape[1])(G)).ravel()
+        return bool(np.max(lam, initial=-np.inf) >= min(self.kappa))
+
+    # where is the state at time t (from a known sample) ----------------------------------------
+    def state_at(self, x, z, ta: float, t: float):
+        if t <= ta:
+            return x, z, 0
+        p_rest = [ta, t - ta]
+        run = run_grid(self.scaled, x, z if z.size else None, np.array([0.0, 1.0]), self.m.options,
+                       p_extra=p_rest, cache=self.scaled_integrators)
+        if run.failed is not None or len(run.t) < 2:
+            return None
+        return run.x[-1], run.z[-1], run.stats.get("steps", -1)
+
+    # the check at the samples -------------------------------------------------------------------
+    def first_hit(self, X: np.ndarray, start: int, end: int):
+        """First sample ``k`` in ``[start, end)`` where a wheel has a candidate below the ground:
+        ``(k, [(wheel, candidate), ...])`` with every such candidate there, or None."""
+        W = len(self.clear)
+        chunk = 128
+        for a in range(start, end, chunk):
+            b = min(end, a + chunk)
+            R, c, _ = self.m.poses(X[a:b])
+            best = None
+            for i in range(W):
+                cl = self.clear[i]
+                rows = np.arange(b - a)
+                skip = None
+                if self.bounds is not None:
+                    hmax, kmax = self.bounds.footprint(c[:, i], cl.wheel.r1 + cl.wheel.r2)
+                    rows = rows[kmax >= self.kappa[i]]        # elsewhere the ground is less curved than the wheel
+                    if not rows.size:
+                        continue
+                    lim = hmax[rows] + self.s.refine_below
+
+                    def skip(Xg, lim=lim):   # points higher than the ground can reach there
+                        return Xg[..., 2] > lim[:, None, None]
+                G, down, U, V = cl.grid(R[rows, i], c[rows, i], skip)
+                uvc = X[a:b, self.m.slices[i]][rows, 0:2]
+                mins = local_minima(G, down) & (G < self.s.refine_below)
+                # the grid minima next to the current contact are the contact itself: not refined
+                du = np.abs(U - uvc[:, 0, None, None])
+                dv = np.abs((V - uvc[:, 1, None, None] + np.pi) % (2 * np.pi) - np.pi)
+                mins &= ~((du <= np.pi / (cl.nu - 1)) & (dv <= np.pi / (cl.nv - 1)))
+                for m in np.nonzero(mins.any(axis=(1, 2)))[0]:
+                    r = rows[m]
+                    if best is not None and a + r > best[0]:
+                        break
+                    starts = np.stack([U[m][mins[m]], V[m][mins[m]]], -1)
+                    cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts)
+                    neg = [cd for cd in cands if cd.clearance < -self.s.clearance_tol]
+                    if neg:   # every wheel's every candidate below the ground at the first such sample
+                        if best is None or a + r < best[0]:
+                            best = (a + r, [(i, cd) for cd in neg])
+                        else:
+                            best[1].extend((i, cd) for cd in neg)
+                        break
+            if best is not None:
+                return best
+        return None
+
+    # the crossing between two samples ------------------------------------------------------------
+    def locate(self, x_a, z_a, ta: float, tb: float, wheel: int, cand):
+        """Time in ``(ta, tb]`` where ``cand``'s clearance crosses zero, with the state there, the
+        candidate at that time and the integrator steps from ``ta``: ``(t, x, z, candidate, steps)``,
+        or None if the integrator fails on the way.
+
+        Regula falsi with the Illinois rule (bisection while the clearance at ``ta`` is not known),
+        on the clearance of the candidate's minimum, followed by Newton at each trial time.
+        """
+        cl = self.clear[wheel]
+        uv = cand.uv
+
+        def g(t):
+            """(t, clearance, state, candidate); clearance None where the candidate's basin does not exist
+            apart from the contact (not yet formed, or merged with it): it does not touch there."""
+            st = self.state_at(x_a, z_a, ta, t)
+            if st is None:
+                return None
+            R, c, _ = self.m.poses(st[0][None])
+            cd = cl.minimise(uv, R[0, wheel], c[0, wheel])
+            uvc = st[0][self.m.slices[wheel]][0:2]
+            if cd is None or np.linalg.norm(torus_points(cl.wheel.r1, cl.wheel.r2, *cd.uv)[0]
+                                            - torus_points(cl.wheel.r1, cl.wheel.r2, *uvc)[0]) < cl.apart:
+                return (t, None, st, cd)
+            return (t, cd.clearance, st, cd)
+
+        hi = g(tb)
+        if hi is None or hi[1] is None or hi[1] >= 0:
+            hi = (tb, cand.clearance, self.state_at(x_a, z_a, ta, tb), cand)
+            if hi[2] is None:
+                return None
+        lo = g(ta)
+        glo = None if lo is None or lo[1] is None or lo[1] <= 0 else lo[1]
+        tlo, thi, ghi = ta, tb, hi[1]
+        best, side = hi, 0
+        for _ in range(200):
+            if abs(best[1]) <= self.s.clearance_tol or thi - tlo <= 1e-15 * max(1.0, abs(thi)):
+                break
+            tm = 0.5 * (tlo + thi) if glo is None else thi - ghi * (thi - tlo) / (ghi - glo)
+            if not tlo < tm < thi:
+                tm = 0.5 * (tlo + thi)
+            res = g(tm)
+            if res is None:
+                return None
+            if res[1] is None:           # no separate minimum yet: the crossing is later
+                tlo, glo, side = tm, None, 0
+                continue
+            uv = res[3].uv
+            if res[1] < 0:
+                thi, ghi = tm, res[1]
+                if side == -1 and glo is not None:
+                    glo *= 0.5
+                side = -1
+            else:
+                tlo, glo = tm, res[1]
+                if side == 1:
+                    ghi *= 0.5
+                side = 1
+            if abs(res[1]) < abs(best[1]):
+                best = res
+        t, gbest, st, cd = best
+        if abs(gbest) > 10 * self.s.clearance_tol:
+            return None                  # not converged: say so rather than transfer to a wrong point
+        return t, st[0], st[1], cd, st[2]
+
+    def opening(self, x, z, t, wheel, old_uv, new_point):
+        """Normal rate (m/s) of the torus's material point at ``old_uv`` under the motion of ``(x, z)``."""
+        R, c, _ = self.m.poses(x[None])
+        R, c = R[0, wheel], c[0, wheel]
+        om, cd = self.m.twists(x, z, t)
+        X = c + R @ np.array(self.m.contacts[wheel].wheel.point(ca.DM(old_uv))).ravel()
+        vel = cd[wheel] + np.cross(om[wheel], X - c)
+        n = np.array(self.m.contacts[wheel].ground.geometry(ca.DM(X[:2]))[1])[:, 2]
+        return float(n @ vel), X
+
+
+def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: EventSettings | None = None,
+                    progress=None) -> EventRun:
+    """Integrate over the output grid ``times``, transferring contacts where a wheel meets the ground again.
+
+    Parameters
+    ----------
+    model : EventModel
+    x0 : array_like, shape (nx,)
+    z0 : array_like, shape (nz,) or None
+    times : ndarray, shape (N,)
+    settings : EventSettings, optional
+    progress : Progress or bool, optional
+        Passed to each integrator run.
+
+    Returns
+    -------
+    EventRun
+        Samples at ``times`` (up to a failure or a stop), the transfers in time order, and the
+        integrator steps summed over the pieces.  A sample after a transfer has the new contact
+        coordinates; the transfer time itself is not a sample.  ``stop`` is ``(status, message)`` for a
+        wedged wheel (``'wedged'``), too many transfers (``'events'``), a second contact whose time could
+        not be located (``'integrator'``) or a velocity system singular after a transfer
+        (``'singular_velocity'``); the samples up to there are kept.
+
+    Raises
+    ------
+    SimulationError
+        If a wheel is already inside the ground at the start (a point of its torus other than its
+        contact below the terrain): there is nothing to integrate.
+    """
+    s = settings or EventSettings()
+    s.validate()
+    times = np.asarray(times, float)
+    x0 = np.asarray(x0, float).ravel()
+    z0 = np.zeros(0) if z0 is None else np.asarray(z0, float).ravel()
+    if not s.enabled:
+        run = run_grid(model.dae, x0, z0 if z0.size else None, times, model.options, cache=model.cache,
+                       progress=progress)
+        return EventRun(run.t, run.x, run.z, run.failed, run.stats)
+    key = ("events", repr(s))
+    if key not in model.cache:      # the screen, the clearance graphs and the integrators, built once
+        model.cache[key] = _Loop(model, s)
+    loop = model.cache[key]
+    if loop.may_touch(x0[None]):
+        start = loop.first_hit(x0[None], 0, 1)
+        if start is not None:   # the placement puts a wheel into the ground somewhere else than its contact
+            i, cd = start[1][0]
+            raise SimulationError(f"wheel {i + 1} is inside the ground at the start (t = {times[0]:.6g} s): its torus "
+                                  f"point {_pt(cd.point)} is {-cd.clearance:.3g} m below the terrain; place the "
+                                  f"vehicle where each wheel touches the ground at one point only",
+                                  t=float(times[0]), cause="placement")
+    xs, zs = [x0], [z0]
+    events: list = []
+    steps = 0
+    k0 = 0                       # index in times of the last kept sample
+    x, z, t_start = x0, z0, times[0]
+    failed = None
+    stop = None
+    # one integrator call over the whole grid where no second contact can occur; else (and after a
+    # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
+    smooth = loop.bounds is None or float(loop.bounds.kmax.max()) < min(loop.kappa)
+    chunk = None if smooth else CHUNK
+    while True:
+        grid = np.r_[t_start, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
+        run = run_grid(model.dae, x, z if z.size else None, grid, model.options, cache=model.cache,
+                       progress=progress)
+        st = run.stats.get("steps", -1)
+        steps = -1 if steps < 0 or st < 0 else steps + st
+        n = len(run.t)
+        end = n
+        hit = None
+        if n > 1 and loop.may_touch(run.x):
+            if model.stop_index is not None:
+                ks = model.stop_index(run.t[1:], run.x[1:])
+                if ks is not None:
+                    end = ks + 2          # the stop sample is kept; the simulator stops there
+            hit = loop.first_hit(run.x, 1, end)
+        if hit is None and run.failed is not None and end == n and n < len(grid):
+            hit = _search_failed_interval(loop, run, grid)
+        if hit is None:
+            xs.extend(run.x[1:])
+            zs.extend(run.z[1:] if run.z.size else [np.zeros(0)] * (n - 1))
+            failed = run.failed
+            k0 += n - 1
+            if failed is not None or end < n or k0 >= len(times) - 1:
+                break
+            x, z, t_start = run.x[-1], run.z[-1] if run.z.size else np.zeros(0), times[k0]
+            continue
+        k, pairs, ta, xa, za, tb = _unpack(hit, run)
+        # keep the samples before the crossing (the run's first k)
+        xs.extend(run.x[1:k])
+        zs.extend(run.z[1:k] if run.z.size else [np.zeros(0)] * (k - 1))
+        # the first crossing of all the candidates below the ground at the sample (not the deepest's)
+        found, (wheel, cand) = None, pairs[0]
+        for wi, ci in pairs:
+            f = loop.locate(xa, za, ta, tb, wi, ci)
+            if f is not None and (found is None or f[0] < found[0]):
+                found, wheel, cand = f, wi, ci
+        if found is None:
+            stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} between "
+                                  f"t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be located "
+                                  f"(the integrator failed on the way, or the second contact forms below the "
+                                  f"ground); the run stops at t = {ta:.6g} s")
+            break
+        t_star, xe, ze, cd, st = found
+        steps = -1 if steps < 0 or st < 0 else steps + st
+        if len(events) >= s.max_events:
+            stop = ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by t = {t_star:.6g} s")
+            break
+        old_q = xe[model.slices[wheel]].copy()
+        R, c, normal = model.poses(xe[None])
+        old_point = np.array(model.contacts[wheel].pose(ca.DM(old_q))[2]).ravel()
+        q_new = contact_for_pose(model.contacts[wheel], R[0, wheel], cd.uv, cd.point)
+        x_new = xe.copy()
+        x_new[model.slices[wheel]] = q_new
+        try:
+            z_new = np.asarray(model.velocities(x_new, t_star), float).ravel()
+        except Exception as exc:  # the velocity system singular at the new contact: a stop, named
+            stop = ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} at "
+                                         f"t = {t_star:.6g} s: {exc}")
+            break
+        rate, _ = loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
+        speed = float(np.linalg.norm(model.twists(x_new, z_new, t_star)[1][wheel]))
+        if rate <= OPENING * max(speed, 1e-3):
+            how = (f"the old point would go {-rate:.3g} m/s into the ground" if rate < 0 else
+                   f"the old point does not lift off (it opens at {rate:.2g} m/s): the wheel would roll on both")
+            stop = ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
+                              f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
+                              f"a rigid wheel with one contact point has no motion here")
+            break
+        events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),
+                                   c[0, wheel].copy()))
+        k0 += k - 1
+        # restart from the transfer; samples from times[k0 + 1] on come from the new piece
+        x, z, t_start = x_new, z_new, t_star
+        # a piece that ran into a missed contact integrates on past it (often into a failure and
+        # a sample-by-sample retry): from now on the pieces are short
+        chunk = CHUNK
+        if t_star >= times[k0 + 1] - 1e-14:
+            # the crossing is (to round-off) at the sample itself: keep that sample with the new contact
+            k0 += 1
+            xs.append(x_new)
+            zs.append(z_new)
+            if k0 >= len(times) - 1:
+                break
+    t = times[:len(xs)]
+    Z = np.array(zs).reshape(len(xs), -1)
+    return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop)
+
+
+#: After a transfer the old point must open faster than this fraction of the wheel centre's speed (1/s);
+#: slower, the wheel would roll on two points at once (or would chatter between them).
+OPENING = 1e-6
+
+#: Samples per integrator call after the first transfer (each call restarts the integrator).
+CHUNK = 25
+
+
+def _pt(p) -> str:
+    return "(" + ", ".join(f"{v:.4f}" for v in p) + ")"
+
+
+def _unpack(hit, run):
+    """``(k, pairs, ta, xa, za, tb)``: keep the run's first ``k`` samples, the crossings are in (ta, tb]."""
+    if len(hit) == 6:  # from a failed interval: the bracket is inside it
+        return hit
+    k, pairs = hit
+    za = run.z[k - 1] if run.z.size else np.zeros(0)
+    return k, pairs, run.t[k - 1], run.x[k - 1], za, run.t[k]
+
+
+def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: int = 16):
+    """The integrator failed after the last sample: step through the failing interval in ``parts`` and
+    look for a second contact there (a missed one is what makes a contact singular)."""
+    ta, tb = run.t[-1], grid[len(run.t)]
+    x, z = run.x[-1], run.z[-1] if run.z.size else np.zeros(0)
+    sub = np.linspace(ta, tb, parts + 1)
+    prev = (ta, x, z)
+    for tk in sub[1:]:
+        st = loop.state_at(prev[1], prev[2], prev[0], tk)
+        if st is None:
+            return None
+        hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2)
+        if hit is not None:
+            # every sample of the run is kept; the crossing is inside the failing interval
+            return len(run.t), hit[1], prev[0], prev[1], prev[2], tk
+        prev = (tk, st[0], st[1])
+    return None
+
+
+def event_breakpoints(events: Sequence[ContactEvent]) -> tuple:
+    """The transfer times (s): the audit's finite differences must not straddle them."""
+    return tuple(float(e.t) for e in events)
