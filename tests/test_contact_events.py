@@ -375,3 +375,33 @@ def test_a_wheel_placed_into_a_stone_is_refused_at_the_start():
     with pytest.raises(SimulationError, match="wheel 1 is inside the ground at the start") as err:
         VehicleSimulator(veh, [1.0, 1.0, 0.0]).simulate(placement, t_end=1.0)
     assert err.value.cause == "placement"
+
+
+def test_an_interrupt_after_a_transfer_keeps_the_whole_run_so_far(monkeypatch):
+    """Ctrl-C in a piece after a transfer: the partial trajectory holds every sample before it (not only
+    the interrupted piece's) on the output grid, and the transfer that happened."""
+    from wmr_casadi.interrupts import Interrupted
+    from wmr_casadi.simulation import events as events_mod
+    h, sim, full = _wheel("bump")
+    t_first = float(full.contact_events[0, 0])
+    real = events_mod.run_grid
+
+    def interrupting(dae, x0, z0, grid, *args, **kw):
+        run = real(dae, x0, z0, grid, *args, **kw)
+        if grid[0] > t_first + 0.05 and len(run.t) > 3:   # a piece well after the first transfer
+            run.t, run.x, run.z = run.t[:3], run.x[:3], run.z[:3]
+            raise Interrupted(partial=run)
+        return run
+
+    monkeypatch.setattr(events_mod, "run_grid", interrupting)
+    with pytest.raises(Interrupted) as err:
+        sim.simulate(full.contact_coords[0, 0], t_end=4.0, dt_out=0.01)
+    part = err.value.partial
+    assert part is not None and part.status == "interrupted"
+    n = len(part.t)
+    assert full.t[n - 1] > t_first and n < len(full.t)
+    np.testing.assert_array_equal(part.t, full.t[:n])     # the output grid, from the start
+    # the samples are those of the uninterrupted run (same pieces up to there)
+    np.testing.assert_allclose(part.wheel_center, full.wheel_center[:n], rtol=0, atol=1e-9)
+    assert len(part.contact_events) >= 1 and part.contact_events[0, 0] == pytest.approx(t_first, abs=1e-12)
+    assert t_first in part.breakpoints

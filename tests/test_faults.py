@@ -97,6 +97,41 @@ def test_a_signal_stops_simulate_at_once_and_keeps_the_partial_trajectory(tmp_pa
     assert not list(tmp_path.glob(".o.*.tmp"))  # nothing left behind
 
 
+def test_a_signal_during_a_long_c_call_ends_the_command_at_once(tmp_path):
+    """A signal that arrives while the main thread is inside one long call into C (here LAPACK fitting a
+    4000 x 4000 DEM, tens of seconds in which Python runs no handler) still ends the command within the
+    grace period: exit 130, one error line, the earlier output files intact, no temporary folder left.
+    Before, the signal waited for the call to return (1.35 s measured in a planner build, minutes here)."""
+    n = 4000
+    x, y = np.linspace(0.0, 40.0, n), np.linspace(0.0, 40.0, n)
+    np.savez(tmp_path / "big.npz", x=x, y=y, z=np.zeros((n, n)))
+    scen = tmp_path / "big.toml"
+    scen.write_text('[wheel]\nr1 = 0.05\nr2 = 0.25\n[terrain]\nkind = "dem"\nfile = "big.npz"\n'
+                    '[motion]\nomega = [1.0, 0.0, 0.5]\n[initial]\nug = 20.0\nvg = 20.0\n')
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "trajectory.npz").write_bytes(b"earlier run")
+    env = dict(os.environ, MPLBACKEND="Agg", WMR_MEMORY_LIMIT="64G", OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "simulate", str(scen), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        time.sleep(6.0)  # imports and reading take a few seconds; the fit of 4000 x 4000 takes much longer
+        assert proc.poll() is None, proc.communicate()
+        tic = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+        elapsed = time.perf_counter() - tic
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert elapsed < 1.5, elapsed  # the grace is 0.35 s; a margin for a loaded machine
+    line = assert_one_error_line(subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr), 130)
+    assert "interrupted" in line and "no output written" in line
+    assert (out / "trajectory.npz").read_bytes() == b"earlier run"
+    assert not list(tmp_path.glob(".o.*.tmp"))
+
+
 def test_keyboard_interrupt_propagates_from_simulate_with_the_run_so_far(tmp_path, monkeypatch):
     # before: the KeyboardInterrupt was swallowed by IDAS (IDA_RES_FAIL) and the run retried step by step
     scen = load_scenario(long_run(tmp_path))

@@ -68,6 +68,11 @@ def test_drive_in_utm_equals_the_local_drive(tmp_path):
     np.testing.assert_allclose(back.platform_p, b.platform_p, rtol=0, atol=1e-9)
     np.testing.assert_allclose(back.contact_coords, b.contact_coords, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(back.origin, b.origin)
+    # figures and animations are drawn in the local numbers and labelled in the file's
+    anim = back.animate(None, frames=2)
+    ax = anim._fig.axes[0]   # matplotlib keeps the animation's figure there
+    assert ax.xaxis.get_major_formatter()(12.0, 0) == "560012"
+    assert ax.yaxis.get_major_formatter()(34.5, 0) == "5400034.5"
 
 
 def test_placement_outside_is_still_refused_in_file_coordinates():

@@ -18,7 +18,7 @@ import signal
 import threading
 from typing import Any, Callable, Iterator
 
-__all__ = ["Interrupted", "Watch", "watch", "on_signal", "swallowed", "interruptible"]
+__all__ = ["Interrupted", "Watch", "watch", "on_signal", "received", "swallowed", "interruptible"]
 
 _received = 0  # signals seen by on_signal since the process started
 
@@ -41,6 +41,11 @@ def on_signal(signum: int, frame: Any) -> None:
     global _received
     _received += 1
     raise KeyboardInterrupt
+
+
+def received() -> int:
+    """How many signals :func:`on_signal` has handled since the process started."""
+    return _received
 
 
 class Watch:

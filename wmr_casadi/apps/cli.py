@@ -10,6 +10,8 @@ import argparse
 import contextlib
 import math
 import os
+import select
+import shutil
 import signal
 import sys
 import threading
@@ -29,10 +31,10 @@ from ..scenarios.loader import load_scenario
 from ..scenarios.plan import PlanScenario
 from ..scenarios.vehicle import VehicleScenario
 from ..simulation.vehicle import VehicleSimulator
-from ..interrupts import Interrupted, on_signal
+from ..interrupts import Interrupted, on_signal, received
 from ..models.designs import DESIGNS
 from .compare import compare_designs
-from .outputs import OWNS, OutputFolder, os_reason, replace_file, write_json
+from .outputs import OWNS, PENDING, OutputFolder, os_reason, replace_file, write_json
 from .sweep import Sweep
 from .terrain import add_terrain_commands, write_path_outputs
 
@@ -318,17 +320,60 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
+#: Seconds the main thread has to take up a signal before the watchdog ends the process.
+SIGNAL_GRACE = 0.35
+
+
 @contextlib.contextmanager
 def _signals():
     """SIGTERM (and SIGINT) stop a command as Ctrl-C does: counted for the solvers (see
-    :mod:`wmr_casadi.interrupts`), then the previous handlers back (``main`` may run in-process)."""
+    :mod:`wmr_casadi.interrupts`), then the previous handlers back (``main`` may run in-process).
+
+    Python runs a signal handler only between bytecodes, so a signal that arrives during a long
+    call into C (CasADi building a model graph, LAPACK fitting a large DEM) would wait for it to
+    return.  The C-level handler still writes the signal to a wakeup pipe at once: a watchdog
+    thread reads it and, if the handler has not run within :data:`SIGNAL_GRACE`, ends the process
+    with exit status 130 (nothing is computed to keep inside such a call; the temporary output
+    folders are removed, the earlier output files stay)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    stop = threading.Event()
+    base = received()
+
+    def watchdog():
+        arrived = 0
+        while not stop.is_set():
+            if not select.select([r], [], [], 0.1)[0]:
+                continue
+            try:
+                arrived += len(os.read(r, 64))
+            except OSError:
+                return
+            deadline = time.monotonic() + SIGNAL_GRACE
+            while received() - base < arrived and time.monotonic() < deadline and not stop.is_set():
+                time.sleep(0.01)
+            if received() - base < arrived and not stop.is_set():
+                for tmp in list(PENDING):
+                    shutil.rmtree(tmp, ignore_errors=True)
+                os.write(2, b"wmr: error: interrupted during a long computation step (nothing computed yet "
+                            b"to keep; no output written)\n")
+                os._exit(130)
+
+    guard = threading.Thread(target=watchdog, name="wmr-signal-watchdog", daemon=True)
+    guard.start()
     try:
         yield
     finally:
+        stop.set()
+        guard.join()
+        signal.set_wakeup_fd(old_fd)
+        os.close(r)
+        os.close(w)
         for sig, handler in old.items():
             signal.signal(sig, handler)
 

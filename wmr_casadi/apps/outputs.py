@@ -19,7 +19,11 @@ from typing import Any, Sequence
 
 from ..errors import InputError, WmrError
 
-__all__ = ["OutputFolder", "OWNS", "strict", "write_json", "replace_file", "os_reason"]
+__all__ = ["OutputFolder", "OWNS", "PENDING", "strict", "write_json", "replace_file", "os_reason"]
+
+#: The temporary folders of the output folders not yet committed or discarded (the CLI removes them
+#: when it must exit from inside a computation that does not return, see ``apps/cli.py``).
+PENDING: set = set()
 
 #: The files each command owns in its --out folder (glob patterns; ``!`` marks kinds it leaves alone).
 OWNS = {
@@ -116,6 +120,7 @@ class OutputFolder:
         try:
             parent.mkdir(parents=True, exist_ok=True)
             self.dir = Path(tempfile.mkdtemp(prefix=f".{self.out.absolute().name}.", suffix=".tmp", dir=parent))
+            PENDING.add(self.dir)
         except OSError as exc:
             raise InputError(f"--out {self.out}: cannot create the output folder in {parent}/ "
                              f"({os_reason(exc)})") from None
@@ -155,6 +160,7 @@ class OutputFolder:
     def discard(self) -> None:
         """Remove the temporary folder (and what is left in it)."""
         shutil.rmtree(self.dir, ignore_errors=True)
+        PENDING.discard(self.dir)
 
     def __enter__(self) -> "OutputFolder":
         return self

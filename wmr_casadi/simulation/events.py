@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SimulationError
+from ..interrupts import Interrupted
 from ..fields import Settings, setting
 from ..geometry.clearance import Clearance, SpanBounds, local_minima, torus_points
 from ..geometry.contact import ContactModel
@@ -401,19 +402,38 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
                                   t=float(times[0]), cause="placement")
     xs, zs = [x0], [z0]
     events: list = []
-    steps = 0
-    k0 = 0                       # index in times of the last kept sample
     x, z, t_start = x0, z0, times[0]
-    failed = None
-    stop = None
     # one integrator call over the whole grid where no second contact can occur; else (and after a
     # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
     smooth = loop.bounds is None or float(loop.bounds.kmax.max()) < min(loop.kappa)
     chunk = None if smooth else CHUNK
+    try:
+        return _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress)
+    except Interrupted as exc:  # Ctrl-C: the samples kept so far (xs, zs), with the transfers before them
+        exc.partial = EventRun(times[:len(xs)], np.array(xs), np.array(zs).reshape(len(xs), -1), None,
+                               {"steps": -1, "events": len(events)}, events, None)
+        raise
+
+
+def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress) -> EventRun:
+    """The piecewise integration of :func:`run_with_events` (``xs``, ``zs`` and ``events`` grow in place)."""
+    steps = 0
+    k0 = 0                       # index in times of the last kept sample
+    failed = None
+    stop = None
     while True:
         grid = np.r_[t_start, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
-        run = run_grid(model.dae, x, z if z.size else None, grid, model.options, cache=model.cache,
-                       progress=progress)
+        try:
+            run = run_grid(model.dae, x, z if z.size else None, grid, model.options, cache=model.cache,
+                           progress=progress)
+        except Interrupted as exc:
+            # keep the samples the piece had reached (its first is the piece's start, kept already);
+            # a root finder's re-integration (below) adds none: its grid is not the output grid
+            part = exc.partial
+            if isinstance(part, GridRun) and len(part.t) > 1:
+                xs.extend(part.x[1:])
+                zs.extend(part.z[1:] if part.z.size else [np.zeros(0)] * (len(part.t) - 1))
+            raise
         st = run.stats.get("steps", -1)
         steps = -1 if steps < 0 or st < 0 else steps + st
         n = len(run.t)

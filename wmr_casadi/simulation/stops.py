@@ -108,6 +108,10 @@ def interrupted_run(exc: Interrupted, trajectory) -> Interrupted:
     traj = None
     if run is not None and not isinstance(run, tuple) and len(run.t):
         traj = trajectory(run)
+        events = getattr(run, "events", [])   # the contact transfers before the interrupt
+        if events:
+            traj.contact_events = np.array([e.row() for e in events]).reshape(-1, 8)
+            traj.breakpoints = tuple(sorted(tuple(traj.breakpoints) + tuple(float(e.t) for e in events)))
         traj.success, traj.status = False, "interrupted"
         traj.message = f"interrupted at t = {traj.t[-1]:.4g} s"
     exc.partial = traj

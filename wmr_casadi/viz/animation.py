@@ -29,6 +29,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..errors import InputError, InputTypeError, describe, echo
 from ..progress import as_progress
+from .maps import label_file_coordinates
 
 __all__ = ["animate", "frame_indices", "torus_mesh", "FORMATS"]
 
@@ -235,6 +236,9 @@ class _Scene:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
+        origin = getattr(traj, "origin", None)
+        if origin is not None and np.any(origin):  # drawn in the terrain's coordinates, labelled in the file's
+            label_file_coordinates({"animation": ax.figure}, origin)
         self.title = ax.set_title("")
         # sector colours: alternate every 3 mesh cells around the axle, so the spin is visible
         nu, nv = self.mesh
