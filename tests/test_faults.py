@@ -60,6 +60,20 @@ def long_run(tmp_path: Path) -> Path:
 # 1. interrupts
 # ----------------------------------------------------------------------------------------------
 
+def signal_and_wait(proc: subprocess.Popen, sig) -> tuple:
+    """Send ``sig`` to a running command and wait for it: ``(seconds from the signal to the exit, the
+    CompletedProcess)``; a command that had already ended, or does not end, fails the test."""
+    try:
+        assert proc.poll() is None, proc.communicate()
+        tic = time.perf_counter()
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=120)
+        return time.perf_counter() - tic, subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_simulate_at_once_and_keeps_the_partial_trajectory(tmp_path, sig):
     # before: SIGINT was taken for an integrator failure and the run redone sample by sample from
@@ -72,23 +86,14 @@ def test_a_signal_stops_simulate_at_once_and_keeps_the_partial_trajectory(tmp_pa
     proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "simulate", str(scen), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, MPLBACKEND="Agg"))
-    try:
-        for _ in range(1200):  # the output folder's temporary sibling appears just before the run starts
-            if list(tmp_path.glob(".o.*.tmp")) or proc.poll() is not None:
-                break
-            time.sleep(0.05)
-        time.sleep(1.5)  # well inside the integration (which takes minutes)
-        assert proc.poll() is None, proc.communicate()
-        tic = time.perf_counter()
-        proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=60)
-        elapsed = time.perf_counter() - tic
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
+    for _ in range(1200):  # the output folder's temporary sibling appears just before the run starts
+        if list(tmp_path.glob(".o.*.tmp")) or proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    time.sleep(1.5)  # well inside the integration (which takes minutes)
+    elapsed, done = signal_and_wait(proc, sig)
     assert elapsed < 2.0, elapsed  # the issue asks 0.5 s; a margin for a loaded machine
-    line = assert_one_error_line(subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr), 130)
+    line = assert_one_error_line(done, 130)
     assert line.startswith("wmr: error: interrupted at t = ") and "partial trajectory written" in line
     run = Trajectory.from_npz(out / "trajectory.npz")
     assert not run.success and run.status == "interrupted"
@@ -114,19 +119,10 @@ def test_a_signal_during_a_long_c_call_ends_the_command_at_once(tmp_path):
     env = dict(os.environ, MPLBACKEND="Agg", WMR_MEMORY_LIMIT="64G", OPENBLAS_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "simulate", str(scen), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        time.sleep(6.0)  # imports and reading take a few seconds; the fit of 4000 x 4000 takes much longer
-        assert proc.poll() is None, proc.communicate()
-        tic = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=120)
-        elapsed = time.perf_counter() - tic
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
+    time.sleep(6.0)  # imports and reading take a few seconds; the fit of 4000 x 4000 takes much longer
+    elapsed, done = signal_and_wait(proc, signal.SIGINT)
     assert elapsed < 1.5, elapsed  # the grace is 0.35 s; a margin for a loaded machine
-    line = assert_one_error_line(subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr), 130)
+    line = assert_one_error_line(done, 130)
     assert "interrupted" in line and "no output written" in line
     assert (out / "trajectory.npz").read_bytes() == b"earlier run"
     assert not list(tmp_path.glob(".o.*.tmp"))
