@@ -76,7 +76,7 @@ def main():
         row(name, traj, wall, f"placement {1e3 * t_place:.1f} ms")
         if name == "vehicle_case3_bumps":
             traj, wall = best(lambda: sim.simulate(pl, 20.0, scen.dt_out), 10)
-            row(name + " (20 s)", traj, wall, "best of 10")
+            row(name + " (20 s)", traj, wall, f"best of 10; simulate / integrate {wall / _integrate(traj):.2f}")
             # the same run as an ODE in the 21 differential states (velocities solved in the RHS)
             ode = VehicleSimulator(veh, scen.inputs, dataclasses.replace(scen.options, form="ode"))
             traj, wall = best(lambda: ode.simulate(pl, 20.0, scen.dt_out))
@@ -106,6 +106,30 @@ def main():
             row(f"case 3, DEM {n}x{n}, degree {degree}", traj, wall,
                 f"fit {t_fit:.2f} s, placement {1e3 * t_place:.1f} ms")
             del dem, veh, sim, traj  # the 1000x1000 tables are large
+
+    process()
+
+
+def process(repeat: int = 3):
+    """``wmr simulate`` of case 3 as a whole process (warm model cache), best of ``repeat``: the
+    import, the model build, the run, the trajectory and the figures."""
+    import subprocess
+    import tempfile
+    wmr = [sys.executable, "-m", "wmr_casadi.apps.cli"]
+    case = str(ROOT / "problems" / "vehicle_case3_bumps.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        times = []
+        for _ in range(repeat + 1):  # the first one warms the compiled-model cache
+            tic = time.perf_counter()
+            subprocess.run([*wmr, "simulate", case, "--out", tmp, "--quiet"], check=True, capture_output=True,
+                           cwd=ROOT)
+            times.append(time.perf_counter() - tic)
+        tic = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import wmr_casadi.apps.cli"], check=True, cwd=ROOT)
+        t_import = time.perf_counter() - tic
+    print(f"\nwmr simulate {Path(case).name} as a process: {min(times[1:]):.2f} s "
+          f"(best of {repeat}, warm cache; python + import of the command alone {t_import:.2f} s)")
+
 
 if __name__ == "__main__":
     main()

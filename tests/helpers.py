@@ -76,6 +76,25 @@ def n_steps(traj) -> int:
     return steps
 
 
+def slip_away_from_transfers(traj, margin: int = 3):
+    """Largest slip away from transfers (``margin`` samples), where the audit resolves the motion (with
+    ``margin`` resolved samples on either side), in units of what the audit can see there: its
+    resolution limit (1e-6 of the centre speed) plus its own estimate of the finite-difference error;
+    and the share of the samples away from transfers that this covers."""
+    a = traj.audit()
+    away = np.ones(len(traj.t), bool)
+    dt = traj.t[1] - traj.t[0]
+    for te in traj.contact_events[:, 0]:
+        away[np.abs(traj.t - te) <= (margin + 0.5) * dt] = False
+    away[:margin] = away[-margin:] = False          # one-sided stencils at the ends
+    ok = a.resolved_mask & away[:, None]            # where the audit resolves the motion, with a margin
+    for s in range(1, margin + 1):
+        ok[s:] &= a.resolved_mask[:-s]
+        ok[:-s] &= a.resolved_mask[s:]
+    units = a.slip_speed / (1e-6 * a.centre_speed + a.fd_error)
+    return float(np.max(units[ok])), float(ok[away].mean())
+
+
 # --------------------------------------------------------------------------------------------
 # scenario files (the standard library only reads TOML) and the command line
 # --------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from helpers import DEFAULT, n_steps
+from helpers import DEFAULT, n_steps, slip_away_from_transfers
 from wmr_casadi.geometry.surfaces import Torus
 from wmr_casadi.geometry.terrain import ExpressionTerrain
 from wmr_casadi.simulation.events import EventSettings
@@ -206,31 +206,12 @@ def _rocky(rocks=150, seed=1):
     return DEMTerrain(x, y, z, degree=5)
 
 
-def _slip_away_from_transfers(traj, margin: int = 3):
-    """Largest slip away from transfers (``margin`` samples), where the audit resolves the motion (with
-    ``margin`` resolved samples on either side), in units of what the audit can see there: its
-    resolution limit (1e-6 of the centre speed) plus its own estimate of the finite-difference error;
-    and the share of the samples away from transfers that this covers."""
-    a = traj.audit()
-    away = np.ones(len(traj.t), bool)
-    dt = traj.t[1] - traj.t[0]
-    for te in traj.contact_events[:, 0]:
-        away[np.abs(traj.t - te) <= (margin + 0.5) * dt] = False
-    away[:margin] = away[-margin:] = False          # one-sided stencils at the ends
-    ok = a.resolved_mask & away[:, None]            # where the audit resolves the motion, with a margin
-    for s in range(1, margin + 1):
-        ok[s:] &= a.resolved_mask[:-s]
-        ok[:-s] &= a.resolved_mask[s:]
-    units = a.slip_speed / (1e-6 * a.centre_speed + a.fd_error)
-    return float(np.max(units[ok])), float(ok[away].mean())
-
-
 def _ground_checks(traj, terrain):
     from wmr_casadi.results.audit import clearance_check
     cc = clearance_check(traj.t, traj.wheel_R, traj.wheel_center, traj.r1, traj.r2, terrain, spacing=0.005)
     assert cc.max_penetration <= 1e-6, f"a torus is {cc.max_penetration:.3g} m inside the ground"
     assert cc.max_gap <= 1e-6, f"a wheel floats {cc.max_gap:.3g} m above the ground"
-    slip, share = _slip_away_from_transfers(traj)
+    slip, share = slip_away_from_transfers(traj)
     assert slip <= 1.0 and share > 0.5, (slip, share)
 
 
@@ -361,20 +342,56 @@ def test_terrain_generate_adds_seeded_stones(tmp_path):
 
 
 def test_a_wheel_placed_into_a_stone_is_refused_at_the_start():
-    """The placement makes each wheel touch at its contact; a stone 5 cm ahead of wheel 1's contact then
-    reaches into its torus (the torus is 4 mm above the ground there), and the run cannot start."""
+    """Newton alone makes each wheel touch at its contact; a stone 5 cm ahead of wheel 1's contact then
+    reaches into its torus (the torus is 4 mm above the ground there), and a run from there cannot start.
+    The placement itself rests wheel 1 on the stone instead: its contact moves onto the stone's flank."""
     from wmr_casadi import DEMTerrain, Vehicle, VehicleSimulator
     from wmr_casadi.errors import SimulationError
     from wmr_casadi.grids.splines import regular_axis
     x, y = regular_axis(-1.6, 1.6, 0.01), regular_axis(-0.6, 2.6, 0.01)
     r2 = ((x[:, None] - 1.0) ** 2 + (y[None, :] - 0.05) ** 2) * (2 / 0.08) ** 2
     terrain = DEMTerrain(x, y, 0.05 * np.clip(1 - r2, 0, None) ** 3, degree=5)   # the stone ends at y = 0.01
-    veh = Vehicle(terrain)
-    placement = veh.place(x=0.0, y=0.5, heading=math.pi / 2)
+    newton_only = Vehicle(terrain)
+    newton_only._rest_on_highest = lambda rf, sol: sol       # the placement equations alone
+    placement = newton_only.place(x=0.0, y=0.5, heading=math.pi / 2)
     assert abs(placement.x0[3]) < 0.01                   # wheel 1 touches the ground near y = 0, behind the stone
     with pytest.raises(SimulationError, match="wheel 1 is inside the ground at the start") as err:
-        VehicleSimulator(veh, [1.0, 1.0, 0.0]).simulate(placement, t_end=1.0)
+        VehicleSimulator(newton_only, [1.0, 1.0, 0.0]).simulate(placement, t_end=1.0)
     assert err.value.cause == "placement"
+    veh = Vehicle(terrain)
+    placement = veh.place(x=0.0, y=0.5, heading=math.pi / 2)
+    assert 0.01 < placement.x0[3] < 0.05 and abs(placement.x0[2] - 1.0) < 0.04     # on the stone's near flank
+    traj = VehicleSimulator(veh, [1.0, 1.0, 0.0]).simulate(placement, t_end=0.2, dt_out=0.01)
+    assert traj.success, traj.message
+    _at_rest(traj, terrain)
+
+
+def _at_rest(traj, terrain):
+    """At the first sample no torus point is below the ground and no wheel floats (the dense check)."""
+    from wmr_casadi.results.audit import clearance_check
+    cc = clearance_check(traj.t[:1], traj.wheel_R[:1], traj.wheel_center[:1], traj.r1, traj.r2, terrain,
+                         spacing=0.005)
+    assert cc.max_penetration <= 1e-6 and cc.max_gap <= 1e-6, (cc.max_penetration, cc.max_gap)
+
+
+def test_placement_on_rough_ground_rests_each_wheel_on_the_highest_point():
+    """On a generated rough field (RMS 5 cm, correlation 0.15 m: hollows more curved than the wheels) the
+    placement equations alone put wheel 2 at a point whose clearance is not a minimum (K1 + K* not
+    positive: a run cannot start there); the placement moves that contact to the lowest point of the
+    torus and solves again, and then every wheel rests on the ground at one point."""
+    from wmr_casadi import DEMTerrain, Vehicle, VehicleSimulator
+    from wmr_casadi.errors import SimulationError
+    from wmr_casadi.grids.generate import generate_terrain
+    terrain = DEMTerrain(*generate_terrain((-1.6, 1.6, -0.8, 1.8), 0.05, 0.05, 0.15, seed=4))
+    newton_only = Vehicle(terrain)
+    newton_only._rest_on_highest = lambda rf, sol: sol
+    with pytest.raises(SimulationError, match="wheel 2"):
+        VehicleSimulator(newton_only, [1.0, 1.0, 0.0]).simulate(newton_only.place(0.0, 0.5, math.pi / 2), t_end=0.1)
+    veh = Vehicle(terrain)
+    traj = VehicleSimulator(veh, [1.0, 1.0, 0.0]).simulate(veh.place(0.0, 0.5, math.pi / 2), t_end=0.1,
+                                                           dt_out=0.01)
+    assert len(traj.t) >= 2
+    _at_rest(traj, terrain)
 
 
 def test_an_interrupt_after_a_transfer_keeps_the_whole_run_so_far(monkeypatch):

@@ -684,3 +684,38 @@ def test_case3_over_the_papers_20_s_is_slip_free_through_its_fast_transient():
     m = (traj.t >= 12.0) & (traj.t <= 13.5)
     v1 = np.linalg.norm(np.diff(traj.wheel_center[m, 0], axis=0), axis=1) / 1e-4
     assert v1.max() > 1.0
+
+
+@pytest.mark.parametrize("terrain", ["dem", "skew"])
+def test_compiled_outputs_agree_with_the_virtual_machine(terrain, request):
+    # the output stage compiled (poses, closure, kmin, velocity system and slip from the span rows
+    # on a DEM) gives the numbers of the model's Functions in CasADi's virtual machine
+    veh = request.getfixturevalue(f"{terrain}_vehicle")
+    scen = load_scenario(PROBLEMS / "vehicle_case3_bumps.toml")
+    pl = veh.place(**scen.initial)
+    fast = VehicleSimulator(veh, scen.inputs)
+    vm = VehicleSimulator(veh, scen.inputs, IntegratorOptions(jit=False))
+    traj = fast.simulate(pl, 4.0, 0.01)
+    assert traj.success
+    assert fast._samplers()["state"].is_a("External")   # compiled (a C compiler is part of the test setup)
+    X = np.concatenate([traj.contact_coords.reshape(len(traj.t), -1), traj.joints], 1)
+    Z = np.stack([veh.solve_velocities(x, u, t) for x, u, t in zip(X, traj.inputs, traj.t)])
+    a, b = fast.trajectory(traj.t, X, Z), vm.trajectory(traj.t, X, Z)
+    for name in ("wheel_R", "wheel_center", "contact_point", "ground_normal", "platform_R", "platform_p",
+                 "closure", "kmin", "slip_speed"):
+        u, v = getattr(a, name), getattr(b, name)
+        assert u.shape == v.shape, name
+        np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(v).max()), err_msg=name)
+    for u, v in zip(fast._state_samples(X, traj.t)[1:3], vm._state_samples(X, traj.t)[1:3]):
+        np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-12 * np.abs(v).max())
+    # the ratio bound decides as the SVD does
+    A = vm._state_samples(X, traj.t)[1]
+    s = np.linalg.svd(A, compute_uv=False)
+    exact = s[:, -1] / s[:, 0]
+    bound = VehicleSimulator._singular_ratios(A)
+    assert np.all(bound <= exact * (1 + 1e-12)) and np.all(bound >= exact / veh.nz)
+    near = A.copy()
+    near[0, :, 0] = near[0, :, 1] * (1 + 1e-13)   # two columns all but equal: the SVD's ratio is reported
+    r = VehicleSimulator._singular_ratios(near)
+    s0 = np.linalg.svd(near[0], compute_uv=False)
+    assert r[0] == s0[-1] / s0[0] and r[0] <= 1e-9

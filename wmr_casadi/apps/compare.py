@@ -33,7 +33,8 @@ class DesignRun:
         (distance slipped by all wheels per metre travelled by P),
         ``max_slip_speed_per_wheel``, ``max_relative_slip_audit`` (the
         independent finite-difference audit), ``distance`` (m, path of P),
-        ``t_final`` (s), ``dof`` and ``inputs``; for the VLA designs
+        ``t_final`` (s), ``dof``, ``inputs`` and ``transfers`` (the contact transfers to a
+        second point of the ground, :mod:`wmr_casadi.simulation.events`); for the VLA designs
         ``axle_length_min`` and ``axle_length_max`` (m, between the rear
         wheel centres).
     """
@@ -54,7 +55,8 @@ def _figures(traj: Trajectory, desc: VehicleDescription) -> dict:
            "slip_per_metre": slipped / dist if dist > 0 else float("nan"),
            "max_slip_speed_per_wheel": [float(v) for v in np.max(slip, axis=0)] if slip.size else [],
            "distance": dist, "t_final": float(t[-1]) if len(t) else 0.0,
-           "dof": desc.gruebler()["dof"], "inputs": list(desc.input_names)}
+           "dof": desc.gruebler()["dof"], "inputs": list(desc.input_names),
+           "transfers": 0 if traj.contact_events is None else int(len(traj.contact_events))}
     if len(t) >= 5:
         fig["max_relative_slip_audit"] = float(traj.audit().max_relative_slip)
     if "s1" in desc.joint_names:

@@ -34,7 +34,6 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..viz import plots
 from ..errors import InputError, InputTypeError, WmrError, describe
 from ..scenarios.plan import PlanScenario
 from ..scenarios.schema import UnknownKeyError, read_toml
@@ -363,6 +362,7 @@ class SweepResult:
         -------
         matplotlib Figure
         """
+        from ..viz import plots  # matplotlib is imported by the commands that draw, not by every sweep worker
         fig = plots.plot_sweep(self.rows, self.axes, self.interrupted)
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -121,6 +121,7 @@ def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> li
     if terrain is not None and hasattr(terrain, "z") and len(traj.t):
         import matplotlib.pyplot as plt
         from ..viz.maps import terrain_map
+        from ..viz.plots import PNG_OPTIONS
         files = traj.file_coordinates()
         o = traj.origin
         paths = {}
@@ -130,7 +131,7 @@ def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> li
             paths[f"contact {w + 1}"] = files["contact_point"][:, w]
         fig = terrain_map(terrain.x + o[0], terrain.y + o[1], terrain.z, paths=paths, title="path over the terrain",
                           crs=traj.crs)
-        fig.savefig(folder / map_name, dpi=110)
+        fig.savefig(folder / map_name, dpi=110, pil_kwargs=PNG_OPTIONS)  # a hillshade: zlib level 6 took half the time
         plt.close(fig)
         names.append(map_name)
     return names

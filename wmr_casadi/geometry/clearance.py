@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .contact import ContactModel
 from .surfaces import Torus
 from .terrain import Terrain
 
-__all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima"]
+__all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima", "contact_for_pose"]
 
 
 def torus_points(r1, r2, u, v):
@@ -100,19 +101,25 @@ class Clearance:
         self.wheel, self.terrain = wheel, terrain
         self.nu, self.nv = nu, nv
         self.apart = 1e-4
-        uv, c = ca.SX.sym("uv", 2), ca.SX.sym("c", 3)
-        R = ca.SX.sym("R", 3, 3)
-        Xw = wheel.point(uv)
-        X = c + ca.mtimes(R, Xw)
-        g = X[2] - terrain.point(X[0:2])[2]
-        H, grad = ca.hessian(g, uv)
-        nz = ca.mtimes(R[2, :], ca.vertcat(ca.cos(uv[0]), ca.sin(uv[0]) * ca.cos(uv[1]),
-                                           ca.sin(uv[0]) * ca.sin(uv[1])))
-        self.newton = ca.Function("clearance_newton", [uv, R, c], [g, grad, H, X, nz],
-                                  ["uv", "R", "c"], ["g", "grad", "hess", "X", "nz"])
+        self._newton = None
         self.u_grid = np.linspace(0.0, np.pi, nu)
         #: offsets of the v grid from the wheel's lowest direction: the half of the wheel below its centre
         self.v_offsets = np.linspace(-0.5 * np.pi, 0.5 * np.pi, nv)
+
+    @property
+    def newton(self) -> ca.Function:
+        """The clearance graph (built when first needed: the coarse grid alone is numpy)."""
+        if self._newton is None:
+            uv, c = ca.SX.sym("uv", 2), ca.SX.sym("c", 3)
+            R = ca.SX.sym("R", 3, 3)
+            X = c + ca.mtimes(R, self.wheel.point(uv))
+            g = X[2] - self.terrain.point(X[0:2])[2]
+            H, grad = ca.hessian(g, uv)
+            nz = ca.mtimes(R[2, :], ca.vertcat(ca.cos(uv[0]), ca.sin(uv[0]) * ca.cos(uv[1]),
+                                               ca.sin(uv[0]) * ca.sin(uv[1])))
+            self._newton = ca.Function("clearance_newton", [uv, R, c], [g, grad, H, X, nz],
+                                       ["uv", "R", "c"], ["g", "grad", "hess", "X", "nz"])
+        return self._newton
 
     def grid(self, R: np.ndarray, c: np.ndarray, skip=None):
         """Clearance on the coarse grid for poses ``R`` (M, 3, 3), ``c`` (M, 3).
@@ -224,6 +231,64 @@ class Clearance:
                 continue
             out.append(cand)
         return out
+
+    def deepest(self, R, c, uv_contact, refine_below: float = 0.03):
+        """The point of the torus deepest below the ground other than its contact, for one pose, or None.
+
+        Newton (:meth:`candidates`) starts only from the coarse grid's minima that are lower than
+        ``refine_below`` (m) and are not the grid points next to the current contact (unless those are
+        below the ground), so a wheel on ground less curved than itself costs one numpy evaluation of
+        the grid.
+
+        Parameters
+        ----------
+        R : ndarray, shape (3, 3)
+        c : ndarray, shape (3,)
+        uv_contact : ndarray, shape (2,)
+
+        Returns
+        -------
+        Candidate or None
+            The local minimum of the clearance with the most negative clearance; None if none is below 0.
+        """
+        G, down, U, V = (a[0] for a in self.grid(np.asarray(R)[None], np.asarray(c)[None]))
+        du = np.abs(U - uv_contact[0])
+        dv = np.abs((V - uv_contact[1] + np.pi) % (2 * np.pi) - np.pi)
+        # the grid minima next to the contact are the contact itself, unless they are below the ground (the
+        # contact is then not a minimum of the clearance: a saddle, with the ground more curved than the wheel)
+        near = (du <= np.pi / (self.nu - 1)) & (dv <= np.pi / (self.nv - 1)) & (G >= 0)
+        m = local_minima(G, down) & (G < refine_below) & ~near
+        if not m.any():
+            return None
+        below = [cd for cd in self.candidates(R, c, uv_contact, np.stack([U[m], V[m]], -1)) if cd.clearance < 0]
+        return min(below, key=lambda cd: cd.clearance, default=None)
+
+
+def contact_for_pose(contact: ContactModel, R: np.ndarray, uv: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Contact coordinates ``(u, v, ug, vg, psi)`` of a wheel with rotation ``R`` touching at torus point ``uv``.
+
+    The ground point is the world point's ``(x, y)``; ``psi`` solves ``R12(psi) = F2^T R F1``
+    (physics-notes section 2), read from its first row ``(cos psi, -sin psi)``.
+
+    Parameters
+    ----------
+    contact : ContactModel
+    R : ndarray, shape (3, 3)
+        The wheel's rotation (unchanged by the transfer).
+    uv : ndarray, shape (2,)
+        The new contact on the torus.
+    point : ndarray, shape (3,)
+        Its world position (on the terrain to the located clearance).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+    """
+    F1 = np.array(contact.wheel.geometry(ca.DM(uv))[1])
+    F2 = np.array(contact.ground.geometry(ca.DM(point[:2]))[1])
+    M = F2.T @ R @ F1
+    psi = math.atan2(-M[0, 1], M[0, 0])
+    return np.array([uv[0], uv[1], point[0], point[1], psi])
 
 
 class SpanBounds:

@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..geometry.clearance import Clearance, contact_for_pose
 from ..geometry.contact import ContactModel
 from .description import VehicleDescription, Wheel
 from ..errors import InputError, PlacementError, SimulationError, echo
@@ -229,6 +230,7 @@ class Vehicle:
             if radii not in models:
                 models[radii] = ContactModel(Torus(*radii), terrain)
             self.contacts.append(models[radii])
+        self._clearances = None      # one Clearance a wheel, for the placement on rough ground
         #: Where each quantity sits in ``x``, ``z`` and the inputs (see :mod:`wmr_casadi.layout`)
         self.layout = lay = desc.layout
         self.nw = W
@@ -264,20 +266,38 @@ class Vehicle:
         else:
             # same equations with the terrain jets as inputs: no AD through the spline's call nodes
             Js = ca.SX.sym("jets", 6, W)
-            alg_j = self.kinematics(x, z, u, [Js[:, i] for i in range(W)])["alg"]
+            e_j = self.kinematics(x, z, u, [Js[:, i] for i in range(W)])
+            alg_j = e_j["alg"]
             f_j = ca.Function("vehicle_velocity_system_jets", [x, u, Js],
                               [ca.jacobian(alg_j, z), -ca.substitute(alg_j, z, ca.DM.zeros(self.nz))])
+            #: :attr:`velocity_system`, :attr:`outputs` and :attr:`slip_speed` with the height jets at the
+            #: contacts as their last input, (6, nw): pure SX, so that they compile (the simulator's outputs)
+            self.velocity_system_jets = f_j
+            self.outputs_jets = ca.Function("vehicle_outputs_jets", [x, Js], self.output_expressions(e_j))
+            self.slip_speed_jets = ca.Function("vehicle_slip_speed_jets", [x, z, u, Js], [e_j["slip_speed"]])
             xm, um = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu)
             jets = ca.horzcat(*[self.terrain.jet(xm[k:k + 2]) for k in self.layout.contact_sites])
             self.velocity_system = ca.Function("vehicle_velocity_system", [xm, um], f_j(xm, um, jets),
                                                ["x", "u"], ["A", "b"])
         self.constraint_jacobian = ca.Function("vehicle_constraint_jacobian", [x, u], [G], ["x", "u"], ["G"])
-        outs = [ca.horzcat(*e["R"]), ca.horzcat(*e["c"]), ca.horzcat(*e["p"]), ca.horzcat(*e["n"]),
-                e["Rp"], e["P"], e["closure"], ca.vertcat(*e["kmin"])]
-        self.outputs = ca.Function("vehicle_outputs", [x], outs,
+        self.outputs = ca.Function("vehicle_outputs", [x], self.output_expressions(e),
                                    ["x"], ["wheel_R", "wheel_center", "contact", "normal", "Rp", "P",
                                            "closure", "kmin"])
         self.closure_residual = ca.Function("vehicle_closure", [x], [e["closure"]], ["x"], ["closure"])
+
+    @staticmethod
+    def output_expressions(e: dict) -> list:
+        """The outputs of :attr:`outputs` from a :meth:`kinematics` dict ``e``.
+
+        Returns
+        -------
+        list of casadi.SX
+            Wheel rotations (3, 3 nw), centres, contact points and normals (3, nw each), the
+            platform's rotation (3, 3) and position (3,), the closure residuals and each wheel's
+            ``kmin`` (nw,).
+        """
+        return [ca.horzcat(*e["R"]), ca.horzcat(*e["c"]), ca.horzcat(*e["p"]), ca.horzcat(*e["n"]),
+                e["Rp"], e["P"], e["closure"], ca.vertcat(*e["kmin"])]
 
     def _mount_point(self, i: int, axle, steer):
         """Wheel i's centre relative to P in the platform frame: ``mount + s e_x + Rz(phi) (0, -trail, 0)``."""
@@ -378,7 +398,10 @@ class Vehicle:
         Solves for the height of P, the platform's pitch and roll and the
         contact coordinates of every wheel (6 equations a wheel: its centre and
         orientation; the paper's eqs. 7-8 with the closure of physics-notes
-        section 4) by Newton's method from a flat-terrain guess.
+        section 4) by Newton's method from a flat-terrain guess.  On rough ground each wheel then rests
+        on the highest ground under it: where another point of its torus is below the ground, its
+        contact moves there and Newton solves again (:meth:`_rest_on_highest`), so that no torus
+        reaches into the ground and none floats.
 
         Parameters
         ----------
@@ -460,7 +483,7 @@ class Vehicle:
         for i in range(W):
             psi0 = _wrap(math.pi / 2 - heading - per["steer"][i])
             guess += [math.pi / 2 - per["tilt"][i], 3 * math.pi / 2, xy[i, 0], xy[i, 1], psi0]
-        sol = np.array(rf(guess)).ravel()
+        sol = self._rest_on_highest(rf, np.array(rf(guess)).ravel())
         resid = np.array(g_fun(sol)).ravel()
         err = float(np.max(np.abs(resid))) if np.all(np.isfinite(resid)) else float("inf")
         if not (err < 1e-9):
@@ -480,6 +503,47 @@ class Vehicle:
         Rp_num = Rz0 @ np.array(Rx(sol[1])) @ np.array(Ry(sol[2]))
         return Placement(x0, np.zeros(self.nz), Rp_num, np.array([x, y, sol[0]]), err,
                          time.perf_counter() - tic)
+
+    def _rest_on_highest(self, rf, sol: np.ndarray, rounds: int = 8) -> np.ndarray:
+        """Move each wheel's contact to the point of its torus deepest below the ground, and solve again.
+
+        Newton on the placement equations makes each wheel tangent to the ground at its contact; on
+        rough ground another point of the torus may then be below the ground (the flank of a stone
+        ahead, the far rim of a trough).  The physical placement rests each wheel on the highest ground
+        under it: the contact moves to the deepest local minimum of the clearance
+        (:meth:`~wmr_casadi.geometry.clearance.Clearance.deepest`) and the placement is solved again from
+        there, for a few rounds (a wheel lifted may let another sink).
+
+        Parameters
+        ----------
+        rf : casadi.Function
+            The placement's Newton solver, unknowns ``w = [zP, pitch, roll, q1, ..., qW]`` (3 + 5 W,).
+        sol : ndarray, shape (3 + 5 W,)
+            Its solution.
+
+        Returns
+        -------
+        ndarray, shape (3 + 5 W,)
+            The solution after the last round (unchanged where no wheel reaches below the ground).
+        """
+        if self._clearances is None:
+            self._clearances = [Clearance(c.wheel, c.ground) for c in self.contacts]
+        lay = self.layout
+        for _ in range(rounds):
+            if not np.all(np.isfinite(sol)):
+                break
+            guess, moved = sol.copy(), False
+            for i, cl in enumerate(self._clearances):
+                q = sol[3:][lay.contact(i)]
+                R, c = (np.array(a) for a in self.contacts[i].pose(ca.DM(q))[:2])
+                deep = cl.deepest(R, c.ravel(), q[:2])
+                if deep is not None and deep.clearance < -1e-12:
+                    guess[3:][lay.contact(i)] = contact_for_pose(self.contacts[i], R, deep.uv, deep.point)
+                    moved = True
+            if not moved:
+                break
+            sol = np.array(rf(guess)).ravel()
+        return sol
 
     def solve_velocities(self, x0, u0, t: float = 0.0) -> np.ndarray:
         """The algebraic state (platform twist, passive rates) at state ``x0`` and inputs ``u0``."""

@@ -861,6 +861,10 @@ class Planner:
     def validate(self, plan: Plan, placement: Placement, progress=None) -> Plan:
         """Re-simulate the plan's inputs with IDAS; set deviation, goal error, largest tilt and success.
 
+        The re-simulation transfers contacts where a wheel meets the ground at a second point
+        (:mod:`wmr_casadi.simulation.events`); the plan is accepted only if its limits hold on that
+        motion, and the message says how many transfers there were.
+
         ``progress`` is passed to :meth:`VehicleSimulator.simulate`.  A re-simulation that stops early
         is kept in ``plan.simulation`` (``success`` False) and rejects the plan with its message; one
         that cannot start (a singular velocity system at the placement) raises :class:`SimulationError`."""
@@ -904,6 +908,10 @@ class Planner:
         plan.success = not problems
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                         else "plan rejected: " + "; ".join(problems))
+        moved = plan.contact_transfers()
+        if moved:   # the plan's one-contact model does not foresee them: say so, whatever the verdict
+            plan.message += (f" (the re-simulation moved a wheel's contact to a second point of the ground "
+                             f"{moved} time{'s' if moved > 1 else ''})")
         return plan
 
 

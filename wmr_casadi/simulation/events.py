@@ -15,7 +15,6 @@ must open under the new motion; if it would close as well the wheel is wedged, a
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -25,8 +24,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..fields import Settings, setting
-from ..geometry.clearance import Clearance, SpanBounds, local_minima, torus_points
-from ..geometry.contact import ContactModel
+from ..geometry.clearance import Clearance, SpanBounds, contact_for_pose, local_minima, torus_points
 from .integrators import GridRun, IntegratorOptions, run_grid
 
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "contact_for_pose",
@@ -118,33 +116,6 @@ class EventRun(GridRun):
 
     events: list = field(default_factory=list)
     stop: tuple | None = None
-
-
-def contact_for_pose(contact: ContactModel, R: np.ndarray, uv: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Contact coordinates ``(u, v, ug, vg, psi)`` of a wheel with rotation ``R`` touching at torus point ``uv``.
-
-    The ground point is the world point's ``(x, y)``; ``psi`` solves ``R12(psi) = F2^T R F1``
-    (physics-notes section 2), read from its first row ``(cos psi, -sin psi)``.
-
-    Parameters
-    ----------
-    contact : ContactModel
-    R : ndarray, shape (3, 3)
-        The wheel's rotation (unchanged by the transfer).
-    uv : ndarray, shape (2,)
-        The new contact on the torus.
-    point : ndarray, shape (3,)
-        Its world position (on the terrain to the located clearance).
-
-    Returns
-    -------
-    ndarray, shape (5,)
-    """
-    F1 = np.array(contact.wheel.geometry(ca.DM(uv))[1])
-    F2 = np.array(contact.ground.geometry(ca.DM(point[:2]))[1])
-    M = F2.T @ R @ F1
-    psi = math.atan2(-M[0, 1], M[0, 0])
-    return np.array([uv[0], uv[1], point[0], point[1], psi])
 
 
 def _scaled(dae: dict) -> dict:

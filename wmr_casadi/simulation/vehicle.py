@@ -16,6 +16,7 @@ from ..geometry.terrain import Terrain
 from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
 from ..interrupts import Interrupted
 from ..models.vehicle import Placement, Vehicle, VehicleParams
+from .jit import compiled
 from .events import EventModel, EventSettings, event_breakpoints, run_with_events
 
 
@@ -157,14 +158,15 @@ class VehicleSimulator:
         except Interrupted as exc:  # propagates, with the samples done as a trajectory
             raise interrupted_run(exc, lambda r: self.trajectory(r.t, r.x, None if ode else r.z)) from None
         wall = time.perf_counter() - tic
-        A, b = self._velocity_samples(run.x, run.t)
+        state = self._state_samples(run.x, run.t)  # the outputs and the velocity system, in one call
+        A, b = state[1], state[2]
         ratio = self._singular_ratios(A)
         if ode:  # the velocities at the samples, solved as in the right-hand side
             run.z = np.full((len(run.t), veh.nz), np.nan)
             ok = ratio > 1e-12
             run.z[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
             run.z[0] = z0
-        traj = self.trajectory(run.t, run.x, run.z)
+        traj = self._trajectory(run.t, run.x, run.z, state)
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
         traj.breakpoints = tuple(sorted(breakpoints(self.inputs) + event_breakpoints(run.events)))
@@ -212,7 +214,7 @@ class VehicleSimulator:
                 return tr.wheel_R, tr.wheel_center, tr.ground_normal
 
             def stop_index(t, X):
-                kmin = np.array(self._mapped(veh.outputs, len(X))(X.T)[7]).T
+                kmin = self._state_samples(X, t)[0][7][..., 0]
                 stop = first_stop(t, X[:, :veh.layout.n_contact].reshape(len(X), veh.nw, 5)[..., 2:4], kmin,
                                   veh.terrain, self.checks, [f"wheel {i + 1}" for i in range(veh.nw)])
                 return None if stop is None else stop[0]
@@ -228,17 +230,41 @@ class VehicleSimulator:
             method = "cvodes" if self.form == "ode" else "idas"
         return method.upper()
 
-    def _velocity_samples(self, X, t):
-        """``A`` (N, nz, nz) and ``b`` (N, nz) of the velocity system at the samples."""
-        veh = self.vehicle
-        N = len(t)
-        A, b = self._mapped(veh.velocity_system, N)(X.T, self.u_at(t).T)
-        return np.array(A).reshape(veh.nz, N, veh.nz).transpose(1, 0, 2), np.array(b).T
+    def _state_samples(self, X, t):
+        """What the samples ``X`` (N, nx) at times ``t`` give without the velocities.
+
+        Returns
+        -------
+        outputs : list of ndarray
+            Those of :attr:`Vehicle.outputs`, each (N, rows, cols).
+        A : ndarray, shape (N, nz, nz)
+        b : ndarray, shape (N, nz)
+            The velocity system ``A z = b``.
+        C : ndarray, shape (N, nw, m)
+            The span rows at the contacts (m = 0 unless compiled on a spline terrain).
+        """
+        C = self._span_rows(X)
+        o = self._samples("state", X, self.u_at(t), C)
+        return o[:8], o[8], o[9][..., 0], C
 
     @staticmethod
     def _singular_ratios(A):
-        s = np.linalg.svd(A, compute_uv=False)
-        return s[:, -1] / s[:, 0]
+        """``s_min / s_max`` of each ``A`` (N, n, n) where it is at most 1e-8, a smaller positive bound elsewhere.
+
+        The exact ratio is only compared with 1e-9 and 1e-12 (and reported where it falls below):
+        ``1 / (|A|_F |A^-1|_F)`` is between ``ratio / n`` and ``ratio``, and an LU inverse costs a
+        third of the SVDs, which are then taken only where the bound cannot decide.
+        """
+        try:
+            bound = 1.0 / (np.linalg.norm(A, axis=(1, 2)) * np.linalg.norm(np.linalg.inv(A), axis=(1, 2)))
+        except np.linalg.LinAlgError:  # an exactly singular sample
+            bound = np.zeros(len(A))
+        ratio = np.where(np.isfinite(bound), bound, 0.0)
+        near = ratio <= 1e-8
+        if near.any():
+            s = np.linalg.svd(A[near], compute_uv=False)
+            ratio[near] = s[:, -1] / s[:, 0]
+        return ratio
 
     def _singular_velocity(self, ratio, t):
         bad = ratio <= 1e-9
@@ -265,6 +291,9 @@ class VehicleSimulator:
         if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
             return "singular_velocity", (f"the velocity equations are becoming singular (singular value ratio "
                                          f"{ratios[1]:.1e}, {ratios[0]:.1e} at the start)")
+        runaway = self._runaway_rates(run, traj)
+        if runaway is not None:
+            return "singular_velocity", runaway
         if k + 1 < len(times):
             dt = times[k + 1] - times[k]
             xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
@@ -275,6 +304,106 @@ class VehicleSimulator:
                     return "domain", f"wheel {i + 1} is about to leave the terrain"
         return "integrator", "cause not identified"
 
+    def _runaway_rates(self, run, traj, back: int = 3):
+        """A message if the passive joint rates blow up over the last ``back`` samples, else None.
+
+        Near a singular configuration of the mechanism the passive rates grow like ``1 / (t* - t)``: the
+        integrator fails before the conditioning of the velocity equations at the last sample shows it.
+        Named so when the largest passive rate grew tenfold over the last ``back`` samples to at least
+        1 rad/s (or m/s) while the singular value ratio of the velocity equations fell.
+        """
+        lay = self.vehicle.layout
+        rates = run.z[:, lay.passive_rates] if run.z.ndim == 2 else np.zeros((len(run.t), 0))
+        if len(run.t) <= back or not rates.shape[1] or not np.all(np.isfinite(rates[-back - 1:])):
+            return None
+        now, then = np.abs(rates[-1]), np.abs(rates[-back - 1])
+        j = int(np.argmax(now))
+        if not (now[j] >= 1.0 and now[j] >= 10 * max(then.max(), 1e-12)):
+            return None
+        ratios = []
+        for k in (-back - 1, -1):
+            A, _ = self.vehicle.velocity_system(run.x[k], self.u_at(run.t[k])[0])
+            sv = np.linalg.svd(np.array(A), compute_uv=False)
+            ratios.append(sv[-1] / sv[0])
+        if not ratios[1] < ratios[0]:
+            return None
+        name = lay.passive[j]
+        unit = "m/s" if self.vehicle.layout.joints[lay.joint_names.index(name)][1] == "axle" else "rad/s"
+        return (f"the passive joint rates grow without bound: {name}' reaches {rates[-1, j]:.3g} {unit} at t = "
+                f"{run.t[-1]:.4g} s, {now[j] / max(then.max(), 1e-12):.3g} times the largest passive rate "
+                f"{run.t[-1] - run.t[-back - 1]:.3g} s before, while the singular value ratio of the velocity "
+                f"equations fell from {ratios[0]:.2e} to {ratios[1]:.2e}: the mechanism is running into a "
+                f"singular configuration, where the inputs no longer determine the motion")
+
+    def _samplers(self) -> dict:
+        """The output stage's Functions of one sample, dense outputs: ``state(x, u, C)`` (those of
+        :attr:`Vehicle.outputs`, then ``A`` and ``b`` of the velocity system), ``slip(x, z, u, C)``
+        and ``span(q)`` (a contact's span number; None when ``C`` is empty).
+
+        ``C`` (m, nw) holds the spline span rows at the contacts (m = 0 on other terrains); the
+        kinematics are :class:`Vehicle`'s own graph with the height jets from those rows, so that
+        the Functions are SX and compile with the model (``options.jit``). Without ``jit`` they are
+        the model's Functions as they are, in CasADi's virtual machine.
+        """
+        if getattr(self, "_stage", None) is not None:
+            return self._stage
+        veh, W = self.vehicle, self.vehicle.nw
+        x, z, u = ca.SX.sym("x", veh.nx), ca.SX.sym("z", veh.nz), ca.SX.sym("u", veh.nu)
+        span = None
+        if self.options.jit and hasattr(veh.terrain, "span_jet") and hasattr(veh, "outputs_jets"):
+            C = ca.SX.sym("C", veh.terrain.span_arrays()["table"].shape[1], W)
+            sites = veh.layout.contact_sites
+            jets = ca.horzcat(*[veh.terrain.span_jet(x[k:k + 2], C[:, i]) for i, k in enumerate(sites)])
+            state = [*veh.outputs_jets(x, jets), *veh.velocity_system_jets(x, u, jets)]
+            slip = [veh.slip_speed_jets(x, z, u, jets)]
+            # a closed form on a uniform grid (compiled with the rest), a binary search otherwise
+            q = (ca.SX if veh.terrain.span_arrays()["uniform"] else ca.MX).sym("q", 2)
+            span = ca.Function("sim_span", [q], [veh.terrain.span_index(q)])
+        else:
+            C = ca.SX.sym("C", 0, W)
+            state = [*veh.outputs(x), *veh.velocity_system(x, u)]
+            slip = [veh.slip_speed(x, z, u)]
+        funs = [ca.Function("sim_state", [x, u, C], [ca.densify(o) for o in state]),
+                ca.Function("sim_slip", [x, z, u, C], [ca.densify(o) for o in slip])]
+        if span is not None and span.is_a("SXFunction"):
+            funs.append(span)
+        if self.options.jit:
+            funs = compiled(funs, "wmr_outputs")
+        self._stage = dict(state=funs[0], slip=funs[1], span=funs[2] if len(funs) > 2 else span)
+        return self._stage
+
+    def _span_rows(self, X):
+        """The span rows at the contacts of the samples ``X`` (N, nx): (N, nw, m), read from the table."""
+        span = self._samplers()["span"]
+        if span is None:
+            return np.zeros((len(X), self.vehicle.nw, 0))
+        q = np.stack([X[:, k:k + 2] for k in self.vehicle.layout.contact_sites], 1)
+        k = self._call(self._mapped(span, q.shape[0] * q.shape[1]), [q])[0]
+        return self.vehicle.terrain.span_arrays()["table"][k.astype(np.intp)].reshape(len(X), self.vehicle.nw, -1)
+
+    def _samples(self, name: str, X, *args) -> list:
+        """One output-stage Function (see :meth:`_samplers`) at the samples ``X`` (N, nx) and
+        ``args`` (N, ...) each: its outputs as arrays (N, rows, cols), no DM in between."""
+        f = self._samplers()[name]
+        N = len(X)
+        outs = self._call(self._mapped(f, N), [X, *args])
+        # output i of the map is (rows, cols N) in column-major order: (N, cols, rows) in numpy's
+        return [o.reshape(N, f.size2_out(i), f.size1_out(i)).transpose(0, 2, 1) for i, o in enumerate(outs)]
+
+    @staticmethod
+    def _call(f, args) -> list:
+        """``f`` on C-ordered arrays (N, ...) that are its inputs (.., N) in column-major order,
+        written into new arrays through CasADi's buffer interface (no conversions)."""
+        buf, run = f.buffer()
+        args = [np.ascontiguousarray(a, float).ravel() for a in args]
+        for i, a in enumerate(args):
+            buf.set_arg(i, memoryview(a))
+        outs = [np.empty(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, o in enumerate(outs):
+            buf.set_res(i, memoryview(o))
+        run()
+        return outs
+
     def _mapped(self, f, N: int):
         # building a mapped Function costs milliseconds; runs on one grid reuse it
         key = (f.name(), N)
@@ -284,21 +413,21 @@ class VehicleSimulator:
 
     def trajectory(self, t, X, Z=None) -> Trajectory:
         """Trajectory (poses, joints, residuals) from sampled states ``X`` (N, nx) and ``Z`` (N, nz)."""
+        return self._trajectory(t, X, Z, None)
+
+    def _trajectory(self, t, X, Z, state) -> Trajectory:
+        """:meth:`trajectory`, with the outputs from :meth:`_state_samples` if ``state`` is given."""
         veh = self.vehicle
         N, W = len(t), veh.nw
-        o = self._mapped(veh.outputs, N)(X.T)
-        R = np.array(o[0]).reshape(3, N, W, 3).transpose(1, 2, 0, 3)  # (3, N*W*3) -> (N, W, 3, 3)
-        c = np.array(o[1]).reshape(3, N, W).transpose(1, 2, 0)
-        p = np.array(o[2]).reshape(3, N, W).transpose(1, 2, 0)
-        n = np.array(o[3]).reshape(3, N, W).transpose(1, 2, 0)
-        Rp = np.array(o[4]).reshape(3, N, 3).transpose(1, 0, 2)
-        P = np.array(o[5]).T
-        closure = np.array(o[6]).T
-        kmin = np.array(o[7]).T
+        o, _, _, C = self._state_samples(X, t) if state is None else state
+        R = o[0].reshape(N, 3, W, 3).transpose(0, 2, 1, 3)  # (N, 3, 3 W) -> (N, W, 3, 3)
+        c, p, n = (o[k].transpose(0, 2, 1) for k in (1, 2, 3))
+        Rp = o[4]
+        P, closure, kmin = (o[k][..., 0] for k in (5, 6, 7))
         U = self.u_at(t)
         slip = None
         if Z is not None:
-            slip = np.array(self._mapped(veh.slip_speed, N)(X.T, Z.T, U.T)).T
+            slip = self._samples("slip", X, np.asarray(Z, float), U, C)[0][..., 0]
         radii = np.array([w.torus_radii for w in veh.description.wheels])
         r1 = float(radii[0, 0]) if np.all(radii[:, 0] == radii[0, 0]) else radii[:, 0]
         r2 = float(radii[0, 1]) if np.all(radii[:, 1] == radii[0, 1]) else radii[:, 1]

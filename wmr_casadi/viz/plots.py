@@ -9,11 +9,22 @@ if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.b
         and not matplotlib.is_interactive():
     matplotlib.use("Agg")  # batch runs and CI have no display
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = ["plot_wheel", "plot_vehicle", "plot_transfers", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
+#: Fixed margins of the run figures, by shape (figure fractions, for their sizes and labels):
+#: ``tight_layout`` or a constrained layout measures every tick label once more, which took more
+#: than half of the time to write a run's figures
+MARGINS = {"line": dict(left=0.12, right=0.97, bottom=0.14, top=0.91),        # 6 x 3.5 in, one axes
+           "column": dict(left=0.13, right=0.97, bottom=0.08, top=0.95, hspace=0.15),  # 6 x 6, 3 x 1
+           "plan": dict(left=0.13, right=0.9, bottom=0.09, top=0.94),         # 5.5 x 5.5, a colour bar
+           "grid": dict(left=0.07, right=0.98, bottom=0.11, top=0.85, wspace=0.35, hspace=0.3)}  # 9 x 4.5, 2 x 3
+#: PNG compression of :func:`save_figures`: zlib level 1 writes several times faster than the
+#: default 6, and the files are only somewhat larger (the figures are lines and flat colours)
+PNG_OPTIONS = {"compress_level": 1}
 
 
 def terrain_surface(ax, terrain, points=None, n: int = 60, pad: float = 0.5, alpha: float = 0.5):
@@ -36,14 +47,15 @@ def terrain_contours(fig, ax, terrain, points, pad: float):
     fig.colorbar(cs, ax=ax, label="z (m)")
 
 
-def _finish_plan_view(fig, ax, title: str) -> None:
-    """Equal axes, labels, legend and title of a plan view (x, y in metres)."""
+def _finish_plan_view(fig, ax, title: str, tight: bool = True) -> None:
+    """Equal axes, labels, legend and title of a plan view (x, y in metres); ``tight``: a tight layout."""
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=7)
     ax.set_title(title)
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
 
 
 def plot_wheel(traj) -> dict:
@@ -56,14 +68,13 @@ def plot_wheel(traj) -> dict:
     ax.set_title("Terrain")
     figs["terrain"] = fig
 
-    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True, gridspec_kw=MARGINS["column"])
     for ax, k, label in zip(axes, (0, 1, 4), ("u (rad)", "v (rad)", "psi (rad)")):
         ax.plot(traj.t, traj.contact_coords[:, 0, k])
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title("Wheel contact coordinates")
-    fig.tight_layout()
     figs["coordinates"] = fig
 
     fig = plt.figure(figsize=(6, 5))
@@ -82,7 +93,7 @@ def plot_wheel(traj) -> dict:
 def plot_vehicle(traj) -> dict:
     """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17)."""
     figs = {}
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     for k in traj.layout.joint_columns("tilt"):
         ax.plot(traj.t, traj.joints[:, k], label=traj.joint_names[k])
     ax.set_xlabel("t (s)")
@@ -91,25 +102,28 @@ def plot_vehicle(traj) -> dict:
         ax.legend()
     ax.grid(True, alpha=0.3)
     ax.set_title("Lateral tilts of the wheels")
-    fig.tight_layout()
     figs["tilts"] = fig
 
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     floor = 1e-17
     for k, name in enumerate(traj.closure_names):
         ax.semilogy(traj.t, np.maximum(np.abs(traj.closure[:, k]), floor), label=name, lw=1)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("|residual| (m or rad)")
+    # a decade per major tick is enough to read residuals; the minor ticks of a dozen decades
+    # took a third of the time to draw the figure
+    ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    # labels 1e-10 rather than typeset powers: mathtext's parser costs a fifth of a second to build
+    ax.yaxis.set_major_formatter(matplotlib.ticker.LogFormatter(labelOnlyBase=True))
     ax.set_title("Constraint satisfaction")
-    ax.legend(fontsize=6, ncol=2)
+    ax.legend(fontsize=6, ncol=2, loc="lower right")  # "best" searches all 15 x N points
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     figs["constraints"] = fig
 
     pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    terrain_surface(ax, traj.terrain, pts, alpha=0.25)
+    terrain_surface(ax, traj.terrain, pts, n=36, alpha=0.25)  # 36 x 36 quads: a third of the 3-D draw
     for i in range(traj.n_wheels):
         c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
         ax.plot(c[:, 0], c[:, 1], c[:, 2], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
@@ -120,7 +134,7 @@ def plot_vehicle(traj) -> dict:
     ax.set_title("Loci of wheel centres, contact points and P")
     figs["loci_3d"] = fig
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = plt.subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
     terrain_contours(fig, ax, traj.terrain, pts, 0.5)
     for i in range(traj.n_wheels):
         c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
@@ -128,10 +142,10 @@ def plot_vehicle(traj) -> dict:
         ax.plot(p[:, 0], p[:, 1], color=WHEEL_COLOURS[i], ls=":")
     ax.plot(P[:, 0], P[:, 1], color="k", label="P")
     ax.plot(P[0, 0], P[0, 1], "ko", ms=4)
-    _finish_plan_view(fig, ax, "Plan view")
+    _finish_plan_view(fig, ax, "Plan view", tight=False)
     figs["plan_view"] = fig
 
-    fig, axes = plt.subplots(2, 3, figsize=(9, 4.5), sharex=True)
+    fig, axes = plt.subplots(2, 3, figsize=(9, 4.5), sharex=True, gridspec_kw=MARGINS["grid"])
     coords = platform_coordinates(traj.platform_R, traj.platform_p)
     for ax, (name, unit) in zip(axes.ravel(), PLATFORM_COORDINATES):
         ax.plot(traj.t, coords[name])
@@ -140,7 +154,6 @@ def plot_vehicle(traj) -> dict:
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle("Platform coordinates (P and R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll))", fontsize=10)
-    fig.tight_layout()
     figs["platform"] = fig
     figs.update(plot_transfers(traj))
     return figs
@@ -157,7 +170,7 @@ def plot_transfers(traj) -> dict:
     if ev is None or not len(ev):
         return {}
     figs = {}
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     for i in range(traj.n_wheels):
         col = WHEEL_COLOURS[i % len(WHEEL_COLOURS)]
         ax.plot(traj.t, traj.wheel_center[:, i, 2], color=col, label=f"centre {i + 1}")
@@ -168,10 +181,9 @@ def plot_transfers(traj) -> dict:
     ax.set_title(f"Wheel centre heights ({len(ev)} contact transfers, dotted)")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     figs["centre_heights"] = fig
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = plt.subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
     pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
     if traj.terrain is not None:
         terrain_contours(fig, ax, traj.terrain, pts, 0.3)
@@ -184,7 +196,7 @@ def plot_transfers(traj) -> dict:
             ax.plot([row[2], row[5]], [row[3], row[6]], color=col, lw=0.8)
         ax.plot(e[:, 2], e[:, 3], "o", mfc="none", color=col, ms=5)
         ax.plot(e[:, 5], e[:, 6], "o", color=col, ms=3)
-    _finish_plan_view(fig, ax, "Contact transfers (open: old point, filled: new)")
+    _finish_plan_view(fig, ax, "Contact transfers (open: old point, filled: new)", tight=False)
     figs["transfer_points"] = fig
     return figs
 
@@ -283,7 +295,7 @@ def save_figures(figs: dict, out_dir, prefix: str = "") -> list:
     paths = []
     for name, fig in figs.items():
         path = out / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=110, pil_kwargs=PNG_OPTIONS)
         plt.close(fig)
         paths.append(path)
     return paths
