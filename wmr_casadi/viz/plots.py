@@ -18,7 +18,7 @@ WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 #: Fixed margins of the run figures, by shape (figure fractions, for their sizes and labels):
 #: ``tight_layout`` or a constrained layout measures every tick label once more, which took more
 #: than half of the time to write a run's figures
-MARGINS = {"line": dict(left=0.12, right=0.97, bottom=0.14, top=0.91),        # 6 x 3.5 in, one axes
+MARGINS = {"line": dict(left=0.15, right=0.97, bottom=0.14, top=0.91),        # 6 x 3.5 in, one axes
            "column": dict(left=0.13, right=0.97, bottom=0.08, top=0.95, hspace=0.15),  # 6 x 6, 3 x 1
            "plan": dict(left=0.13, right=0.9, bottom=0.09, top=0.94),         # 5.5 x 5.5, a colour bar
            "grid": dict(left=0.07, right=0.98, bottom=0.11, top=0.85, wspace=0.35, hspace=0.3)}  # 9 x 4.5, 2 x 3
