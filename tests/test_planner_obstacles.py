@@ -70,6 +70,11 @@ def test_disc_on_the_straight_line_is_avoided_by_the_margin(tmp_path):
     assert gap >= MARGIN - 1e-6                               # sampled edges: within 1e-6 of the true distance
     assert plan.clearance_sim[1] >= MARGIN - 1e-9
     assert abs(plan.clearance_sim[1] - gap) <= 1e-6
+    # the path figure draws the obstacle: one disc patch of its centre and radius
+    import matplotlib.patches
+    ax = plan.plot()["plan_path"].axes[0]
+    discs = [a for a in ax.patches if isinstance(a, matplotlib.patches.Circle)]
+    assert len(discs) == 1 and discs[0].center == pytest.approx(tuple(center)) and discs[0].radius == radius
 
 
 def test_polygon_on_the_straight_line_is_avoided_by_the_margin(tmp_path):

@@ -105,6 +105,8 @@ class Plan:
         to it; :meth:`to_npz` and :meth:`plot` give the file's coordinates.
     crs : str or None
         The CRS of the terrain file's coordinates.
+    obstacles : tuple of Obstacle
+        The keep-out zones the plan avoided (drawn by :meth:`plot`).
     """
 
     success: bool
@@ -133,6 +135,7 @@ class Plan:
     warm_start: dict = field(default_factory=dict, repr=False)
     origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
     crs: Optional[str] = None
+    obstacles: tuple = ()
     max_joint_sim: dict = field(default_factory=dict)
     joint_limits: dict = field(default_factory=dict)
     clearance_sim: dict = field(default_factory=dict)
@@ -846,6 +849,7 @@ class Planner:
                     violations=viol, solver_converged=converged, input_names=self.vehicle.input_names,
                     state_names=self.vehicle.layout.state_names,
                     origin=np.array(getattr(self.vehicle.terrain, "file_origin", np.zeros(2)), dtype=float),
+                    obstacles=self.obstacles,
                     crs=getattr(self.vehicle.terrain, "crs", None),
                     warm_start={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
         if not converged:

@@ -9,6 +9,7 @@ if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.b
         and not matplotlib.is_interactive():
     matplotlib.use("Agg")  # batch runs and CI have no display
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.patches  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -272,11 +273,18 @@ def plot_plan(plan, compare=None) -> dict:
     pts = plan.platform_p
     if terr is not None:
         terrain_contours(fig, ax, terr, np.concatenate([sim.contact_point.reshape(-1, 3), pts]), 0.7)
-        for i in range(3):
-            ax.plot(sim.contact_point[:, i, 0], sim.contact_point[:, i, 1], color=WHEEL_COLOURS[i], lw=0.8,
-                    label=f"contact {i + 1}")
+        for i in range(sim.n_wheels):
+            ax.plot(sim.contact_point[:, i, 0], sim.contact_point[:, i, 1],
+                    color=WHEEL_COLOURS[i % len(WHEEL_COLOURS)], lw=0.8, label=f"contact {i + 1}")
         ax.plot(sim.platform_p[:, 0], sim.platform_p[:, 1], "k", label="P (re-simulated)")
     ax.plot(pts[:, 0], pts[:, 1], "k.", ms=3, label="P (plan nodes)")
+    for j, ob in enumerate(getattr(plan, "obstacles", ())):  # discs (center, radius) and convex polygons
+        if getattr(ob, "vertices", None) is not None:
+            shape = matplotlib.patches.Polygon(np.asarray(ob.vertices, float), closed=True)
+        else:
+            shape = matplotlib.patches.Circle(tuple(ob.center), ob.radius)
+        shape.set(facecolor="0.5", alpha=0.5, edgecolor="k", label="obstacles" if j == 0 else None)
+        ax.add_patch(shape)
     if compare is not None:
         ax.plot(compare.platform_p[:, 0], compare.platform_p[:, 1], "m:", label="P (straight drive)")
     circ = np.linspace(0, 2 * np.pi, 60)
