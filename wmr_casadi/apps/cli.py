@@ -155,14 +155,6 @@ def comparison_drive(veh, placement, scen: PlanScenario, final_time: float,
         return None
 
 
-def _placement(veh, scen):
-    """The placement of ``[initial]``, errors naming the section."""
-    try:
-        return veh.place(**scen.initial)
-    except WmrError as exc:
-        raise type(exc)(f"{scen.path}: [initial] {exc}") from None
-
-
 def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None = None,
                       where: str | None = None) -> int:
     """The work of ``wmr plan``: plan, re-simulate, write plan.npz, trajectory.npz, summary.json, figures.
@@ -174,7 +166,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     where = where or f"{out}/"
     with OutputFolder(out, OWNS["plan"]) as folder:
         veh = scen.vehicle()
-        placement = _placement(veh, scen)
+        placement = scen.placement(veh)
         planner = scen.planner(veh)
         try:
             plan = planner.solve(placement, progress=progress)

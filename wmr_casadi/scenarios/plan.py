@@ -7,12 +7,12 @@ from typing import Optional
 from ..errors import InputError, WmrError
 from ..simulation.integrators import IntegratorOptions
 from ..models.description import VehicleDescription
-from ..models.vehicle import Vehicle
+from ..models.vehicle import Placement, Vehicle
 from ..planning.obstacles import Obstacle
 from ..planning.planner import Planner
 from ..planning.settings import Goal, Limits, PlannerSettings
 from .schema import Section
-from .vehicle import read_vehicle_parts
+from .vehicle import place_initial, read_vehicle_parts
 
 
 @dataclass
@@ -38,6 +38,10 @@ class PlanScenario:
 
     def vehicle(self) -> Vehicle:
         return Vehicle(self.terrain, self.description or self.params)
+
+    def placement(self, vehicle: Vehicle) -> Placement:
+        """The start of ``[initial]`` (errors name the file and the section)."""
+        return place_initial(vehicle, self.initial, self.path)
 
     def planner(self, vehicle: Vehicle | None = None) -> Planner:
         return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out,

@@ -11,7 +11,7 @@ from .schema import Section, check_sections
 from .sections import build_terrain, simulation_section
 from ..geometry.terrain import Terrain
 from ..models.description import JOINT_MODES, VehicleDescription, Wheel
-from ..models.vehicle import Vehicle, VehicleParams, steering_for_rates
+from ..models.vehicle import Placement, Vehicle, VehicleParams, steering_for_rates
 from ..simulation.vehicle import VehicleSimulator
 
 __all__ = ["VehicleScenario", "vehicle_scenario"]
@@ -46,10 +46,7 @@ class VehicleScenario:
         See :meth:`VehicleSimulator.simulate` for ``success``, ``status`` and ``message``;
         ``progress`` is passed to it."""
         veh = self.vehicle()
-        try:
-            placement = veh.place(**self.initial)
-        except WmrError as exc:
-            raise type(exc)(f"{self.path}: [initial] {exc}") from None
+        placement = place_initial(veh, self.initial, self.path)
         return VehicleSimulator(veh, self.inputs, self.options).simulate(placement, self.t_end, self.dt_out,
                                                                   progress=progress)
 
@@ -75,6 +72,20 @@ def is_planning(data: dict) -> bool:
 
 
 PLANNING_SECTIONS = ("goal", "limits", "planner")
+
+
+def place_initial(vehicle: Vehicle, initial: dict, path: Path) -> Placement:
+    """The placement of a file's ``[initial]`` section, its errors naming the file and the section.
+
+    Raises
+    ------
+    WmrError
+        As :meth:`Vehicle.place`, prefixed ``"FILE: [initial]"``.
+    """
+    try:
+        return vehicle.place(**initial)
+    except WmrError as exc:
+        raise type(exc)(f"{path}: [initial] {exc}") from None
 
 
 def vehicle_scenario(data: dict, path: Path) -> "VehicleScenario":

@@ -27,8 +27,8 @@ from ..fields import Settings, setting
 from ..geometry.clearance import Clearance, SpanBounds, contact_for_pose, local_minima, torus_points
 from .integrators import GridRun, IntegratorOptions, run_grid
 
-__all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "contact_for_pose",
-           "event_breakpoints", "CHUNK", "OPENING"]
+__all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
+           "CHUNK", "OPENING"]
 
 
 @dataclass
@@ -376,7 +376,7 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
     x, z, t_start = x0, z0, times[0]
     # one integrator call over the whole grid where no second contact can occur; else (and after a
     # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
-    smooth = loop.bounds is None or float(loop.bounds.kmax.max()) < min(loop.kappa)
+    smooth = loop.bounds is None or not loop.may_touch(x0[None])
     chunk = None if smooth else CHUNK
     try:
         return _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress)
@@ -529,6 +529,9 @@ def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: 
     return None
 
 
-def event_breakpoints(events: Sequence[ContactEvent]) -> tuple:
-    """The transfer times (s): the audit's finite differences must not straddle them."""
-    return tuple(float(e.t) for e in events)
+def with_events(traj, events: Sequence[ContactEvent], input_breakpoints: Sequence[float] = ()):
+    """``traj`` with its transfers: ``contact_events`` (E, 8), and ``breakpoints`` the input kinks and the
+    transfer times (the audit's finite differences must straddle neither)."""
+    traj.contact_events = np.array([e.row() for e in events]).reshape(-1, 8)
+    traj.breakpoints = tuple(sorted(tuple(input_breakpoints) + tuple(float(e.t) for e in events)))
+    return traj

@@ -20,7 +20,7 @@ def output_grid(t_end: float, dt_out: float, t0: float = 0.0) -> np.ndarray:
     """
     for key, val in (("t_end", t_end), ("dt_out", dt_out)):
         if not isinstance(val, (int, float)) or isinstance(val, bool) or not np.isfinite(val) or val <= 0:
-            raise InputError(f"`{key}` must be a positive number, got {val!r}")
+            raise InputError(f"`{key}` must be a positive number, got {echo(val)}")
     if dt_out > t_end:
         raise InputError(f"`dt_out` = {echo(dt_out)} must not exceed `t_end` = {echo(t_end)}")
     n = t_end / dt_out
@@ -108,10 +108,6 @@ def interrupted_run(exc: Interrupted, trajectory) -> Interrupted:
     traj = None
     if run is not None and not isinstance(run, tuple) and len(run.t):
         traj = trajectory(run)
-        events = getattr(run, "events", [])   # the contact transfers before the interrupt
-        if events:
-            traj.contact_events = np.array([e.row() for e in events]).reshape(-1, 8)
-            traj.breakpoints = tuple(sorted(tuple(traj.breakpoints) + tuple(float(e.t) for e in events)))
         traj.success, traj.status = False, "interrupted"
         traj.message = f"interrupted at t = {traj.t[-1]:.4g} s"
     exc.partial = traj

@@ -17,7 +17,7 @@ from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, 
 from ..interrupts import Interrupted
 from ..models.vehicle import Placement, Vehicle, VehicleParams
 from .jit import compiled
-from .events import EventModel, EventSettings, event_breakpoints, run_with_events
+from .events import EventModel, EventSettings, run_with_events, with_events
 
 
 class VehicleSimulator:
@@ -156,7 +156,9 @@ class VehicleSimulator:
             run = run_with_events(self._event_model(), placement.x0, None if ode else z0, times, self.events,
                                   progress=progress)
         except Interrupted as exc:  # propagates, with the samples done as a trajectory
-            raise interrupted_run(exc, lambda r: self.trajectory(r.t, r.x, None if ode else r.z)) from None
+            raise interrupted_run(exc, lambda r: with_events(self.trajectory(r.t, r.x, None if ode else r.z),
+                                                             getattr(r, "events", ()),
+                                                             breakpoints(self.inputs))) from None
         wall = time.perf_counter() - tic
         state = self._state_samples(run.x, run.t)  # the outputs and the velocity system, in one call
         A, b = state[1], state[2]
@@ -166,11 +168,9 @@ class VehicleSimulator:
             ok = ratio > 1e-12
             run.z[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
             run.z[0] = z0
-        traj = self._trajectory(run.t, run.x, run.z, state)
+        traj = with_events(self._trajectory(run.t, run.x, run.z, state), run.events, breakpoints(self.inputs))
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1),
                       "placement_time": placement.wall_time}
-        traj.breakpoints = tuple(sorted(breakpoints(self.inputs) + event_breakpoints(run.events)))
-        traj.contact_events = np.array([e.row() for e in run.events]).reshape(-1, 8)
         if run.stop is not None:
             return stop_run(traj, len(traj.t), *run.stop)
         labels = [f"wheel {i + 1}" for i in range(veh.nw)]
@@ -282,11 +282,7 @@ class VehicleSimulator:
             i = int(np.argmin(np.where(falling, kmin[-1] / kmin[0], np.inf)))
             note = curvature_note(self.vehicle.contacts[i], traj.contact_coords[-1, i])
             return "singular_contact", f"wheel {i + 1}'s contact is becoming singular: {note}"
-        ratios = []
-        for xk, tk in ((run.x[0], traj.t[0]), (run.x[-1], traj.t[-1])):
-            A, _ = self.vehicle.velocity_system(xk, self.u_at(tk)[0])
-            s = np.linalg.svd(np.array(A), compute_uv=False)
-            ratios.append(s[-1] / s[0])
+        ratios = [self._conditioning(run.x[0], traj.t[0]), self._conditioning(run.x[-1], traj.t[-1])]
         # the conditioning fell by orders of magnitude on the way to the failure
         if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
             return "singular_velocity", (f"the velocity equations are becoming singular (singular value ratio "
@@ -304,6 +300,12 @@ class VehicleSimulator:
                     return "domain", f"wheel {i + 1} is about to leave the terrain"
         return "integrator", "cause not identified"
 
+    def _conditioning(self, x, t: float) -> float:
+        """Singular value ratio ``s_min / s_max`` of the velocity equations at state ``x`` and time ``t``."""
+        A, _ = self.vehicle.velocity_system(x, self.u_at(t)[0])
+        s = np.linalg.svd(np.array(A), compute_uv=False)
+        return float(s[-1] / s[0])
+
     def _runaway_rates(self, run, traj, back: int = 3):
         """A message if the passive joint rates blow up over the last ``back`` samples, else None.
 
@@ -320,15 +322,11 @@ class VehicleSimulator:
         j = int(np.argmax(now))
         if not (now[j] >= 1.0 and now[j] >= 10 * max(then.max(), 1e-12)):
             return None
-        ratios = []
-        for k in (-back - 1, -1):
-            A, _ = self.vehicle.velocity_system(run.x[k], self.u_at(run.t[k])[0])
-            sv = np.linalg.svd(np.array(A), compute_uv=False)
-            ratios.append(sv[-1] / sv[0])
+        ratios = [self._conditioning(run.x[k], run.t[k]) for k in (-back - 1, -1)]
         if not ratios[1] < ratios[0]:
             return None
         name = lay.passive[j]
-        unit = "m/s" if self.vehicle.layout.joints[lay.joint_names.index(name)][1] == "axle" else "rad/s"
+        unit = "m/s" if lay.joints[lay.joint_column(name)][1] == "axle" else "rad/s"
         return (f"the passive joint rates grow without bound: {name}' reaches {rates[-1, j]:.3g} {unit} at t = "
                 f"{run.t[-1]:.4g} s, {now[j] / max(then.max(), 1e-12):.3g} times the largest passive rate "
                 f"{run.t[-1] - run.t[-back - 1]:.3g} s before, while the singular value ratio of the velocity "

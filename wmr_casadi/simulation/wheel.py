@@ -26,7 +26,7 @@ from ..geometry.surfaces import Torus
 from ..geometry.terrain import Terrain
 from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
 from ..interrupts import Interrupted
-from .events import EventModel, EventSettings, event_breakpoints, run_with_events
+from .events import EventModel, EventSettings, run_with_events, with_events
 
 __all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
 
@@ -144,12 +144,11 @@ class WheelSimulator:
         try:
             run = run_with_events(self._event_model(), q0, None, times, self.events, progress=progress)
         except Interrupted as exc:  # propagates, with the samples done as a trajectory
-            raise interrupted_run(exc, lambda r: self._trajectory(r.t, r.x)) from None
+            raise interrupted_run(exc, lambda r: with_events(self._trajectory(r.t, r.x), getattr(r, "events", ()),
+                                                             breakpoints(self.omega))) from None
         wall = time.perf_counter() - tic
-        traj = self._trajectory(run.t, run.x)
+        traj = with_events(self._trajectory(run.t, run.x), run.events, breakpoints(self.omega))
         traj.stats = {"wall_time": wall, "steps": run.stats.get("steps", -1)}
-        traj.breakpoints = tuple(sorted(breakpoints(self.omega) + event_breakpoints(run.events)))
-        traj.contact_events = np.array([e.row() for e in run.events]).reshape(-1, 8)
         if run.stop is not None:
             return stop_run(traj, len(traj.t), *run.stop)
         stop = first_stop(traj.t, traj.contact_coords[..., 2:4], traj.kmin, self.terrain, self.checks, ["wheel"],
