@@ -185,13 +185,7 @@ class Plan:
     def plot(self, out_dir=None, compare: Optional[Trajectory] = None) -> dict:
         """Inputs over time, tilts with the limit lines, the path over the terrain."""
         from ..viz import plots
-        figs = plots.plot_plan(self, compare)
-        if np.any(self.origin):  # drawn in the terrain's coordinates, labelled in the file's
-            from ..viz.maps import label_file_coordinates
-            label_file_coordinates(figs, self.origin)
-        if out_dir is not None:
-            plots.save_figures(figs, out_dir)
-        return figs
+        return plots.finish_figures(plots.plot_plan(self, compare), out_dir, self.origin)
 
 
 class Planner:

@@ -449,9 +449,4 @@ class Trajectory:
         """
         from ..viz import plots
         figs = plots.plot_wheel(self) if self.n_wheels == 1 else plots.plot_vehicle(self)
-        if np.any(self.origin):  # drawn in the terrain's coordinates, labelled in the file's
-            from ..viz.maps import label_file_coordinates
-            label_file_coordinates(figs, self.origin)
-        if out_dir is not None:
-            plots.save_figures(figs, out_dir)
-        return figs
+        return plots.finish_figures(figs, out_dir, self.origin)

@@ -236,9 +236,8 @@ class _Scene:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-        origin = getattr(traj, "origin", None)
-        if origin is not None and np.any(origin):  # drawn in the terrain's coordinates, labelled in the file's
-            label_file_coordinates({"animation": ax.figure}, origin)
+        # drawn in the terrain's coordinates, labelled in the file's
+        label_file_coordinates({"animation": ax.figure}, getattr(traj, "origin", None))
         self.title = ax.set_title("")
         # sector colours: alternate every 3 mesh cells around the axle, so the spin is visible
         nu, nv = self.mesh

@@ -104,14 +104,17 @@ def terrain_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, paths: dict | No
 def label_file_coordinates(figs: dict, origin) -> None:
     """Label the position axes (``x (m)``, ``y (m)``) of figures drawn in local coordinates with the file's.
 
-    The tick labels read ``x + origin[0]`` and ``y + origin[1]``; the data stay local.
+    The tick labels read ``x + origin[0]`` and ``y + origin[1]``; the data stay local.  Nothing
+    changes for an origin of None or (0, 0) (the file's coordinates are the local ones).
 
     Parameters
     ----------
     figs : dict of matplotlib Figures
-    origin : array_like, shape (2,)
+    origin : array_like, shape (2,), or None
         The terrain's origin in the file's coordinates (m).
     """
+    if origin is None or not np.any(origin):
+        return
     from matplotlib.ticker import FuncFormatter
     ox, oy = float(origin[0]), float(origin[1])
     for fig in figs.values():

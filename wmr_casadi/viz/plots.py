@@ -13,6 +13,8 @@ import matplotlib.patches  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .maps import label_file_coordinates  # noqa: E402
+
 __all__ = ["plot_wheel", "plot_vehicle", "plot_transfers", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
@@ -293,6 +295,15 @@ def plot_plan(plan, compare=None) -> dict:
     ax.plot(plan.goal.x, plan.goal.y, "r+", ms=10, label="goal")
     _finish_plan_view(fig, ax, "Planned path")
     figs["plan_path"] = fig
+    return figs
+
+
+def finish_figures(figs: dict, out_dir=None, origin=None) -> dict:
+    """The figures of a run or a plan drawn in local coordinates, labelled in the file's (``origin`` (2,),
+    see :func:`~wmr_casadi.viz.maps.label_file_coordinates`) and, with ``out_dir``, saved as PNG."""
+    label_file_coordinates(figs, origin)
+    if out_dir is not None:
+        save_figures(figs, out_dir)
     return figs
 
 
