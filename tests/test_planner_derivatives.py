@@ -34,17 +34,17 @@ def test_assembled_jacobian_and_hessian_equal_direct_ad(terrain):
     v = planner.initial_guess(placement)
     v = v + 1e-3 * rng.standard_normal(v.shape)          # off the simulated trajectory
     nlp = planner._nlp
-    V = nlp["x"]
+    V, P, pv = nlp["x"], nlp["p"], planner._goal_parameters()   # the goal enters as parameters
     ng = nlp["g"].numel()
     lam_f, lam_g = 0.7, rng.standard_normal(ng)
     lam = ca.MX.sym("lam", ng)
     sigma = ca.MX.sym("sigma")
     L = sigma * nlp["f"] + ca.dot(lam, nlp["g"])
-    grad = ca.Function("grad", [V, sigma, lam], [ca.gradient(L, V)])
-    J_ref = ca.Function("J", [V], [ca.jacobian(nlp["g"], V)])(v)
-    g_ours, J_ours = planner._nlp_opts["jac_g"](v, [])
-    H_ours = np.array(ca.densify(planner._nlp_opts["hess_lag"](v, [], lam_f, lam_g)))
-    g_ref = ca.Function("g", [V], [nlp["g"]])(v)
+    grad = ca.Function("grad", [V, P, sigma, lam], [ca.gradient(L, V)])
+    J_ref = ca.Function("J", [V, P], [ca.jacobian(nlp["g"], V)])(v, pv)
+    g_ours, J_ours = planner._nlp_opts["jac_g"](v, pv)
+    H_ours = np.array(ca.densify(planner._nlp_opts["hess_lag"](v, pv, lam_f, lam_g)))
+    g_ref = ca.Function("g", [V, P], [nlp["g"]])(v, pv)
     np.testing.assert_allclose(np.array(g_ours), np.array(g_ref), rtol=0, atol=1e-12)
     J_ref, J_ours = np.array(ca.densify(J_ref)), np.array(ca.densify(J_ours))
     # both are exact first derivatives: equal up to round-off (1e-9 of the largest entry)
@@ -58,7 +58,7 @@ def test_assembled_jacobian_and_hessian_equal_direct_ad(terrain):
     for k in range(n):
         e = np.zeros(n)
         e[k] = step
-        H_fd[:, k] = (np.array(grad(v + e, lam_f, lam_g)) - np.array(grad(v - e, lam_f, lam_g))).ravel() / (2 * step)
+        H_fd[:, k] = (np.array(grad(v + e, pv, lam_f, lam_g)) - np.array(grad(v - e, pv, lam_f, lam_g))).ravel() / (2 * step)
     H_fd = np.triu(0.5 * (H_fd + H_fd.T))
     scale = np.max(np.abs(H_fd))
     assert scale > 0 and np.count_nonzero(np.abs(H_fd) > 1e-6 * scale) > 1000     # a real Hessian
@@ -77,7 +77,8 @@ def test_assembled_hessian_equals_casadi_hessian_on_an_analytic_terrain():
     sigma = ca.MX.sym("sigma")
     L = sigma * nlp["f"] + ca.dot(lam, nlp["g"])
     lam_g = rng.standard_normal(nlp["g"].numel())
-    H_ref = np.array(ca.densify(ca.Function("H", [nlp["x"], sigma, lam], [ca.triu(ca.hessian(L, nlp["x"])[0])])(
-        v, 0.7, lam_g)))
-    H_ours = np.array(ca.densify(planner._nlp_opts["hess_lag"](v, [], 0.7, lam_g)))
+    pv = planner._goal_parameters()
+    H_ref = np.array(ca.densify(ca.Function("H", [nlp["x"], nlp["p"], sigma, lam],
+                                            [ca.triu(ca.hessian(L, nlp["x"])[0])])(v, pv, 0.7, lam_g)))
+    H_ours = np.array(ca.densify(planner._nlp_opts["hess_lag"](v, pv, 0.7, lam_g)))
     assert np.max(np.abs(H_ours - H_ref)) <= 1e-10 * np.max(np.abs(H_ref))

@@ -76,3 +76,56 @@ def test_closed_loop_example_reaches_its_goal_keeping_its_limits():
     # the executed motion is continuous across re-plans (each piece starts where the last ended)
     for a, b in zip(loop.pieces[:-1], loop.pieces[1:]):
         np.testing.assert_allclose(b.platform_p[0], a.platform_p[-1], rtol=0, atol=1e-12)
+
+
+# ---- the goal as the NLP's parameters ----------------------------------------------------------
+# Reference: a planner whose goal was changed by set_goal solves the same NLP as one built for that
+# goal (the goal's numbers enter the same expressions, as parameters instead of constants), so IPOPT
+# takes the same iterates: equal iteration counts and states to round-off (1e-9 of their size).
+
+@pytest.fixture(scope="module")
+def goal_planners():
+    from wmr_casadi.planning.planner import Planner
+    from wmr_casadi.planning.settings import Goal
+    scen = load_scenario(ROOT / "problems" / "plan_bumps_tilt.toml")
+    scen.settings.intervals, scen.settings.threads = 12, 1
+    veh = scen.vehicle()
+    other = Goal(0.3, 3.0, scen.goal.tolerance)
+    moved = Planner(veh, scen.goal, scen.limits, scen.settings, scen.options, scen.dt_out)
+    built = Planner(veh, other, scen.limits, scen.settings, scen.options, scen.dt_out)
+    return scen, veh, moved, built, other
+
+
+def test_set_goal_solves_the_nlp_of_a_planner_built_for_that_goal(goal_planners):
+    scen, veh, moved, built, other = goal_planners
+    placement = veh.place(**scen.initial)
+    moved.set_goal(other)
+    a, b = moved.solve(placement), built.solve(placement)
+    assert b.success, b.message
+    assert a.iterations == b.iterations
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9 * np.max(np.abs(b.states)))
+    assert a.goal_error_sim <= other.tolerance
+
+
+def test_replan_to_a_new_goal_reaches_it(goal_planners):
+    from wmr_casadi.planning.settings import Goal
+    scen, veh, moved, built, other = goal_planners
+    plan = built.solve(veh.place(**scen.initial))
+    k = 4
+    new_goal = Goal(other.x - 0.2, other.y + 0.2, other.tolerance)
+    new = built.replan(plan.states[k], plan.t[k], plan, goal=new_goal)
+    assert new.success, new.message                     # re-simulated: P ends within the tolerance
+    assert new.goal_error_sim <= new_goal.tolerance
+    assert np.hypot(new.platform_p[-1, 0] - new_goal.x, new.platform_p[-1, 1] - new_goal.y) <= new_goal.tolerance
+    built.set_goal(other)
+
+
+def test_set_goal_refuses_a_change_of_structure_or_a_goal_off_the_map(goal_planners):
+    from wmr_casadi.planning.settings import Goal
+    _, _, moved, _, _ = goal_planners
+    with pytest.raises(InputError, match="built for a goal without a heading, got heading = 1.0"):
+        moved.set_goal(Goal(0.3, 3.0, 0.02, heading=1.0))
+    with pytest.raises(InputError, match=r"goal \(50, 3\) is outside the terrain"):
+        moved.set_goal(Goal(50.0, 3.0, 0.02))
+    with pytest.raises(InputError, match="`goal` must be a Goal, got tuple"):
+        moved.set_goal((0.3, 3.0))

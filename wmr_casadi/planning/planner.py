@@ -61,6 +61,9 @@ from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_inter
 from .obstacles import Obstacle, clearance, signed_distance
 from .settings import Goal, Limits, PlannerSettings
 
+#: The NLP's parameters: the goal's x, y and the cosine and sine of its heading.
+GOAL_PARAMETERS = 4
+
 __all__ = ["Plan", "Planner", "plan_motion"]
 
 
@@ -226,23 +229,38 @@ class Planner:
             raise InputError(f"the planner plans slip-free motion; vehicle '{self.vehicle.description.name}' "
                              f"has slip = {self.vehicle.description.slip!r}")
         self.limits.validate()
-        self.goal.validate()
-        o = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
-        if o[0] or o[1]:
-            self.goal = replace(self.goal, x=self.goal.x - float(o[0]), y=self.goal.y - float(o[1]))
-        margin, tol = self.limits.obstacle_margin, self.goal.tolerance
         for j, o in enumerate(self.obstacles):
             if not isinstance(o, Obstacle):
                 raise InputError(f"obstacles[{j}] must be an Obstacle, got {type(o).__name__}")
-            sd = float(signed_distance(o, [self.goal.x, self.goal.y]))
+        self.goal = self._local_goal(self.goal)
+        self._check_joint_limits()
+
+    def _local_goal(self, goal: Goal) -> Goal:
+        """``goal`` validated and moved to the terrain's local coordinates; an error if an obstacle
+        covers it or it is off the terrain."""
+        if not isinstance(goal, Goal):
+            raise InputError(f"`goal` must be a Goal, got {type(goal).__name__}")
+        goal.validate()
+        o = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
+        if o[0] or o[1]:
+            goal = replace(goal, x=goal.x - float(o[0]), y=goal.y - float(o[1]))
+        margin, tol = self.limits.obstacle_margin, goal.tolerance
+        for j, o in enumerate(self.obstacles):
+            sd = float(signed_distance(o, [goal.x, goal.y]))
             # the distance from a convex obstacle is 1-Lipschitz: within the tolerance of the goal it is at
             # most sd + tol, and P (inside the footprint) must keep the margin
             if sd + tol < margin:
                 where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
                 raise InputError(f"planning is infeasible: obstacle {j + 1} ({o.describe()}) covers the goal "
-                                 f"({self.goal.x:g}, {self.goal.y:g}): the goal is {where}, but the platform "
+                                 f"({goal.x:g}, {goal.y:g}): the goal is {where}, but the platform "
                                  f"footprint must keep obstacle_margin = {margin:g} m from it and P end within "
                                  f"{tol:g} m of the goal")
+        terr = self.vehicle.terrain
+        if not terr.contains(goal.x, goal.y):
+            raise InputError(f"goal ({goal.x:g}, {goal.y:g}) is outside the terrain ({terr.describe_domain()})")
+        return goal
+
+    def _check_joint_limits(self) -> None:
         lay = self.vehicle.layout
         named = [lay.joint_names[k] for kind in ("tilt", "steer") for k in lay.joint_columns(kind)]
         named += list(self.vehicle.input_names)
@@ -253,10 +271,6 @@ class Planner:
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) \
                     or value <= 0:
                 raise InputError(f"limits `{name}` must be a finite number > 0, got {value!r}")
-        terr = self.vehicle.terrain
-        if not terr.contains(self.goal.x, self.goal.y):
-            raise InputError(f"goal ({self.goal.x:g}, {self.goal.y:g}) is outside the terrain "
-                             f"({terr.describe_domain()})")
 
     # transcription ---------------------------------------------------------
     def _rate_limits(self) -> list:
@@ -293,38 +307,74 @@ class Planner:
         self._tilt_eff, self._steer_eff = self._backed_off_limits()
         goal, objective = self._goal_block(), self._objective_block()
         self._lbg, self._ubg, self._g_groups = self._constraint_bounds(goal)
-        V = ca.MX.sym("V", self._variables.size)
-        g, jac_g, hess_lag = self._assemble(V, goal, objective)
+        V, p = ca.MX.sym("V", self._variables.size), ca.MX.sym("p", GOAL_PARAMETERS)
+        g, jac_g, hess_lag = self._assemble(V, p, goal, objective)
         self._nlp_opts = self._ipopt_options(jac_g, hess_lag)
-        self._nlp = {"x": V, "f": objective.value(V), "g": g}
+        self._nlp = {"x": V, "p": p, "f": objective.value(V), "g": g}
         self._solver = ca.nlpsol("planner", "ipopt", self._nlp, self._nlp_opts)
         self._warm_solver = None
         self._reporting: dict = {}  # solver variants with an iteration callback, built when progress is shown
         self._P_nodes = veh.outputs.map(s.intervals + 1)
 
     def _goal_block(self) -> "_Block":
-        """P's squared horizontal distance from the goal (and the heading) on the last node's state."""
-        veh, s, goal = self.vehicle, self.settings, self.goal
-        xN = ca.SX.sym("xN", veh.nx)
+        """P's squared horizontal distance from the goal (and the heading) on the last node's state.
+
+        The goal enters as the NLP's parameters ``(x, y, cos heading, sin heading)`` and its tolerances
+        as bounds of g, so :meth:`set_goal` changes it without building anything."""
+        veh = self.vehicle
+        xN, pg = ca.SX.sym("xN", veh.nx), ca.SX.sym("goal", GOAL_PARAMETERS)
         outN = veh.outputs(xN)
         P_end, Rp_end = outN[5], outN[4]
-        terms = [(P_end[0] - goal.x) ** 2 + (P_end[1] - goal.y) ** 2]
-        tol_eff = goal.tolerance * (1 - s.backoff)
-        lower, upper = [-np.inf], [tol_eff ** 2]
-        if goal.heading is not None:
+        terms = [(P_end[0] - pg[0]) ** 2 + (P_end[1] - pg[1]) ** 2]
+        if self.goal.heading is not None:
             fwd = Rp_end[:, 1]
-            cg, sg = math.cos(goal.heading), math.sin(goal.heading)
-            st = math.sin(goal.heading_tolerance)
-            terms += [cg * fwd[1] - sg * fwd[0], cg * fwd[0] + sg * fwd[1]]
-            lower += [-st, 0.0]
-            upper += [st, np.inf]
+            terms += [pg[2] * fwd[1] - pg[3] * fwd[0], pg[2] * fwd[0] + pg[3] * fwd[1]]
         gg = ca.vertcat(*terms)
         lam = ca.SX.sym("lam_goal", gg.numel())
         Jg = ca.jacobian(gg, xN)
         Hg = ca.triu(ca.hessian(ca.dot(lam, gg), xN)[0])
-        return _Block(value=ca.Function("goal", [xN], [gg, ca.vertcat(*Jg.nonzeros())]),
-                      hessian=ca.Function("goal_hessian", [xN, lam], [ca.vertcat(*Hg.nonzeros())]),
-                      hess=_triplet(Hg), jac=_triplet(Jg), lower=np.array(lower), upper=np.array(upper))
+        lower, upper = self._goal_bounds(self.goal)
+        return _Block(value=ca.Function("goal", [xN, pg], [gg, ca.vertcat(*Jg.nonzeros())]),
+                      hessian=ca.Function("goal_hessian", [xN, lam, pg], [ca.vertcat(*Hg.nonzeros())]),
+                      hess=_triplet(Hg), jac=_triplet(Jg), lower=lower, upper=upper)
+
+    def _goal_bounds(self, goal: Goal) -> tuple:
+        """Bounds (ng,) of the goal's rows of g: P within the backed-off tolerance, the heading's sine
+        within ``sin(heading_tolerance)`` and its cosine positive."""
+        tol_eff = goal.tolerance * (1 - self.settings.backoff)
+        lower, upper = [-np.inf], [tol_eff ** 2]
+        if goal.heading is not None:
+            st = math.sin(goal.heading_tolerance)
+            lower += [-st, 0.0]
+            upper += [st, np.inf]
+        return np.array(lower), np.array(upper)
+
+    def _goal_parameters(self) -> np.ndarray:
+        """The NLP's parameters (GOAL_PARAMETERS,) for ``self.goal``."""
+        h = self.goal.heading or 0.0
+        return np.array([self.goal.x, self.goal.y, math.cos(h), math.sin(h)])
+
+    def set_goal(self, goal: Goal) -> None:
+        """Plan to ``goal`` from now on, without rebuilding the NLP (its position and tolerances are
+        parameters and bounds).
+
+        Parameters
+        ----------
+        goal : Goal
+            In the terrain file's coordinates, as for the constructor.  It must have a heading if and
+            only if the planner's goal had one (that changes the NLP's rows).
+        """
+        if not isinstance(goal, Goal):
+            raise InputError(f"`goal` must be a Goal, got {type(goal).__name__}")
+        if (goal.heading is None) != (self.goal.heading is None):
+            have = "with" if self.goal.heading is not None else "without"
+            raise InputError(f"`goal`: this planner was built for a goal {have} a heading, got heading = "
+                             f"{goal.heading!r}; a goal heading adds rows to the NLP, so build a new Planner")
+        goal = self._local_goal(goal)
+        lower, upper = self._goal_bounds(goal)
+        start = self._N * self._interval.n_residuals
+        self._lbg[start:], self._ubg[start:] = lower, upper
+        self.goal = goal
 
     def _objective_block(self) -> "_Block":
         """T (or the effort) plus input smoothing, on ``V`` directly (it is quadratic)."""
@@ -376,8 +426,8 @@ class Planner:
         s = self.settings
         return f.map(s.intervals, "thread", s.threads) if s.threads > 1 else f.map(s.intervals, "serial")
 
-    def _assemble(self, V, goal: "_Block", objective: "_Block") -> tuple:
-        """g (nG,) of ``V`` and the Functions of its Jacobian and of the upper Hessian of the Lagrangian,
+    def _assemble(self, V, p, goal: "_Block", objective: "_Block") -> tuple:
+        """g (nG,) of ``V`` and the goal parameters ``p`` and the Functions of its Jacobian and of the upper Hessian of the Lagrangian,
         assembled from the interval, goal and objective blocks."""
         interval, variables, N = self._interval, self._variables, self._N
         nc, nV = interval.n_residuals, variables.size
@@ -392,12 +442,12 @@ class Planner:
         xN = V[idxN.tolist()]
         data = np.concatenate([o.data for o in self.obstacles]) if self.obstacles else np.zeros(0)
         O = ca.repmat(ca.DM(data), 1, N)  # the obstacles' numbers, the same in every interval
-        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets, O)), goal.value(xN)[0])
+        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets, O)), goal.value(xN, p)[0])
         nG = int(g.numel())
         # Jacobian: every nonzero belongs to exactly one block
         rows = np.concatenate([k * nc + interval.jac_rows for k in range(N)] + [N * nc + goal.jac[0]])
         cols = np.concatenate([idx[interval.jac_cols, k] for k in range(N)] + [idxN[goal.jac[1]]])
-        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D, O) * j_scale), goal.value(xN)[1])
+        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D, O) * j_scale), goal.value(xN, p)[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
         Jmat = ca.MX(spJ, values[order.tolist()])
@@ -405,10 +455,9 @@ class Planner:
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
         lam_k = ca.reshape(lam_g[:N * nc], nc, N)
         hv = ca.vertcat(ca.vec(self._map_intervals(interval.hessian)(w, lam_k, jets, D, E, O) * h_scale),
-                        goal.hessian(xN, lam_g[N * nc:]), lam_f * objective.hessian(V))
+                        goal.hessian(xN, lam_g[N * nc:], p), lam_f * objective.hessian(V))
         hrow = np.concatenate([idx[interval.hess_rows, k] for k in range(N)] + [idxN[goal.hess[0]], objective.hess[0]])
         hcol = np.concatenate([idx[interval.hess_cols, k] for k in range(N)] + [idxN[goal.hess[1]], objective.hess[1]])
-        p = ca.MX.sym("p", 0)
         jac_g = ca.Function("nlp_jac_g", [V, p], [g, Jmat], ["x", "p"], ["g", "jac_g_x"])
         hess_lag = ca.Function("nlp_hess_l", [V, p, lam_f, lam_g], [_summed_upper_triangle(nV, hrow, hcol, hv)],
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
@@ -420,8 +469,10 @@ class Planner:
         opts = {"ipopt.print_level": s.print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.max_iter": s.max_iter, "ipopt.tol": s.tol, "ipopt.hessian_approximation": s.hessian,
                 "error_on_fail": False, "jac_g": jac_g, "ipopt.mu_init": s.mu_init,
-                # QAMD ordering copes with the dense column of the final time (2x faster factorisations)
-                "ipopt.mumps_pivot_order": 6, "calc_lam_p": False}
+                # QAMD ordering copes with the dense column of the final time (2x faster factorisations);
+                # MUMPS's permuting scaling (a weighted matching, redone at every solve) took most of a
+                # warm re-plan (45 of 90 ms at N = 20) and gained nothing on these KKT matrices
+                "ipopt.mumps_pivot_order": 6, "ipopt.mumps_permuting_scaling": 0, "calc_lam_p": False}
         if s.hessian == "exact":
             opts["hess_lag"] = hess_lag
         return opts
@@ -672,11 +723,13 @@ class Planner:
                  "U": lx["U"][:, node], "MU": lx["MU"][:, interval], "S": lx["S"][:, interval]}
         return lam_g, self._pack(moved)
 
-    def replan(self, state, t: float, previous: Plan, validate: bool = True, progress=None) -> Plan:
+    def replan(self, state, t: float, previous: Plan, validate: bool = True, progress=None,
+               goal: Optional[Goal] = None) -> Plan:
         """Re-plan from the full state of a running vehicle, warm-started from ``previous`` shifted by ``t``.
 
-        The NLP is the one built (same goal, limits, N): only the initial state (a bound) and the start
-        point change, so nothing is rebuilt.  No refinement re-solves (see :meth:`solve`).
+        The NLP is the one built (same limits, N): the initial state (a bound), the start point and,
+        if given, the goal (parameters, see :meth:`set_goal`) change, so nothing is rebuilt.  No
+        refinement re-solves (see :meth:`solve`).
 
         Parameters
         ----------
@@ -691,12 +744,16 @@ class Planner:
             it the plan's ``success`` is the solver's convergence.
         progress
             As for :meth:`solve`.
+        goal : Goal, optional
+            A new goal (kept for later solves, as :meth:`set_goal`); the warm start is still ``previous``.
 
         Returns
         -------
         Plan
             Its times start at 0 (now).
         """
+        if goal is not None:
+            self.set_goal(goal)
         placement = self.placement_of(state)
         guess = self.shifted_guess(previous, float(t), placement.x0)
         lam_g, lam_x = self._shifted_multipliers(previous, float(t), float(guess[self._variables.offsets["T"]]))
@@ -775,7 +832,9 @@ class Planner:
         if kind == "robust":
             o["ipopt.mu_init"] = 0.1
         elif kind == "warm":
-            o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+            # the barrier starts near where the previous solve ended (tol 1e-8): from 1e-6 IPOPT first
+            # moved off the warm point to re-centre (36 iterations for an unchanged problem, against 1)
+            o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9,
                       "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
         return o
 
@@ -800,7 +859,7 @@ class Planner:
             if getattr(self, "_robust_solver", None) is None:
                 self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, self._variant_options("robust"))
             solver, kind = self._robust_solver, "robust"
-        args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
+        args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": self._goal_parameters()}
         if warm is not None and warm.warm_start.get("x") is not None and len(warm.warm_start["x"]) == len(lbx):
             if self._warm_solver is None:
                 self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, self._variant_options("warm"))
@@ -943,6 +1002,8 @@ class _IterationReport(ca.Callback):
             return ca.Sparsity.dense(self._nx)
         if name in ("g", "lam_g"):
             return ca.Sparsity.dense(self._ng)
+        if name == "lam_p":
+            return ca.Sparsity.dense(GOAL_PARAMETERS)
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
