@@ -7,7 +7,8 @@ Run with ``make bench`` (or ``python benchmarks/planner.py``).  The case is
 code compiles them, about a minute, and says so); "solve" is IPOPT's wall time, split into the
 derivative evaluations (Hessian of the Lagrangian and constraint Jacobian) and the rest (IPOPT and
 MUMPS).  The last row is N = 50 with the blocks in CasADi's virtual machine (``jit = false``);
-then a re-plan (:meth:`Planner.replan`) at N = 20.
+then re-plans (:meth:`Planner.replan`) at N = 20: from a state of the plan, to a moved goal and on a
+changed map (the goal and the DEM's spline coefficients are the NLP's parameters).
 """
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ if hasattr(os, "sched_setaffinity"):
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
+from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
 from wmr_casadi.planning.planner import Planner  # noqa: E402
 from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
 from wmr_casadi.simulation import jit  # noqa: E402
@@ -60,9 +64,22 @@ def main(sizes=(25, 50, 100, 200)):
     planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=20, threads=1), scen.options,
                       scen.dt_out)
     plan = planner.solve(placement)
-    new = planner.replan(plan.states[4], plan.t[4], plan, validate=False)
-    print(f"re-plan, N = 20, from node 4 of the plan: {1e3 * new.solve_time:.0f} ms, {new.iterations} iterations "
-          f"({new.status}; the plan itself: {1e3 * plan.solve_time:.0f} ms, {plan.iterations} iterations)")
+    print(f"plan, N = 20: {1e3 * plan.solve_time:.0f} ms, {plan.iterations} iterations")
+    # re-plans: from node 4 of the plan; to a goal moved by 0.1 m (a parameter); on a map with a
+    # 2 cm mound near the path (the spline coefficients are parameters); none rebuilds the NLP
+    moved = replace(scen.goal, x=scen.goal.x + 0.1)
+    terrain = veh.terrain
+    X, Y = np.meshgrid(terrain.x, terrain.y, indexing="ij")
+    mound = DEMTerrain(terrain.x + terrain.origin[0], terrain.y + terrain.origin[1],
+                       terrain.z + 0.02 * np.exp(-((X - 0.1) ** 2 + (Y - 2.0) ** 2) / 0.3 ** 2),
+                       degree=terrain.degree, origin=terrain.origin)
+    for label, kwargs in (("from node 4", {}), ("to a goal 0.1 m aside", {"goal": moved}),
+                          ("on a map with a 2 cm mound", {"terrain": mound})):
+        tic = time.perf_counter()
+        new = planner.replan(plan.states[4], plan.t[4], plan, validate=False, **kwargs)
+        wall = time.perf_counter() - tic
+        print(f"re-plan, N = 20, {label:27s}: solve {1e3 * new.solve_time:4.0f} ms, {new.iterations:2d} iterations, "
+              f"call {1e3 * wall:4.0f} ms  ({new.status})")
 
 
 if __name__ == "__main__":

@@ -23,18 +23,20 @@ from wmr_casadi.models.vehicle import Vehicle
 BUMPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 
 
-@pytest.mark.parametrize("terrain", [DEMTerrain.from_file(BUMPS),
-                                     ExpressionTerrain("0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y")],
-                         ids=["dem", "expression"])
-def test_assembled_jacobian_and_hessian_equal_direct_ad(terrain):
+@pytest.mark.parametrize("terrain, parameters", [(DEMTerrain.from_file(BUMPS), False), (DEMTerrain.from_file(BUMPS), True),
+                                                 (ExpressionTerrain("0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y"), False)],
+                         ids=["dem", "dem-coefficients-as-parameters", "expression"])
+def test_assembled_jacobian_and_hessian_equal_direct_ad(terrain, parameters):
     veh = Vehicle(terrain)
-    planner = Planner(veh, Goal(0.2, 2.0, 0.02, heading=1.6), Limits(), PlannerSettings(intervals=3))
+    planner = Planner(veh, Goal(0.2, 2.0, 0.02, heading=1.6), Limits(),
+                      PlannerSettings(intervals=3, terrain_parameters=parameters))
+    assert planner._terrain_parametric == parameters
     placement = veh.place(0.0, 0.5, math.pi / 2)
     rng = np.random.default_rng(1)
     v = planner.initial_guess(placement)
     v = v + 1e-3 * rng.standard_normal(v.shape)          # off the simulated trajectory
     nlp = planner._nlp
-    V, P, pv = nlp["x"], nlp["p"], planner._goal_parameters()   # the goal enters as parameters
+    V, P, pv = nlp["x"], nlp["p"], planner._parameters()   # the goal and the DEM enter as parameters
     ng = nlp["g"].numel()
     lam_f, lam_g = 0.7, rng.standard_normal(ng)
     lam = ca.MX.sym("lam", ng)
@@ -77,7 +79,7 @@ def test_assembled_hessian_equals_casadi_hessian_on_an_analytic_terrain():
     sigma = ca.MX.sym("sigma")
     L = sigma * nlp["f"] + ca.dot(lam, nlp["g"])
     lam_g = rng.standard_normal(nlp["g"].numel())
-    pv = planner._goal_parameters()
+    pv = planner._parameters()
     H_ref = np.array(ca.densify(ca.Function("H", [nlp["x"], nlp["p"], sigma, lam],
                                             [ca.triu(ca.hessian(L, nlp["x"])[0])])(v, pv, 0.7, lam_g)))
     H_ours = np.array(ca.densify(planner._nlp_opts["hess_lag"](v, pv, 0.7, lam_g)))

@@ -129,3 +129,62 @@ def test_set_goal_refuses_a_change_of_structure_or_a_goal_off_the_map(goal_plann
         moved.set_goal(Goal(50.0, 3.0, 0.02))
     with pytest.raises(InputError, match="`goal` must be a Goal, got tuple"):
         moved.set_goal((0.3, 3.0))
+
+
+# ---- the DEM's heights as the NLP's parameters -------------------------------------------------
+# Reference: the same NLP built on the new DEM from scratch (the spline coefficients enter the same
+# spline evaluations, as parameters instead of constants): equal iterates to round-off.
+
+def _mound_dem(terrain, height=0.03):
+    from wmr_casadi.geometry.terrain import DEMTerrain
+    X, Y = np.meshgrid(terrain.x, terrain.y, indexing="ij")
+    z = terrain.z + height * np.exp(-((X - 0.15) ** 2 + (Y - 1.5) ** 2) / 0.3 ** 2)
+    return DEMTerrain(terrain.x + terrain.origin[0], terrain.y + terrain.origin[1], z, degree=terrain.degree,
+                      origin=terrain.origin)
+
+
+@pytest.mark.parametrize("parameters", [False, True], ids=["rebuilt", "coefficients-as-parameters"])
+def test_set_terrain_solves_the_nlp_of_a_planner_built_on_that_terrain(parameters):
+    from wmr_casadi.models.vehicle import Vehicle
+    from wmr_casadi.planning.planner import Planner
+    scen = load_scenario(ROOT / "problems" / "plan_bumps_tilt.toml")
+    scen.settings.intervals, scen.settings.threads = 12, 1
+    scen.settings.terrain_parameters = parameters
+    veh = scen.vehicle()
+    new = _mound_dem(veh.terrain)
+    moved = Planner(veh, scen.goal, scen.limits, scen.settings, scen.options, scen.dt_out)
+    moved.set_terrain(new)
+    assert moved._terrain_parametric == parameters
+    veh_new = Vehicle(new, veh.description)
+    built = Planner(veh_new, scen.goal, scen.limits, scen.settings, scen.options, scen.dt_out)
+    placement = veh_new.place(**scen.initial)
+    a, b = moved.solve(placement), built.solve(placement)
+    assert b.success, b.message
+    assert a.iterations == b.iterations
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9 * np.max(np.abs(b.states)))
+    # and the mound changed the plan (the parameters reach the NLP)
+    old = Planner(veh, scen.goal, scen.limits, scen.settings, scen.options, scen.dt_out).solve(veh.place(**scen.initial))
+    assert np.max(np.abs(old.states - b.states)) > 1e-4
+    with pytest.raises(InputError, match="must be a DEMTerrain on the planner's grid"):
+        moved.set_terrain(_mound_dem(veh.terrain).__class__(veh.terrain.x[::2], veh.terrain.y[::2],
+                                                              veh.terrain.z[::2, ::2]))
+    from wmr_casadi.geometry.terrain import FlatTerrain
+    with pytest.raises(InputError, match="got FlatTerrain"):
+        moved.set_terrain(FlatTerrain())
+
+
+def test_replan_on_a_changed_map_keeps_its_limits_there(goal_planners):
+    scen, veh, _, built, _ = goal_planners
+    plan = built.solve(veh.place(**scen.initial))
+    k = 4
+    mound = _mound_dem(veh.terrain, 0.02)
+    new = built.replan(plan.states[k], plan.t[k], plan, terrain=mound)
+    assert new.solver_converged, new.message
+    assert new.goal_error_plan <= scen.goal.tolerance
+    # the re-simulation ran on the new map (the planner's vehicle stands on it now): every contact
+    # point lies on the mound's DEM, and the mound is under the path (the old map is mm away there)
+    cp = new.simulation.contact_point            # (M, nw, 3)
+    x, y, z = cp[..., 0], cp[..., 1], cp[..., 2]
+    assert np.max(np.abs(z - mound.height(x, y))) <= 1e-9
+    assert np.max(np.abs(z - veh.terrain.height(x, y))) >= 1e-3
+    built.set_terrain(veh.terrain)

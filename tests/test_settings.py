@@ -128,6 +128,8 @@ def test_a_file_sets_every_field(tmp_path, case):
     value = other_valid_value(spec, given)
     assert value != spec.default and value != given
     data[section][spec.name] = value
+    if spec.name.startswith("avoid_"):  # terrain keep-outs sample the ground: it needs bounds
+        data["terrain"]["domain"] = [[-20.0, 20.0], [-20.0, 20.0]]
     f = write_toml(tmp_path / "set.toml", data)
     got = read(load_scenario(f))
     assert isinstance(got, cls)

@@ -297,6 +297,15 @@ class BicubicPatch(Terrain):
         return cls(a, x_range, y_range)
 
 
+def _jet_all_outputs(dv) -> list:
+    """``[jet (6,), D (12,), E (18,)]`` from ``dv(a, b)``, the expression of d^(a+b) h / dx^a dy^b
+    (see :meth:`DEMTerrain.jet_derivatives`)."""
+    jet = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
+    D = [dv(a + 1, b) if k == 0 else dv(a, b + 1) for (a, b) in jet for k in (0, 1)]
+    E = [dv(a + i, b + j) for (a, b) in jet for (i, j) in ((2, 0), (1, 1), (0, 2))]
+    return [ca.vertcat(*[dv(a, b) for a, b in jet]), ca.vertcat(*D), ca.vertcat(*E)]
+
+
 class DEMTerrain(Terrain):
     """Terrain from a digital elevation model, interpolated by a tensor B-spline.
 
@@ -381,8 +390,9 @@ class DEMTerrain(Terrain):
     #   jet(q)  = (h, hx, hy, hxx, hxy, hyy)       d jet / dq  from jet and order 3
     #   jet3(q) = (hxxx, hxxy, hxyy, hyyy)        d jet3 / dq from order 4
     #   jet4(q) = order-4 derivatives             d jet4 / dq = 0 (not needed)
-    def _spline(self, a: int, b: int):
-        """B-spline Function of d^(a+b) h / dx^a dy^b, or None where it vanishes."""
+    def _spline_parts(self, a: int, b: int):
+        """Coefficients, knots and degrees ``(C, tx, ty, dx, dy)`` of d^(a+b) h / dx^a dy^b, or None
+        where it vanishes."""
         k = self.degree
         if a > k or b > k:
             return None
@@ -392,6 +402,14 @@ class DEMTerrain(Terrain):
             C, tx, dx = diff_coeffs(C, tx, dx, 0)
         for _ in range(b):
             C, ty, dy = diff_coeffs(C, ty, dy, 1)
+        return C, tx, ty, dx, dy
+
+    def _spline(self, a: int, b: int):
+        """B-spline Function of d^(a+b) h / dx^a dy^b, or None where it vanishes."""
+        parts = self._spline_parts(a, b)
+        if parts is None:
+            return None
+        C, tx, ty, dx, dy = parts
         return ca.Function.bspline(f"dem_d{a}{b}", [tx.tolist(), ty.tolist()], C.ravel(order="F").tolist(),
                                    [dx, dy], 1, {"lookup_mode": ["binary", "binary"]})
 
@@ -409,32 +427,68 @@ class DEMTerrain(Terrain):
             out[inside] = np.array(self._height_spline(np.vstack([x[inside], y[inside]]))).ravel()
         return out
 
-    def _order(self, q, n: int) -> list:
-        """Derivatives of order n at q: entries (n, 0), (n-1, 1), ..., (0, n)."""
+    def _order(self, q, n: int, c=None) -> list:
+        """Derivatives of order n at q: entries (n, 0), (n-1, 1), ..., (0, n); with the spline
+        coefficients ``c`` (:meth:`spline_coefficients`) as an input if given."""
         out = []
         for a in range(n, -1, -1):
-            f = self._spline(a, n - a)
-            out.append(f(q) if f is not None else ca.MX(1, 1))
+            if c is None:
+                f = self._spline(a, n - a)
+                out.append(f(q) if f is not None else ca.MX(1, 1))
+                continue
+            parts, start = self._coefficient_slices()[a, n - a]
+            if parts is None:
+                out.append(ca.MX(1, 1))
+                continue
+            C, tx, ty, dx, dy = parts
+            out.append(ca.bspline(q, c[start:start + C.size], [tx.tolist(), ty.tolist()], [dx, dy], 1,
+                                  {"lookup_mode": ["binary", "binary"]}))
         return out
 
-    def _jet_function(self) -> ca.Function:
-        q = ca.MX.sym("q", 2)
-        q3, o4, o3, o6 = ca.MX.sym("q", 2), ca.MX.sym("o", 5), ca.MX.sym("o", 4), ca.MX.sym("o", 6)
-        jac4 = ca.Function("jac_dem_jet4", [q3, o4], [ca.DM.zeros(5, 2)], ["q", "out_o"], ["jac_o_q"])
+    def _coefficient_slices(self) -> dict:
+        """``{(a, b): (parts of _spline_parts, start in spline_coefficients())}``, orders 0 to 4."""
+        if not hasattr(self, "_slices"):
+            self._slices, start = {}, 0
+            for n in range(5):
+                for a in range(n, -1, -1):
+                    parts = self._spline_parts(a, n - a)
+                    self._slices[a, n - a] = (parts, start)
+                    start += 0 if parts is None else parts[0].size
+        return self._slices
+
+    def _jet_function(self, parametric: bool = False) -> ca.Function:
+        """The jet Function ``q -> (h, hx, hy, hxx, hxy, hyy)``, or ``(q, c) -> jet`` with the spline
+        coefficients an input.  Its derivatives in ``q`` are explicit derivative splines (custom
+        Jacobians), so CasADi never differentiates a B-spline node itself (in 3.8.2 the derivatives of
+        a B-spline with coefficients as an input abort or are zero); in ``c`` they are given as zero:
+        nothing differentiates in the terrain's coefficients."""
+        nc = len(self.spline_coefficients()) if parametric else 0
+        q, c = ca.MX.sym("q", 2), ca.MX.sym("c", nc)
+        q3, c3, o4, o3, o6 = ca.MX.sym("q", 2), ca.MX.sym("c", nc), ca.MX.sym("o", 5), ca.MX.sym("o", 4), ca.MX.sym("o", 6)
+        args, args3 = ([q, c], [q3, c3]) if parametric else ([q], [q3])
+        names, jac_names = (["q", "c"], ["jac_o_q", "jac_o_c"]) if parametric else (["q"], ["jac_o_q"])
+        coeffs = c if parametric else None
+        suffix = "_parametric" if parametric else ""
+
+        def with_c(jac_q, rows):  # the Jacobian outputs: in q, and (zero) in c
+            return [jac_q, ca.MX(rows, nc)] if parametric else [jac_q]
+
         opts = {"never_inline": True, "jac_penalty": 0}
-        jet4 = ca.Function("dem_jet4", [q], [ca.vertcat(*self._order(q, 4))], ["q"], ["o"],
+        jac4 = ca.Function(f"jac_dem_jet4{suffix}", args3 + [o4], with_c(ca.MX(5, 2), 5), names + ["out_o"], jac_names)
+        jet4 = ca.Function(f"dem_jet4{suffix}", args, [ca.vertcat(*self._order(q, 4, coeffs))], names, ["o"],
                            dict(opts, custom_jacobian=jac4))
-        d4 = jet4(q3)
-        jac3 = ca.Function("jac_dem_jet3", [q3, o3], [ca.horzcat(d4[0:4], d4[1:5])], ["q", "out_o"], ["jac_o_q"])
-        jet3 = ca.Function("dem_jet3", [q], [ca.vertcat(*self._order(q, 3))], ["q"], ["o"],
+        d4 = jet4(*args3)
+        jac3 = ca.Function(f"jac_dem_jet3{suffix}", args3 + [o3], with_c(ca.horzcat(d4[0:4], d4[1:5]), 4),
+                           names + ["out_o"], jac_names)
+        jet3 = ca.Function(f"dem_jet3{suffix}", args, [ca.vertcat(*self._order(q, 3, coeffs))], names, ["o"],
                            dict(opts, custom_jacobian=jac3))
-        d3 = jet3(q3)
+        d3 = jet3(*args3)
         # rows of d jet/dq: (h)->(hx, hy); (hx)->(hxx, hxy); (hy)->(hxy, hyy); order 2 -> order 3
         J = ca.vertcat(ca.horzcat(o6[1], o6[2]), ca.horzcat(o6[3], o6[4]), ca.horzcat(o6[4], o6[5]),
                        ca.horzcat(d3[0], d3[1]), ca.horzcat(d3[1], d3[2]), ca.horzcat(d3[2], d3[3]))
-        jac = ca.Function("jac_dem_jet", [q3, o6], [J], ["q", "out_o"], ["jac_o_q"])
-        h = self._order(q, 0) + self._order(q, 1) + self._order(q, 2)  # h, hx, hy, hxx, hxy, hyy
-        return ca.Function("dem_jet", [q], [ca.vertcat(*h)], ["q"], ["jet"], dict(opts, custom_jacobian=jac))
+        jac = ca.Function(f"jac_dem_jet{suffix}", args3 + [o6], with_c(J, 6), names + ["out_o"], jac_names)
+        h = self._order(q, 0, coeffs) + self._order(q, 1, coeffs) + self._order(q, 2, coeffs)
+        return ca.Function(f"dem_jet{suffix}", args, [ca.vertcat(*h)], names, ["jet"], dict(opts, custom_jacobian=jac))
 
     def _geometry(self, X, q) -> dict:
         return self.local_geometry(q, self.jet(q))
@@ -465,15 +519,50 @@ class DEMTerrain(Terrain):
         if not hasattr(self, "_jet_all"):
             q = ca.MX.sym("q", 2)
             o = {n: self._order(q, n) for n in range(5)}
-            def dv(a, b):  # d^(a+b) h / dx^a dy^b
-                return o[a + b][b]
-            jet = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
-            D = [dv(a + 1, b) if k == 0 else dv(a, b + 1) for (a, b) in jet for k in (0, 1)]
-            E = [dv(a + i, b + j) for (a, b) in jet for (i, j) in ((2, 0), (1, 1), (0, 2))]
-            self._jet_all = ca.Function("dem_jet_all", [q], [ca.vertcat(*[dv(a, b) for a, b in jet]),
-                                                               ca.vertcat(*D), ca.vertcat(*E)],
+            self._jet_all = ca.Function("dem_jet_all", [q], _jet_all_outputs(lambda a, b: o[a + b][b]),
                                         ["q"], ["jet", "D", "E"])
         return self._jet_all
+
+    # The planner's terrain parameters: the coefficients of the derivative splines are linear in
+    # the heights, so a DEM on the same grid changes only numbers, not the NLP's graph.
+    def spline_coefficients(self) -> np.ndarray:
+        """The coefficients of every derivative spline of orders 0 to 4, concatenated.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The input ``c`` of :meth:`parametric_jet_derivatives` (of this terrain, or of any
+            terrain for which :meth:`same_grid` is true).
+        """
+        parts = [part for part, _ in self._coefficient_slices().values() if part is not None]
+        return np.concatenate([part[0].ravel(order="F") for part in parts])
+
+    def parametric_jet_derivatives(self) -> ca.Function:
+        """``jet_all_p(q (2,), c (n,)) -> (jet (6,), D (12,), E (18,))``: :meth:`jet_derivatives`
+        with the spline coefficients ``c`` (:meth:`spline_coefficients`) an input.  For values only:
+        :meth:`parametric_jet` is the differentiable jet."""
+        if not hasattr(self, "_jet_all_p"):
+            q = ca.MX.sym("q", 2)
+            c = ca.MX.sym("c", len(self.spline_coefficients()))
+            o = {n: self._order(q, n, c) for n in range(5)}
+            self._jet_all_p = ca.Function("dem_jet_all_parametric", [q, c], _jet_all_outputs(lambda a, b: o[a + b][b]),
+                                          ["q", "c"], ["jet", "D", "E"])
+        return self._jet_all_p
+
+    def parametric_jet(self) -> ca.Function:
+        """``jet_p(q (2,), c (n,)) -> jet (6,)``: :attr:`jet` with the spline coefficients an input,
+        differentiable twice in ``q`` (explicit derivative splines; its derivative in ``c`` is
+        given as zero)."""
+        if not hasattr(self, "_jet_p"):
+            self._jet_p = self._jet_function(parametric=True)
+        return self._jet_p
+
+    def same_grid(self, other) -> bool:
+        """True if ``other`` is a DEMTerrain on this grid (points, degree and origin), so that its
+        :meth:`spline_coefficients` fit this terrain's :meth:`parametric_jet_derivatives`."""
+        return (isinstance(other, DEMTerrain) and other.degree == self.degree
+                and np.array_equal(other.x, self.x) and np.array_equal(other.y, self.y)
+                and np.array_equal(other.origin, self.origin))
 
     # The simulators' fast path: on each knot span the spline is one polynomial, so one
     # table lookup (the span's coefficients) replaces the six to twenty derivative splines

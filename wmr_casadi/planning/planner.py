@@ -58,6 +58,7 @@ from ..models.signals import Signal
 from ..models.vehicle import Placement, Vehicle
 from ..simulation.vehicle import VehicleSimulator
 from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_interval, lagrange_weights
+from .keepouts import keepouts_from_terrain
 from .obstacles import Obstacle, clearance, signed_distance
 from .settings import Goal, Limits, PlannerSettings
 
@@ -208,13 +209,19 @@ class Planner:
         Limits of single tilt or steering joints (``delta1``) or inputs (``theta1_dot``) by name.
     obstacles : sequence of Obstacle, optional
         Discs and convex polygons that the footprint keeps ``limits.obstacle_margin`` from.
+    keepouts : sequence of KeepOut, optional
+        The terrain keep-outs of ``limits.avoid_slope_above`` / ``avoid_curvature_above``, kept out of
+        as obstacles; None: made here from the terrain
+        (:func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain`).
     """
 
     def __init__(self, vehicle: Vehicle, goal: Goal, limits: Limits, settings: PlannerSettings | None = None,
                  sim_options: IntegratorOptions | None = None, dt_out: float = 0.01,
-                 joint_limits: Mapping[str, float] | None = None, obstacles: Sequence[Obstacle] = ()):
+                 joint_limits: Mapping[str, float] | None = None, obstacles: Sequence[Obstacle] = (),
+                 keepouts: Sequence[Obstacle] | None = None):
         self.vehicle, self.goal, self.limits = vehicle, goal, limits
-        self.obstacles = tuple(obstacles)
+        self.obstacles = tuple(obstacles) + tuple(keepouts or ())
+        self._make_keepouts = keepouts is None
         #: Limits of single joints by name, over the class limits of ``limits`` (see :meth:`joint_bounds`)
         self.joint_limits = dict(joint_limits or {})
         self.settings = settings or PlannerSettings()
@@ -232,6 +239,12 @@ class Planner:
         for j, o in enumerate(self.obstacles):
             if not isinstance(o, Obstacle):
                 raise InputError(f"obstacles[{j}] must be an Obstacle, got {type(o).__name__}")
+        if self._make_keepouts and isinstance(self.goal, Goal):
+            self.goal.validate()
+            o = self.vehicle.terrain.file_origin
+            self.obstacles += keepouts_from_terrain(
+                self.vehicle.terrain, **self.limits.keepout_settings(), goal=(self.goal.x - o[0], self.goal.y - o[1]),
+                margin=self.limits.obstacle_margin, goal_tolerance=self.goal.tolerance)
         self.goal = self._local_goal(self.goal)
         self._check_joint_limits()
 
@@ -305,9 +318,14 @@ class Planner:
         self._tau = self._interval.tau
         self._shapes = self._variables.shapes  # (name, (rows, cols)) of each block of V, for older callers
         self._tilt_eff, self._steer_eff = self._backed_off_limits()
+        # on a DEM the spline coefficients can be parameters too (set_terrain): the goal's come first
+        terrain = veh.terrain
+        self._terrain_parametric = (s.terrain_parameters and self._interval.uses_jets
+                                    and hasattr(terrain, "parametric_jet_derivatives"))
+        self._terrain_c = terrain.spline_coefficients() if self._terrain_parametric else np.zeros(0)
         goal, objective = self._goal_block(), self._objective_block()
         self._lbg, self._ubg, self._g_groups = self._constraint_bounds(goal)
-        V, p = ca.MX.sym("V", self._variables.size), ca.MX.sym("p", GOAL_PARAMETERS)
+        V, p = ca.MX.sym("V", self._variables.size), ca.MX.sym("p", GOAL_PARAMETERS + len(self._terrain_c))
         g, jac_g, hess_lag = self._assemble(V, p, goal, objective)
         self._nlp_opts = self._ipopt_options(jac_g, hess_lag)
         self._nlp = {"x": V, "p": p, "f": objective.value(V), "g": g}
@@ -322,20 +340,24 @@ class Planner:
         The goal enters as the NLP's parameters ``(x, y, cos heading, sin heading)`` and its tolerances
         as bounds of g, so :meth:`set_goal` changes it without building anything."""
         veh = self.vehicle
-        xN, pg = ca.SX.sym("xN", veh.nx), ca.SX.sym("goal", GOAL_PARAMETERS)
-        outN = veh.outputs(xN)
+        xN, pg, c = ca.MX.sym("xN", veh.nx), ca.MX.sym("goal", GOAL_PARAMETERS), ca.MX.sym("c", len(self._terrain_c))
+        if self._terrain_parametric:
+            jet = veh.terrain.parametric_jet()
+            outN = veh.outputs_jets(xN, ca.horzcat(*[jet(xN[k:k + 2], c) for k in veh.layout.contact_sites]))
+        else:
+            outN = veh.outputs(xN)
         P_end, Rp_end = outN[5], outN[4]
         terms = [(P_end[0] - pg[0]) ** 2 + (P_end[1] - pg[1]) ** 2]
         if self.goal.heading is not None:
             fwd = Rp_end[:, 1]
             terms += [pg[2] * fwd[1] - pg[3] * fwd[0], pg[2] * fwd[0] + pg[3] * fwd[1]]
         gg = ca.vertcat(*terms)
-        lam = ca.SX.sym("lam_goal", gg.numel())
+        lam = ca.MX.sym("lam_goal", gg.numel())
         Jg = ca.jacobian(gg, xN)
         Hg = ca.triu(ca.hessian(ca.dot(lam, gg), xN)[0])
         lower, upper = self._goal_bounds(self.goal)
-        return _Block(value=ca.Function("goal", [xN, pg], [gg, ca.vertcat(*Jg.nonzeros())]),
-                      hessian=ca.Function("goal_hessian", [xN, lam, pg], [ca.vertcat(*Hg.nonzeros())]),
+        return _Block(value=ca.Function("goal", [xN, pg, c], [gg, ca.vec(Jg.nz[:])]),
+                      hessian=ca.Function("goal_hessian", [xN, lam, pg, c], [ca.vec(Hg.nz[:])]),
                       hess=_triplet(Hg), jac=_triplet(Jg), lower=lower, upper=upper)
 
     def _goal_bounds(self, goal: Goal) -> tuple:
@@ -349,10 +371,10 @@ class Planner:
             upper += [st, np.inf]
         return np.array(lower), np.array(upper)
 
-    def _goal_parameters(self) -> np.ndarray:
-        """The NLP's parameters (GOAL_PARAMETERS,) for ``self.goal``."""
+    def _parameters(self) -> np.ndarray:
+        """The NLP's parameters: the goal's (GOAL_PARAMETERS,), then the terrain's spline coefficients."""
         h = self.goal.heading or 0.0
-        return np.array([self.goal.x, self.goal.y, math.cos(h), math.sin(h)])
+        return np.r_[self.goal.x, self.goal.y, math.cos(h), math.sin(h), self._terrain_c]
 
     def set_goal(self, goal: Goal) -> None:
         """Plan to ``goal`` from now on, without rebuilding the NLP (its position and tolerances are
@@ -375,6 +397,41 @@ class Planner:
         start = self._N * self._interval.n_residuals
         self._lbg[start:], self._ubg[start:] = lower, upper
         self.goal = goal
+
+    def set_terrain(self, terrain) -> None:
+        """Plan on ``terrain`` from now on (a new map of the same ground).
+
+        With ``settings.terrain_parameters`` its spline coefficients are the NLP's parameters and
+        nothing is rebuilt; otherwise the NLP's graph is assembled again from the interval blocks
+        (compiled blocks come from the disk cache: no compilation, about the warm build time).  The
+        vehicle for the initial guess and the re-simulation is made anew on ``terrain`` (same
+        description).
+
+        Parameters
+        ----------
+        terrain : DEMTerrain
+            On the grid of the planner's terrain: the same points, degree and origin
+            (``DEMTerrain(x, y, new_heights)`` with the old ``x`` and ``y``).
+        """
+        old = self.vehicle.terrain
+        if not hasattr(old, "same_grid"):
+            raise InputError(f"`terrain`: this planner's terrain is a {type(old).__name__}, not a DEMTerrain; "
+                             f"only a DEM's heights can change, other terrains need a new Planner")
+        if not old.same_grid(terrain):
+            if not isinstance(terrain, type(old)):
+                got = type(terrain).__name__
+            else:
+                got = (f"{len(terrain.x)} x {len(terrain.y)} points of degree {terrain.degree} over "
+                       f"{terrain.describe_domain()}")
+            raise InputError(f"`terrain` must be a DEMTerrain on the planner's grid ({len(old.x)} x {len(old.y)} "
+                             f"points of degree {old.degree} over {old.describe_domain()}), got {got}; "
+                             f"another grid needs a new Planner")
+        self.vehicle = Vehicle(terrain, self.vehicle.description)
+        if self._terrain_parametric:
+            self._terrain_c = terrain.spline_coefficients()
+            self._P_nodes = self.vehicle.outputs.map(self._N + 1)
+        else:
+            self._build()
 
     def _objective_block(self) -> "_Block":
         """T (or the effort) plus input smoothing, on ``V`` directly (it is quadratic)."""
@@ -408,7 +465,7 @@ class Planner:
             groups.append(("heading", [(N * nc + 1, N * nc + ng)]))
         return lbg, ubg, groups
 
-    def _site_jets(self, V) -> tuple:
+    def _site_jets(self, V, c) -> tuple:
         """The height jets (6, N n_sites) at the contact sites of every interval, and their first (12, .)
         and second (18, .) derivatives in the site's (ug, vg); empty off a spline terrain."""
         interval, terrain = self._interval, self.vehicle.terrain
@@ -416,6 +473,11 @@ class Planner:
             return ca.MX(JET_SIZE, 0), ca.MX(2 * JET_SIZE, 0), ca.MX(3 * JET_SIZE, 0)
         n = self._N * interval.n_sites
         q = ca.reshape(V[self._variables.site_index(interval.sites).ravel(order="F").tolist()], 2, n)
+        if self._terrain_parametric:
+            # one coefficient vector for every site (not repeated n times); the residual's jets come
+            # from the differentiable jet Function, as below
+            _, D, E = terrain.parametric_jet_derivatives().map(n, [False, True], [False] * 3)(q, c)
+            return terrain.parametric_jet().map(n, [False, True], [False])(q, c), D, E
         _, D, E = terrain.jet_derivatives().map(n)(q)
         # the residual takes the jets from the jet Function itself, whose custom Jacobians
         # keep g differentiable by CasADi too (the derivative blocks use D and E)
@@ -438,16 +500,17 @@ class Planner:
         j_scale = ca.DM(np.tile(np.where(interval.jac_cols == 0, 1.0 / N, 1.0)[:, None], (1, N)))
         h_scale = ca.DM(np.tile((1.0 / N) ** ((interval.hess_rows == 0).astype(int)
                                               + (interval.hess_cols == 0).astype(int))[:, None], (1, N)))
-        jets, D, E = self._site_jets(V)
+        pg, c = p[:GOAL_PARAMETERS], p[GOAL_PARAMETERS:]
+        jets, D, E = self._site_jets(V, c)
         xN = V[idxN.tolist()]
         data = np.concatenate([o.data for o in self.obstacles]) if self.obstacles else np.zeros(0)
         O = ca.repmat(ca.DM(data), 1, N)  # the obstacles' numbers, the same in every interval
-        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets, O)), goal.value(xN, p)[0])
+        g = ca.vertcat(ca.vec(self._map_intervals(interval.residual)(w, jets, O)), goal.value(xN, pg, c)[0])
         nG = int(g.numel())
         # Jacobian: every nonzero belongs to exactly one block
         rows = np.concatenate([k * nc + interval.jac_rows for k in range(N)] + [N * nc + goal.jac[0]])
         cols = np.concatenate([idx[interval.jac_cols, k] for k in range(N)] + [idxN[goal.jac[1]]])
-        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D, O) * j_scale), goal.value(xN, p)[1])
+        values = ca.vertcat(ca.vec(self._map_intervals(interval.jacobian)(w, jets, D, O) * j_scale), goal.value(xN, pg, c)[1])
         order = np.lexsort((rows, cols))
         spJ = ca.Sparsity.triplet(nG, nV, rows[order].tolist(), cols[order].tolist())
         Jmat = ca.MX(spJ, values[order.tolist()])
@@ -455,7 +518,7 @@ class Planner:
         # Hessian: blocks overlap (T, shared nodes and inputs), so nonzeros are summed
         lam_k = ca.reshape(lam_g[:N * nc], nc, N)
         hv = ca.vertcat(ca.vec(self._map_intervals(interval.hessian)(w, lam_k, jets, D, E, O) * h_scale),
-                        goal.hessian(xN, lam_g[N * nc:], p), lam_f * objective.hessian(V))
+                        goal.hessian(xN, lam_g[N * nc:], pg, c), lam_f * objective.hessian(V))
         hrow = np.concatenate([idx[interval.hess_rows, k] for k in range(N)] + [idxN[goal.hess[0]], objective.hess[0]])
         hcol = np.concatenate([idx[interval.hess_cols, k] for k in range(N)] + [idxN[goal.hess[1]], objective.hess[1]])
         jac_g = ca.Function("nlp_jac_g", [V, p], [g, Jmat], ["x", "p"], ["g", "jac_g_x"])
@@ -724,11 +787,12 @@ class Planner:
         return lam_g, self._pack(moved)
 
     def replan(self, state, t: float, previous: Plan, validate: bool = True, progress=None,
-               goal: Optional[Goal] = None) -> Plan:
+               goal: Optional[Goal] = None, terrain=None) -> Plan:
         """Re-plan from the full state of a running vehicle, warm-started from ``previous`` shifted by ``t``.
 
         The NLP is the one built (same limits, N): the initial state (a bound), the start point and,
-        if given, the goal (parameters, see :meth:`set_goal`) change, so nothing is rebuilt.  No
+        if given, the goal and the terrain's heights (parameters, see :meth:`set_goal` and
+        :meth:`set_terrain`) change, so nothing is rebuilt.  No
         refinement re-solves (see :meth:`solve`).
 
         Parameters
@@ -745,7 +809,16 @@ class Planner:
         progress
             As for :meth:`solve`.
         goal : Goal, optional
-            A new goal (kept for later solves, as :meth:`set_goal`); the warm start is still ``previous``.
+            A new goal (kept for later solves, as :meth:`set_goal`).
+        terrain : DEMTerrain, optional
+            A new map on the same grid (kept for later solves, as :meth:`set_terrain`).
+
+        Notes
+        -----
+        With the same goal and map, IPOPT starts from the shifted primal and multipliers with a
+        barrier parameter of 1e-9 (an unchanged problem then converges in one iteration).  A new
+        goal or map moves the optimum: then only the shifted primal is the start, from the planner's
+        ``mu_init`` (a goal 0.1 m aside took 121 iterations from the shifted multipliers, 27 without).
 
         Returns
         -------
@@ -754,13 +827,18 @@ class Planner:
         """
         if goal is not None:
             self.set_goal(goal)
+        if terrain is not None:
+            self.set_terrain(terrain)
         placement = self.placement_of(state)
         guess = self.shifted_guess(previous, float(t), placement.x0)
-        lam_g, lam_x = self._shifted_multipliers(previous, float(t), float(guess[self._variables.offsets["T"]]))
-        start = Plan(False, "", "", previous.t, previous.inputs, previous.states, previous.platform_p, 0.0, 0.0, 0, 0.0,
-                     self.goal, self.limits, warm_start={"x": guess, "lam_g": lam_g, "lam_x": lam_x})
         self._set_limits(*self._backed_off_limits())
-        plan = self._solve_once(placement, warm=start, validate=validate, progress=as_progress(progress))
+        if goal is not None or terrain is not None:
+            plan = self._solve_once(placement, guess=guess, validate=validate, progress=as_progress(progress))
+        else:
+            lam_g, lam_x = self._shifted_multipliers(previous, float(t), float(guess[self._variables.offsets["T"]]))
+            start = Plan(False, "", "", previous.t, previous.inputs, previous.states, previous.platform_p, 0.0, 0.0, 0,
+                         0.0, self.goal, self.limits, warm_start={"x": guess, "lam_g": lam_g, "lam_x": lam_x})
+            plan = self._solve_once(placement, warm=start, validate=validate, progress=as_progress(progress))
         if not validate and plan.solver_converged:
             plan.success, plan.message = True, "re-plan converged (not re-simulated)"
         return plan
@@ -859,7 +937,7 @@ class Planner:
             if getattr(self, "_robust_solver", None) is None:
                 self._robust_solver = ca.nlpsol("planner_robust", "ipopt", self._nlp, self._variant_options("robust"))
             solver, kind = self._robust_solver, "robust"
-        args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": self._goal_parameters()}
+        args = {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": self._parameters()}
         if warm is not None and warm.warm_start.get("x") is not None and len(warm.warm_start["x"]) == len(lbx):
             if self._warm_solver is None:
                 self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, self._variant_options("warm"))
@@ -1003,7 +1081,7 @@ class _IterationReport(ca.Callback):
         if name in ("g", "lam_g"):
             return ca.Sparsity.dense(self._ng)
         if name == "lam_p":
-            return ca.Sparsity.dense(GOAL_PARAMETERS)
+            return ca.Sparsity.dense(GOAL_PARAMETERS + len(self.planner._terrain_c))
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):

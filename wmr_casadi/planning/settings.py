@@ -44,6 +44,25 @@ class Limits(Settings):
     obstacle_margin: float = setting(0.0, minimum=0)
     """Least distance (m) between the platform footprint (the triangle of the wheel contacts) and
     every obstacle."""
+    avoid_slope_above: Optional[float] = setting(None, positive=True)
+    """Keep out of the ground steeper than this (``|grad h|``, dimensionless: 0.3 is 16.7 degrees):
+    convex keep-out polygons made from the terrain
+    (:func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain`); None: no such keep-outs."""
+    avoid_curvature_above: Optional[float] = setting(None, positive=True)
+    """Keep out of the ground more concave than this (1/m; the wheel's ``1 / (r1 + r2)``: where it
+    would touch the ground at a second point); None: no such keep-outs."""
+    keepout_spacing: Optional[float] = setting(None, positive=True)
+    """Sampling step (m) of the terrain keep-outs; None: a DEM's own grid, else 0.1 m."""
+    keepout_overreach: Optional[float] = setting(None, positive=True)
+    """How far (m) a keep-out polygon may reach past the flagged points; None: three grid steps."""
+    keepout_max_polygons: int = setting(64, minimum=1)
+    """Most terrain keep-out polygons (more is an error that says what to change)."""
+
+    def keepout_settings(self) -> dict:
+        """The keyword arguments of :func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain` that
+        these limits set."""
+        return {k: getattr(self, k) for k in ("avoid_slope_above", "avoid_curvature_above", "keepout_spacing",
+                                              "keepout_overreach", "keepout_max_polygons")}
 
 
 @dataclass
@@ -86,3 +105,9 @@ class PlannerSettings(Settings):
     mu_init: float = setting(1e-3, positive=True)
     """IPOPT's initial barrier parameter; the initial guess is a simulated, consistent motion, so a
     small value (IPOPT's default is 0.1) saves a third of the iterations."""
+    terrain_parameters: bool = setting(False)
+    """Make a DEM's spline coefficients parameters of the NLP, so that
+    :meth:`~wmr_casadi.planning.planner.Planner.set_terrain` (a new map on the same grid) changes
+    numbers only.  CasADi evaluates B-splines with parametric coefficients about 9x slower (the
+    height jets then take most of each iteration), so off by default: ``set_terrain`` then rebuilds
+    the NLP's graph from the cached compiled blocks instead."""

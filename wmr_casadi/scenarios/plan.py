@@ -8,6 +8,7 @@ from ..errors import InputError, WmrError
 from ..simulation.integrators import IntegratorOptions
 from ..models.description import VehicleDescription
 from ..models.vehicle import Placement, Vehicle
+from ..planning.keepouts import keepouts_from_terrain
 from ..planning.obstacles import Obstacle
 from ..planning.planner import Planner
 from ..planning.settings import Goal, Limits, PlannerSettings
@@ -44,8 +45,9 @@ class PlanScenario:
         return place_initial(vehicle, self.initial, self.path)
 
     def planner(self, vehicle: Vehicle | None = None) -> Planner:
+        # the terrain keep-outs were made on reading (errors name the file): they are in `obstacles`
         return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out,
-                       joint_limits=self.joint_limits, obstacles=self.obstacles)
+                       joint_limits=self.joint_limits, obstacles=self.obstacles, keepouts=())
 
 
 def plan_scenario(data: dict, path: Path) -> PlanScenario:
@@ -58,6 +60,9 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     ``compare_inputs`` (the inputs of the straight drive that the figures compare the plan with).
     Each ``[[obstacles]]`` table is a disc (``center = [x, y]``, ``radius``) or a convex polygon
     (``vertices = [[x, y], ...]``) that the footprint keeps ``[limits] obstacle_margin`` from.
+    ``[limits] avoid_slope_above`` (``|grad h|``) and ``avoid_curvature_above`` (1/m) add keep-out
+    polygons made from the terrain (:func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain`, with
+    its ``keepout_spacing``, ``keepout_overreach`` and ``keepout_max_polygons``) after them.
 
     Parameters
     ----------
@@ -91,8 +96,23 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     if not terrain.contains(goal.x, goal.y):
         raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
                          f"({terrain.describe_domain()})")
+    if limits.avoid_slope_above is not None or limits.avoid_curvature_above is not None:
+        obstacles += _keepouts(terrain, parts.initial, goal, limits, src)
     return PlanScenario(path, parts.params, terrain, parts.initial, goal, limits, settings, parts.dt_out,
                         parts.options, compare, desc, joint_limits, obstacles)
+
+
+def _keepouts(terrain, initial: dict, goal: Goal, limits: Limits, src: str) -> tuple:
+    """The keep-outs of ``[limits] avoid_slope_above`` / ``avoid_curvature_above`` (and the ``keepout_*``
+    settings), refused where one covers the start or the goal; errors name the file and the section."""
+    o = terrain.file_origin   # the file's coordinates; the keep-outs are in the terrain's, as obstacles are
+    start = (initial["x"] - o[0], initial["y"] - o[1]) if "x" in initial and "y" in initial else None
+    try:
+        return keepouts_from_terrain(terrain, **limits.keepout_settings(), start=start,
+                                     goal=(goal.x - o[0], goal.y - o[1]), margin=limits.obstacle_margin,
+                                     goal_tolerance=goal.tolerance)
+    except WmrError as exc:
+        raise type(exc)(f"{src}: [limits] {exc}") from None
 
 
 def _obstacles(raw, src: str) -> tuple:
