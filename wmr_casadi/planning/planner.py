@@ -456,7 +456,10 @@ class Planner:
         ``[(name, [(start, stop), ...]), ...]``."""
         interval, N = self._interval, self._N
         nc, ng = interval.n_residuals, len(goal.lower)
-        lower, upper = interval.bounds(self._tilt_eff, self._steer_eff, self.limits.obstacle_margin)
+        # the obstacle margin widened by the back-off, as the tilt limits are narrowed: the re-simulation
+        # differs from the plan by the collocation error (a plan came 0.1 mm inside a 0.1 m margin)
+        margin = self.limits.obstacle_margin * (1 + self.settings.backoff)
+        lower, upper = interval.bounds(self._tilt_eff, self._steer_eff, margin)
         lbg = np.concatenate([np.tile(lower, N), goal.lower])
         ubg = np.concatenate([np.tile(upper, N), goal.upper])
         groups = [(name, [(k * nc + a, k * nc + b) for k in range(N)]) for name, a, b in interval.groups]

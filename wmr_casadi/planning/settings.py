@@ -80,8 +80,9 @@ class PlannerSettings(Settings):
     t_max: float = setting(60.0, positive=True)
     """Largest final time (s); the fixed final time for 'effort'."""
     backoff: float = setting(0.1, minimum=0, below=1)
-    """Fraction by which the plan tightens the tilt limit and the goal tolerance, so that the
-    re-simulation (which differs from the plan by the collocation error) stays inside."""
+    """Fraction by which the plan tightens the tilt limit and the goal tolerance (and widens the
+    obstacle margin), so that the re-simulation (which differs from the plan by the collocation
+    error) stays inside."""
     smoothing: float = setting(1e-3, minimum=0)
     """Weight of the squared input changes (normalised by the limits) added to the objective."""
     check_points: int = setting(4, minimum=1)
