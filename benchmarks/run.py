@@ -110,25 +110,12 @@ def main():
     process()
 
 
-def process(repeat: int = 3):
-    """``wmr simulate`` of case 3 as a whole process (warm model cache), best of ``repeat``: the
-    import, the model build, the run, the trajectory and the figures."""
+def process():
+    """``wmr simulate`` of case 3 as a whole process (warm model cache), and its stages and figures:
+    ``benchmarks/command.py``, in a process of its own (pinned to this one CPU, as the rows above)."""
     import subprocess
-    import tempfile
-    wmr = [sys.executable, "-m", "wmr_casadi.apps.cli"]
-    case = str(ROOT / "problems" / "vehicle_case3_bumps.toml")
-    with tempfile.TemporaryDirectory() as tmp:
-        times = []
-        for _ in range(repeat + 1):  # the first one warms the compiled-model cache
-            tic = time.perf_counter()
-            subprocess.run([*wmr, "simulate", case, "--out", tmp, "--quiet"], check=True, capture_output=True,
-                           cwd=ROOT)
-            times.append(time.perf_counter() - tic)
-        tic = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import wmr_casadi.apps.cli"], check=True, cwd=ROOT)
-        t_import = time.perf_counter() - tic
-    print(f"\nwmr simulate {Path(case).name} as a process: {min(times[1:]):.2f} s "
-          f"(best of {repeat}, warm cache; python + import of the command alone {t_import:.2f} s)")
+    print()
+    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "command.py")], check=True, cwd=ROOT)
 
 
 if __name__ == "__main__":

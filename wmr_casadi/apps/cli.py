@@ -98,8 +98,9 @@ def cmd_simulate(args) -> int:
             return _interrupted(exc.partial, folder, out)
         wall = time.perf_counter() - tic
         traj.to_npz(folder / "trajectory.npz")
-        write_path_outputs(traj, folder.dir)  # path.geojson, and the path over the DEM's hillshade
-        if traj.success or len(traj.t) >= 5:
+        # path.geojson, and the path over the DEM's hillshade unless the figures are off
+        write_path_outputs(traj, folder.dir, "path_map.png" if args.figures else None)
+        if args.figures and (traj.success or len(traj.t) >= 5):
             traj.plot(folder.dir)
         folder.commit()
     if not traj.success:
@@ -110,7 +111,8 @@ def cmd_simulate(args) -> int:
     print(f"scenario {args.file}")
     print(traj.summary())
     print(f"total wall time including model build {wall:.3f} s")
-    print(f"wrote {out / 'trajectory.npz'} and figures in {_where(args, out)}")
+    what = "figures" if args.figures else "path.geojson (no figures: --no-figures)"
+    print(f"wrote {out / 'trajectory.npz'} and {what} in {_where(args, out)}")
     return 0
 
 
@@ -418,6 +420,9 @@ def main(argv=None) -> int:
     p.add_argument("file", help="scenario file (.toml)")
     p.add_argument("--out", default=None, help="output folder (default: out)")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    p.add_argument("--figures", action=argparse.BooleanOptionalAction, default=True,
+                   help="write the PNG figures (default); --no-figures writes trajectory.npz and path.geojson "
+                        "only, without loading matplotlib (and removes the figures of an earlier run in --out)")
     p.set_defaults(func=cmd_simulate)
     p = sub.add_parser("plan", help="plan slip-free inputs to a goal, then re-simulate them")
     p.add_argument("file", help="planning scenario file (.toml)")

@@ -25,10 +25,13 @@ __all__ = ["OutputFolder", "OWNS", "PENDING", "strict", "write_json", "replace_f
 #: when it must exit from inside a computation that does not return, see ``apps/cli.py``).
 PENDING: set = set()
 
+#: The figures of ``wmr plan`` (named, not ``plan_*.png``: a run's ``plan_view.png`` is the simulation's).
+PLAN_FIGURES = ("plan_inputs.png", "plan_tilts.png", "plan_path.png", "plan_map.png")
 #: The files each command owns in its --out folder (glob patterns; ``!`` marks kinds it leaves alone).
 OWNS = {
-    "simulate": ("trajectory.npz", "path.geojson", "*.png", "!plan_*.png", "!compare_*.png", "!sweep.png"),
-    "plan": ("plan.npz", "trajectory.npz", "path.geojson", "summary.json", "plan_*.png"),
+    "simulate": ("trajectory.npz", "path.geojson", "*.png", *(f"!{name}" for name in PLAN_FIGURES),
+                 "!compare_*.png", "!sweep.png"),
+    "plan": ("plan.npz", "trajectory.npz", "path.geojson", "summary.json", *PLAN_FIGURES),
     "compare": ("compare.json", "compare_*.png"),
     "sweep": ("sweep.csv", "sweep.png"),
 }
@@ -54,10 +57,16 @@ def strict(value: Any) -> Any:
     return value
 
 
-def write_json(path: str | Path, data: Any) -> Path:
-    """Write ``data`` as strict JSON (``null`` for a missing number; never ``NaN``)."""
+def write_json(path: str | Path, data: Any, indent: int | None = 2) -> Path:
+    """Write ``data`` as strict JSON (``null`` for a missing number; never ``NaN``).
+
+    ``indent=None`` writes it on one line without spaces: json's C encoder then does the work (an
+    indented dump runs in Python, five times slower on a path of thousands of points, and the file
+    is three times larger).
+    """
     path = Path(path)
-    path.write_text(json.dumps(strict(data), indent=2, allow_nan=False))
+    compact = (",", ":") if indent is None else None
+    path.write_text(json.dumps(strict(data), indent=indent, separators=compact, allow_nan=False))
     return path
 
 

@@ -98,7 +98,7 @@ def add_terrain_commands(tsub) -> None:
     s.set_defaults(func=cmd_terrain_show)
 
 
-def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> list:
+def write_path_outputs(traj, folder: Path, map_name: str | None = "path_map.png") -> list:
     """Write ``path.geojson`` (paths in the DEM's CRS) and, on a DEM terrain, the path over its hillshade.
 
     Parameters
@@ -106,8 +106,8 @@ def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> li
     traj : Trajectory
     folder : Path
         The output folder.
-    map_name : str
-        File name of the map.
+    map_name : str or None
+        File name of the map; None: no map (``wmr simulate --no-figures``).
 
     Returns
     -------
@@ -115,13 +115,12 @@ def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> li
         The names of the files written.
     """
     folder = Path(folder)
-    write_json(folder / "path.geojson", path_geojson(traj, name="path"))
+    write_json(folder / "path.geojson", path_geojson(traj, name="path"), indent=None)  # thousands of points
     names = ["path.geojson"]
     terrain = traj.terrain
-    if terrain is not None and hasattr(terrain, "z") and len(traj.t):
-        import matplotlib.pyplot as plt
+    if map_name is not None and terrain is not None and hasattr(terrain, "z") and len(traj.t):
+        from ..viz.canvas import close_figure, save_png
         from ..viz.maps import terrain_map
-        from ..viz.plots import PNG_OPTIONS
         files = traj.file_coordinates()
         o = traj.origin
         paths = {}
@@ -131,7 +130,7 @@ def write_path_outputs(traj, folder: Path, map_name: str = "path_map.png") -> li
             paths[f"contact {w + 1}"] = files["contact_point"][:, w]
         fig = terrain_map(terrain.x + o[0], terrain.y + o[1], terrain.z, paths=paths, title="path over the terrain",
                           crs=traj.crs)
-        fig.savefig(folder / map_name, dpi=110, pil_kwargs=PNG_OPTIONS)  # a hillshade: zlib level 6 took half the time
-        plt.close(fig)
+        save_png(fig, folder / map_name)  # a hillshade: zlib level 6 took half the time
+        close_figure(fig)
         names.append(map_name)
     return names

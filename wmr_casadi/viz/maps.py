@@ -9,10 +9,15 @@ import math
 
 import numpy as np
 
-__all__ = ["hillshade", "terrain_map", "scale_length", "label_file_coordinates"]
+from .canvas import new_subplots, title as set_title
 
-#: Largest number of grid points drawn along an axis (larger grids are thinned for the picture).
-MAX_PIXELS = 1200
+__all__ = ["hillshade", "shaded_relief", "terrain_map", "scale_length", "label_file_coordinates"]
+
+#: Margins of :func:`terrain_map`'s 7.5 x 6.5 in figure (fractions); its equal axes are centred in them.
+MAP_MARGINS = dict(left=0.13, right=0.95, bottom=0.09, top=0.94)
+#: Largest number of grid points drawn along an axis (larger grids are thinned for the picture): about
+#: the width of the map's axes in pixels (7.5 in at 110 dpi for a run's map, 130 for ``wmr terrain show``)
+MAX_PIXELS = 800
 
 
 def hillshade(x: np.ndarray, y: np.ndarray, z: np.ndarray, azimuth: float = 315.0,
@@ -36,6 +41,39 @@ def hillshade(x: np.ndarray, y: np.ndarray, z: np.ndarray, azimuth: float = 315.
     light = np.array([math.sin(az) * math.cos(alt), math.cos(az) * math.cos(alt), math.sin(alt)])
     shade = (-hx * light[0] - hy * light[1] + light[2]) / np.sqrt(1 + hx ** 2 + hy ** 2)
     return np.clip(shade, 0.0, 1.0)
+
+
+def shaded_relief(x: np.ndarray, y: np.ndarray, z: np.ndarray, tint: float = 0.35) -> np.ndarray:
+    """The hillshade in grey under the heights in the ``terrain`` colours at opacity ``tint``, as one image.
+
+    What drawing the two images over each other gives, blended here once: the figure then resamples
+    one image instead of two.
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+    y : ndarray, shape (ny,)
+    z : ndarray, shape (nx, ny)
+        Heights (m); NaN holes are transparent, their neighbours unshaded.
+    tint : float
+        Opacity of the height colours over the grey shade.
+
+    Returns
+    -------
+    ndarray, shape (nx, ny, 4)
+        RGBA in [0, 1].
+    """
+    from matplotlib import colormaps
+    shade = hillshade(x, y, z)
+    # beside a hole the slope is unknown: no shade there (white, as the blank shade layer left it)
+    shade = np.where(np.isfinite(shade), shade, 1.0)
+    ok = np.isfinite(z)
+    lo, hi = (np.min(z[ok]), np.max(z[ok])) if ok.any() else (0.0, 1.0)
+    level = np.where(ok, (z - lo) / (hi - lo) if hi > lo else 0.0, 0.0)
+    rgba = colormaps["terrain"](level)
+    rgba[..., :3] = (1 - tint) * shade[..., None] + tint * rgba[..., :3]
+    rgba[..., 3] = ok
+    return rgba
 
 
 def scale_length(width: float) -> float:
@@ -72,12 +110,10 @@ def terrain_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, paths: dict | No
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
     x, y, z = _thin(np.asarray(x, float), np.asarray(y, float), np.asarray(z, float))
-    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    fig, ax = new_subplots(figsize=(7.5, 6.5))
     ext = (x[0], x[-1], y[0], y[-1])
-    ax.imshow(hillshade(x, y, z).T, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1, interpolation="bilinear")
-    ax.imshow(z.T, origin="lower", extent=ext, cmap="terrain", alpha=0.35, interpolation="bilinear")
+    ax.imshow(shaded_relief(x, y, z).transpose(1, 0, 2), origin="lower", extent=ext, interpolation="bilinear")
     if np.isfinite(z).any() and np.nanmax(z) > np.nanmin(z):
         cs = ax.contour(x, y, z.T, levels=levels, colors="k", linewidths=0.5, alpha=0.7)
         ax.clabel(cs, fontsize=7, fmt="%.4g")
@@ -96,8 +132,9 @@ def terrain_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, paths: dict | No
     ax.set_ylabel("y" + unit)
     ax.set_aspect("equal")
     ax.ticklabel_format(useOffset=False, style="plain")
-    ax.set_title(title)
-    fig.tight_layout()
+    set_title(ax, title)
+    # fixed margins, room for 7-digit file coordinates: a tight layout drew the whole map once more
+    fig.subplots_adjust(**MAP_MARGINS)
     return fig
 
 

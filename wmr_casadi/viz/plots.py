@@ -3,21 +3,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline") \
-        and not matplotlib.is_interactive():
-    matplotlib.use("Agg")  # batch runs and CI have no display
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.patches  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .maps import label_file_coordinates  # noqa: E402
+# matplotlib is imported by the first figure (see .canvas): a command that draws none never loads it,
+# and one that only writes PNG files never loads pyplot
+from .canvas import close_figure, legend, new_figure, new_subplots, save_png, title
+from .maps import label_file_coordinates
 
 __all__ = ["plot_wheel", "plot_vehicle", "plot_transfers", "plot_plan", "save_figures", "terrain_surface", "terrain_contours"]
 
 WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
+#: Height of a 3-D figure's title over its axes (fraction of their height): above the legend and the
+#: z tick labels, where matplotlib's search would put it, without the search (half of the 3-D draw)
+TITLE_3D = 1.07
 #: Fixed margins of the run figures, by shape (figure fractions, for their sizes and labels):
 #: ``tight_layout`` or a constrained layout measures every tick label once more, which took more
 #: than half of the time to write a run's figures
@@ -25,9 +23,6 @@ MARGINS = {"line": dict(left=0.15, right=0.97, bottom=0.14, top=0.91),        # 
            "column": dict(left=0.13, right=0.97, bottom=0.08, top=0.95, hspace=0.15),  # 6 x 6, 3 x 1
            "plan": dict(left=0.13, right=0.9, bottom=0.09, top=0.94),         # 5.5 x 5.5, a colour bar
            "grid": dict(left=0.07, right=0.98, bottom=0.11, top=0.85, wspace=0.35, hspace=0.3)}  # 9 x 4.5, 2 x 3
-#: PNG compression of :func:`save_figures`: zlib level 1 writes several times faster than the
-#: default 6, and the files are only somewhat larger (the figures are lines and flat colours)
-PNG_OPTIONS = {"compress_level": 1}
 
 
 def terrain_surface(ax, terrain, points=None, n: int = 60, pad: float = 0.5, alpha: float = 0.5):
@@ -39,6 +34,10 @@ def terrain_surface(ax, terrain, points=None, n: int = 60, pad: float = 0.5, alp
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
+    from matplotlib.ticker import MaxNLocator
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        # at most 6 round ticks an axis (up to 9 by default): the ticks and their labels are most of a 3-D draw
+        axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
     return ax
 
 
@@ -50,13 +49,13 @@ def terrain_contours(fig, ax, terrain, points, pad: float):
     fig.colorbar(cs, ax=ax, label="z (m)")
 
 
-def _finish_plan_view(fig, ax, title: str, tight: bool = True) -> None:
+def _finish_plan_view(fig, ax, heading: str, tight: bool = True) -> None:
     """Equal axes, labels, legend and title of a plan view (x, y in metres); ``tight``: a tight layout."""
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.legend(fontsize=7)
-    ax.set_title(title)
+    legend(ax, fontsize=7)
+    title(ax, heading)
     if tight:
         fig.tight_layout()
 
@@ -65,49 +64,59 @@ def plot_wheel(traj) -> dict:
     """Single-wheel figures: terrain (paper fig. 5), u, v, psi over time (fig. 6), traces (fig. 7)."""
     figs = {}
     pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
-    fig = plt.figure(figsize=(6, 5))
+    fig = new_figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     terrain_surface(ax, traj.terrain, pts if not traj.terrain.bounded() else None)
-    ax.set_title("Terrain")
+    title(ax, "Terrain", y=TITLE_3D)
     figs["terrain"] = fig
 
-    fig, axes = plt.subplots(3, 1, figsize=(6, 6), sharex=True, gridspec_kw=MARGINS["column"])
+    fig, axes = new_subplots(3, 1, figsize=(6, 6), sharex=True, gridspec_kw=MARGINS["column"])
     for ax, k, label in zip(axes, (0, 1, 4), ("u (rad)", "v (rad)", "psi (rad)")):
         ax.plot(traj.t, traj.contact_coords[:, 0, k])
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
-    axes[0].set_title("Wheel contact coordinates")
+    title(axes[0], "Wheel contact coordinates")
     figs["coordinates"] = fig
 
-    fig = plt.figure(figsize=(6, 5))
+    fig = new_figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     terrain_surface(ax, traj.terrain, pts, alpha=0.3)
     c, p = traj.wheel_center[:, 0], traj.contact_point[:, 0]
     ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:red", label="wheel centre")
     ax.plot(p[:, 0], p[:, 1], p[:, 2], color="k", label="contact point")
-    ax.legend()
-    ax.set_title("Traces of wheel centre and contact point")
+    ax.legend(loc="upper left")  # a 3-D view: its projected lines are not known before the draw
+    title(ax, "Traces of wheel centre and contact point", y=TITLE_3D)
     figs["traces"] = fig
     figs.update(plot_transfers(traj))
     return figs
 
 
 def plot_vehicle(traj) -> dict:
-    """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17)."""
-    figs = {}
-    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
+    """Vehicle figures: tilts (paper figs. 8, 12, 15), constraints (9, 13, 16), loci (10, 14, 17), the
+    plan view, the platform's coordinates and, with contact transfers, :func:`plot_transfers`'s."""
+    figs = {name: draw(traj) for name, draw in VEHICLE_FIGURES.items()}
+    figs.update(plot_transfers(traj))
+    return figs
+
+
+def _tilts_figure(traj):
+    """The lateral tilt of each tilt joint over time."""
+    fig, ax = new_subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     for k in traj.layout.joint_columns("tilt"):
         ax.plot(traj.t, traj.joints[:, k], label=traj.joint_names[k])
     ax.set_xlabel("t (s)")
     ax.set_ylabel("lateral tilt (rad)")
     if traj.layout.joint_columns("tilt"):
-        ax.legend()
+        legend(ax)
     ax.grid(True, alpha=0.3)
-    ax.set_title("Lateral tilts of the wheels")
-    figs["tilts"] = fig
+    title(ax, "Lateral tilts of the wheels")
+    return fig
 
-    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
+
+def _constraints_figure(traj):
+    """The absolute residual of each closure equation over time (log scale)."""
+    fig, ax = new_subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     floor = 1e-17
     for k, name in enumerate(traj.closure_names):
         ax.semilogy(traj.t, np.maximum(np.abs(traj.closure[:, k]), floor), label=name, lw=1)
@@ -115,51 +124,69 @@ def plot_vehicle(traj) -> dict:
     ax.set_ylabel("|residual| (m or rad)")
     # a decade per major tick is enough to read residuals; the minor ticks of a dozen decades
     # took a third of the time to draw the figure
-    ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    from matplotlib.ticker import LogFormatter, NullLocator
+    ax.yaxis.set_minor_locator(NullLocator())
     # labels 1e-10 rather than typeset powers: mathtext's parser costs a fifth of a second to build
-    ax.yaxis.set_major_formatter(matplotlib.ticker.LogFormatter(labelOnlyBase=True))
-    ax.set_title("Constraint satisfaction")
+    ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
+    title(ax, "Constraint satisfaction")
     ax.legend(fontsize=6, ncol=2, loc="lower right")  # "best" searches all 15 x N points
     ax.grid(True, alpha=0.3)
-    figs["constraints"] = fig
+    return fig
 
-    pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
-    fig = plt.figure(figsize=(6, 5))
+
+def _run_points(traj) -> np.ndarray:
+    return np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
+
+
+def _loci_figure(traj):
+    """The 3-D loci of the wheel centres, the contact points and P over the terrain."""
+    fig = new_figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    terrain_surface(ax, traj.terrain, pts, n=36, alpha=0.25)  # 36 x 36 quads: a third of the 3-D draw
+    terrain_surface(ax, traj.terrain, _run_points(traj), n=36, alpha=0.25)  # 36 x 36 quads: a third of the 3-D draw
     for i in range(traj.n_wheels):
         c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
         ax.plot(c[:, 0], c[:, 1], c[:, 2], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=WHEEL_COLOURS[i], ls=":", label=f"contact {i + 1}")
     P = traj.platform_p
     ax.plot(P[:, 0], P[:, 1], P[:, 2], color="k", label="P")
-    ax.legend(fontsize=7)
-    ax.set_title("Loci of wheel centres, contact points and P")
-    figs["loci_3d"] = fig
+    ax.legend(fontsize=7, loc="upper left")  # a 3-D view: its projected lines are not known before the draw
+    title(ax, "Loci of wheel centres, contact points and P", y=TITLE_3D)
+    return fig
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
-    terrain_contours(fig, ax, traj.terrain, pts, 0.5)
+
+def _plan_view_figure(traj):
+    """The wheel centres, contact points and P seen from above, over the terrain's height contours."""
+    fig, ax = new_subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
+    terrain_contours(fig, ax, traj.terrain, _run_points(traj), 0.5)
     for i in range(traj.n_wheels):
         c, p = traj.wheel_center[:, i], traj.contact_point[:, i]
         ax.plot(c[:, 0], c[:, 1], color=WHEEL_COLOURS[i], label=f"centre {i + 1}")
         ax.plot(p[:, 0], p[:, 1], color=WHEEL_COLOURS[i], ls=":")
+    P = traj.platform_p
     ax.plot(P[:, 0], P[:, 1], color="k", label="P")
     ax.plot(P[0, 0], P[0, 1], "ko", ms=4)
     _finish_plan_view(fig, ax, "Plan view", tight=False)
-    figs["plan_view"] = fig
+    return fig
 
-    fig, axes = plt.subplots(2, 3, figsize=(9, 4.5), sharex=True, gridspec_kw=MARGINS["grid"])
+
+def _platform_figure(traj):
+    """The platform's six coordinates over time (:func:`platform_coordinates`)."""
+    fig, axes = new_subplots(2, 3, figsize=(9, 4.5), sharex=True, gridspec_kw=MARGINS["grid"])
     coords = platform_coordinates(traj.platform_R, traj.platform_p)
     for ax, (name, unit) in zip(axes.ravel(), PLATFORM_COORDINATES):
         ax.plot(traj.t, coords[name])
-        ax.set_title(f"{name} ({unit})", fontsize=9)
+        title(ax, f"{name} ({unit})", fontsize=9)
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle("Platform coordinates (P and R_p = Rz(heading - pi/2) Rx(pitch) Ry(roll))", fontsize=10)
-    figs["platform"] = fig
-    figs.update(plot_transfers(traj))
-    return figs
+    return fig
+
+
+#: The figures of a vehicle run, by file name (without ``.png``), each drawn by its function of the
+#: trajectory (returning a matplotlib Figure).
+VEHICLE_FIGURES = {"tilts": _tilts_figure, "constraints": _constraints_figure, "loci_3d": _loci_figure,
+                   "plan_view": _plan_view_figure, "platform": _platform_figure}
 
 
 def plot_transfers(traj) -> dict:
@@ -173,7 +200,7 @@ def plot_transfers(traj) -> dict:
     if ev is None or not len(ev):
         return {}
     figs = {}
-    fig, ax = plt.subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
+    fig, ax = new_subplots(figsize=(6, 3.5), gridspec_kw=MARGINS["line"])
     for i in range(traj.n_wheels):
         col = WHEEL_COLOURS[i % len(WHEEL_COLOURS)]
         ax.plot(traj.t, traj.wheel_center[:, i, 2], color=col, label=f"centre {i + 1}")
@@ -181,12 +208,12 @@ def plot_transfers(traj) -> dict:
             ax.axvline(te, color=col, ls=":", lw=0.8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("z (m)")
-    ax.set_title(f"Wheel centre heights ({len(ev)} contact transfers, dotted)")
-    ax.legend(fontsize=7)
+    title(ax, f"Wheel centre heights ({len(ev)} contact transfers, dotted)")
+    legend(ax, fontsize=7)
     ax.grid(True, alpha=0.3)
     figs["centre_heights"] = fig
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
+    fig, ax = new_subplots(figsize=(5.5, 5.5), gridspec_kw=MARGINS["plan"])
     pts = np.concatenate([traj.contact_point.reshape(-1, 3), traj.wheel_center.reshape(-1, 3)])
     if traj.terrain is not None:
         terrain_contours(fig, ax, traj.terrain, pts, 0.3)
@@ -235,7 +262,7 @@ def plot_plan(plan, compare=None) -> dict:
     """
     figs = {}
     names = plan.input_names
-    fig, axes = plt.subplots(len(names), 1, figsize=(6, 2 * len(names)), sharex=True, squeeze=False)
+    fig, axes = new_subplots(len(names), 1, figsize=(6, 2 * len(names)), sharex=True, squeeze=False)
     axes = axes[:, 0]
     lims = [plan.limits.wheel_rate if n.startswith("theta") else plan.limits.steering_rate for n in names]
     for k, ax in enumerate(axes):
@@ -249,7 +276,7 @@ def plot_plan(plan, compare=None) -> dict:
     fig.tight_layout()
     figs["plan_inputs"] = fig
 
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = new_subplots(figsize=(6, 3.5))
     sim = plan.simulation
     tilts = [k for k, n in enumerate(plan.state_names) if n.startswith("delta")]
     if sim is not None:
@@ -264,13 +291,13 @@ def plot_plan(plan, compare=None) -> dict:
     ax.axhline(-plan.limits.tilt, color="r", ls="--", lw=0.8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("tilt (rad)")
-    ax.legend(fontsize=7)
+    legend(ax, fontsize=7)
     ax.grid(True, alpha=0.3)
     ax.set_title("Lateral tilts and their limits")
     fig.tight_layout()
     figs["plan_tilts"] = fig
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = new_subplots(figsize=(5.5, 5.5))
     terr = sim.terrain if sim is not None else None
     pts = plan.platform_p
     if terr is not None:
@@ -280,12 +307,18 @@ def plot_plan(plan, compare=None) -> dict:
                     color=WHEEL_COLOURS[i % len(WHEEL_COLOURS)], lw=0.8, label=f"contact {i + 1}")
         ax.plot(sim.platform_p[:, 0], sim.platform_p[:, 1], "k", label="P (re-simulated)")
     ax.plot(pts[:, 0], pts[:, 1], "k.", ms=3, label="P (plan nodes)")
-    for j, ob in enumerate(getattr(plan, "obstacles", ())):  # discs (center, radius) and convex polygons
+    from matplotlib.patches import Circle, Polygon
+    labelled = set()
+    for ob in getattr(plan, "obstacles", ()):  # discs (center, radius), convex polygons, terrain keep-outs
         if getattr(ob, "vertices", None) is not None:
-            shape = matplotlib.patches.Polygon(np.asarray(ob.vertices, float), closed=True)
+            shape = Polygon(np.asarray(ob.vertices, float), closed=True)
         else:
-            shape = matplotlib.patches.Circle(tuple(ob.center), ob.radius)
-        shape.set(facecolor="0.5", alpha=0.5, edgecolor="k", label="obstacles" if j == 0 else None)
+            shape = Circle(tuple(ob.center), ob.radius)
+        reason = getattr(ob, "reason", None)   # a keep-out made from the terrain says why (planning.keepouts)
+        label = "obstacles" if reason is None else f"keep-out ({reason})"
+        shape.set(facecolor="0.5" if reason is None else "tab:orange", alpha=0.5, edgecolor="k",
+                  label=None if label in labelled else label)
+        labelled.add(label)
         ax.add_patch(shape)
     if compare is not None:
         ax.plot(compare.platform_p[:, 0], compare.platform_p[:, 1], "m:", label="P (straight drive)")
@@ -314,15 +347,15 @@ def save_figures(figs: dict, out_dir, prefix: str = "") -> list:
     paths = []
     for name, fig in figs.items():
         path = out / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=110, pil_kwargs=PNG_OPTIONS)
-        plt.close(fig)
+        save_png(fig, path)
+        close_figure(fig)
         paths.append(path)
     return paths
 
 
 def plot_comparison(comparison) -> dict:
     """Slip speed over time, per design (largest over the wheels): the paper's argument made visible."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_subplots(figsize=(7, 4))
     floor = 1e-16
     for name, run in comparison.runs.items():
         tr = run.trajectory
@@ -356,7 +389,7 @@ def plot_sweep(rows: list, axes: list, interrupted: bool = False):
     matplotlib Figure
     """
     ok = [r for r in rows if r["success"]]
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axs = new_subplots(1, 2, figsize=(10, 4))
     xaxis = next((a for a in axes if all(_is_number(v) for v in a.values)), None)
     if xaxis is None and axes:
         xaxis = axes[0]

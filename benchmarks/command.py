@@ -1,0 +1,133 @@
+"""``wmr simulate`` of paper case 3 as a whole process, and what its figures cost.
+
+Run with ``python benchmarks/command.py`` (``make bench`` runs it through ``benchmarks/run.py``).
+Prints, on a warm model cache (one run first, not counted):
+
+* the process's wall time and CPU time (user + system, from ``getrusage``), best of ``REPEAT``,
+  with the figures and with ``--no-figures``, and ``python -c "import wmr_casadi.apps.cli"`` alone;
+* in a fresh process: the stages of the command (import, scenario, run, files) and each figure,
+  drawn and written as ``wmr simulate`` does, the first time (what one command pays, font loading
+  included) and the best of ``REPEAT`` further times, in CPU time (``time.process_time``).
+
+The machine may be shared: the load average is printed with the figures.
+"""
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE = ROOT / "problems" / "vehicle_case3_bumps.toml"
+#: Runs of each measurement (the best is printed).
+REPEAT = 5
+
+
+def _child_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def run_process(args: list, repeat: int = REPEAT) -> tuple[float, float]:
+    """Best wall time and best CPU time (s) of ``python args`` over ``repeat`` runs."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        cpu0, tic = _child_cpu(), time.perf_counter()
+        subprocess.run([sys.executable, *args], check=True, capture_output=True, cwd=ROOT,
+                       env={**os.environ, "MPLBACKEND": "Agg"})
+        walls.append(time.perf_counter() - tic)
+        cpus.append(_child_cpu() - cpu0)
+    return min(walls), min(cpus)
+
+
+def processes(repeat: int = REPEAT) -> None:
+    """The whole command as a process, with and without figures, and the import alone."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = ["-m", "wmr_casadi.apps.cli", "simulate", str(CASE), "--out", tmp, "--quiet"]
+        run_process(cmd, 1)  # warms the compiled-model cache
+        rows = [("wmr simulate (figures)", run_process(cmd, repeat)),
+                ("wmr simulate --no-figures", run_process(cmd + ["--no-figures"], repeat)),
+                ("python -c 'import wmr_casadi.apps.cli'", run_process(["-c", "import wmr_casadi.apps.cli"], repeat))]
+    print(f"{CASE.name} as a process, warm cache, best of {repeat}:")
+    for name, (wall, cpu) in rows:
+        print(f"  {name:40s} wall {wall:5.2f} s   cpu {cpu:5.2f} s")
+
+
+def stages(repeat: int = REPEAT) -> None:
+    """The stages of the command in this (fresh) process, CPU time: the first time, then the best of ``repeat``."""
+    clock = time.process_time
+    t0 = clock()
+    from wmr_casadi.apps.terrain import write_path_outputs
+    from wmr_casadi.results.geojson import path_geojson
+    from wmr_casadi.scenarios.loader import load_scenario
+    t_import = clock() - t0
+    t0 = clock()
+    scen = load_scenario(CASE)
+    t_load = clock() - t0
+    t0 = clock()
+    traj = scen.run()
+    t_run = clock() - t0
+    t0 = clock()
+    traj.summary()
+    t_summary = clock() - t0
+    rows = [("import of the command's modules", t_import, None), ("read the scenario (DEM, spline)", t_load, None),
+            ("model load from the cache, run, outputs", t_run, None), ("summary (with the audit)", t_summary, None)]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+
+        def timed(fn) -> tuple[float, float]:
+            times = []
+            for _ in range(repeat + 1):
+                tic = clock()
+                fn()
+                times.append(clock() - tic)
+            return times[0], min(times[1:])
+
+        rows.append(("trajectory.npz", *timed(lambda: traj.to_npz(out / "trajectory.npz"))))
+        from wmr_casadi.apps.outputs import write_json
+        rows.append(("path.geojson", *timed(lambda: write_json(out / "p.geojson", path_geojson(traj, "path"),
+                                                               indent=None))))
+        tic = clock()
+        import matplotlib.figure  # noqa: F401  (what the first figure imports)
+        from wmr_casadi.viz import plots
+        from wmr_casadi.viz.canvas import close_figure, save_png
+        rows.append(("import matplotlib", clock() - tic, None))
+
+        def draw(make, name):
+            def fn():
+                fig = make(traj)
+                save_png(fig, out / f"{name}.png")
+                close_figure(fig)
+            return fn
+
+        first = {}
+        first["path_map"] = timed(lambda: write_path_outputs(traj, out))
+        rows.append(("path.geojson + path_map.png", *first["path_map"]))
+        for name, make in plots.VEHICLE_FIGURES.items():
+            first[name] = timed(draw(make, name))
+            rows.append((f"{name}.png", *first[name]))
+        figures = sum(a for a, _ in first.values())
+        best = sum(b for _, b in first.values())
+    print(f"\nstages of `wmr simulate {CASE.name}` in one process, CPU time (first; best of {repeat} more):")
+    for name, a, b in rows:
+        print(f"  {name:42s} {1e3 * a:7.0f} ms" + (f"  {1e3 * b:7.0f} ms" if b is not None else ""))
+    print(f"  {'all figures (path map included)':42s} {1e3 * figures:7.0f} ms  {1e3 * best:7.0f} ms")
+
+
+def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--stages":
+        stages()
+        return
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} on {os.cpu_count()} CPUs")
+    processes()
+    # the stages in a fresh process, so that the first figure pays what a command pays
+    subprocess.run([sys.executable, __file__, "--stages"], check=True, cwd=ROOT,
+                   env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+if __name__ == "__main__":
+    main()
