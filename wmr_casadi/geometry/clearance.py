@@ -26,7 +26,8 @@ from .contact import ContactModel
 from .surfaces import Torus
 from .terrain import Terrain
 
-__all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima", "contact_for_pose"]
+__all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima", "contact_for_pose",
+           "ground_height"]
 
 
 def torus_points(r1, r2, u, v):
@@ -102,6 +103,7 @@ class Clearance:
         self.nu, self.nv = nu, nv
         self.apart = 1e-4
         self._newton = None
+        self._maps: dict = {}
         self.u_grid = np.linspace(0.0, np.pi, nu)
         #: offsets of the v grid from the wheel's lowest direction: the half of the wheel below its centre
         self.v_offsets = np.linspace(-0.5 * np.pi, 0.5 * np.pi, nv)
@@ -146,6 +148,11 @@ class Clearance:
         v_low = np.arctan2(d[:, 2], d[:, 1])
         U = np.broadcast_to(self.u_grid[None, :, None], (len(R), self.nu, self.nv))
         V = np.broadcast_to(v_low[:, None, None] + self.v_offsets[None, None, :], U.shape)
+        G, down = self._at(R, c, U, V, skip)
+        return G, down, U, V
+
+    def _at(self, R, c, U, V, skip=None):
+        """Clearance ``G`` and ground-facing mask at the torus points ``(U, V)`` (M, a, b) of poses ``R``, ``c``."""
         Xw, nw = torus_points(self.wheel.r1, self.wheel.r2, U, V)
         X = np.einsum("mij,muvj->muvi", R, Xw) + c[:, None, None, :]
         nz = np.einsum("mj,muvj->muv", R[:, 2, :], nw)
@@ -154,8 +161,77 @@ class Clearance:
             use &= ~skip(X)
         G = np.full(X.shape[:-1], np.inf)
         if use.any():
-            G[use] = X[..., 2][use] - self.terrain.height(X[..., 0][use], X[..., 1][use])
-        return G, nz < 0, U, V
+            G[use] = X[..., 2][use] - ground_height(self.terrain, X[..., 0][use], X[..., 1][use])
+        return G, nz < 0
+
+    def softness(self, R, c, uv):
+        """The contact's smallest relative curvature and the directions of the clearance's Hessian there.
+
+        With ``M = diag(r1, r2 + r1 sin u)`` (the torus's metric), ``M^-1 H M^-1`` of the clearance's Hessian
+        ``H`` at the contact is its curvature relative to the ground (1/m; ``K1 + K*`` for a wheel near upright):
+        where its smallest eigenvalue is small the ground nearly conforms to the wheel in that direction.
+
+        Parameters
+        ----------
+        R : ndarray, shape (M, 3, 3)
+        c : ndarray, shape (M, 3)
+        uv : ndarray, shape (M, 2)
+            The contacts' torus coordinates.
+
+        Returns
+        -------
+        kappa : ndarray, shape (M,)
+            Smallest eigenvalue (1/m).
+        soft, stiff : ndarray, shape (M, 2)
+            Steps in ``(u, v)`` of one metre on the torus along the soft and the stiff direction.
+        """
+        n = len(R)
+        key = ("newton_map", n)
+        if key not in self._maps:
+            self._maps = {key: self.newton.map(n)}      # one size at a time: the chunks of a run share it
+        out = self._maps[key](uv.T, np.concatenate(list(R), axis=1), c.T)
+        H = np.array(out[2]).reshape(2, n, 2).transpose(1, 0, 2)
+        minv = np.stack([np.full(n, 1.0 / self.wheel.r1), 1.0 / (self.wheel.r2 + self.wheel.r1 * np.sin(uv[:, 0]))], -1)
+        A = minv[:, :, None] * H * minv[:, None, :]
+        w, E = np.linalg.eigh(A)
+        return w[:, 0], minv * E[:, :, 0], minv * E[:, :, 1]
+
+    def band(self, R, c, uv, soft, stiff, half_length: float = 0.12, ds: float = 0.003,
+             half_width: float = 0.015, dt: float = 0.005, below: float = 0.03) -> list:
+        """Starts for Newton at the discrete minima of the clearance on a fine band around each contact.
+
+        Where the ground nearly conforms to the wheel, a second minimum of the clearance forms a few
+        centimetres from the contact along its soft direction, in a basin too shallow and too close for
+        the coarse grid to separate from the contact (it crosses zero shortly before ``K1 + K*`` becomes
+        singular).  The band is ``2 half_length`` (m on the torus) along ``soft`` by ``2 half_width``
+        along ``stiff`` around the contact, sampled every ``ds`` by ``dt``; the contact's own grid points
+        and the band's ends are left out.
+
+        Parameters
+        ----------
+        R : ndarray, shape (M, 3, 3)
+        c : ndarray, shape (M, 3)
+        uv : ndarray, shape (M, 2)
+        soft, stiff : ndarray, shape (M, 2)
+            From :meth:`softness`.
+        below : float
+            Only minima with a clearance below this (m).
+
+        Returns
+        -------
+        list of ndarray
+            Per pose, the starts ``(k, 2)`` in torus coordinates (possibly none).
+        """
+        s = np.arange(-half_length, half_length + 0.5 * ds, ds)
+        t = np.arange(-half_width, half_width + 0.5 * dt, dt)
+        U = uv[:, 0, None, None] + s[None, None, :] * soft[:, 0, None, None] + t[None, :, None] * stiff[:, 0, None, None]
+        V = uv[:, 1, None, None] + s[None, None, :] * soft[:, 1, None, None] + t[None, :, None] * stiff[:, 1, None, None]
+        G, down = self._at(R, c, U, V)
+        # the contact's own points and the band's ends compare with their neighbours but are no starts
+        keep = (np.abs(s)[None, :] > 1.5 * ds) | (np.abs(t)[:, None] > 1.5 * dt)
+        keep[:, [0, -1]] = False
+        mins = local_minima(G, down) & keep[None] & (G < below)
+        return [np.stack([U[m][mins[m]], V[m][mins[m]]], -1) for m in range(len(R))]
 
     def minimise(self, uv0, R, c, iterations: int = 30, tol: float = 1e-13):
         """Newton on the clearance from ``uv0`` for one pose: a local minimum, or None.
@@ -337,12 +413,7 @@ class SpanBounds:
         self._d = d
 
     def _index(self, v, axis: int) -> np.ndarray:
-        d = self._d
-        if d["uniform"]:
-            i = np.floor((np.asarray(v) - d["origin"][axis]) / d["step"][axis]).astype(int) - d["off"]
-        else:
-            i = np.searchsorted(d["knots"][axis], v, side="right") - 1
-        return np.clip(i, 0, (self.nx, self.ny)[axis] - 1)
+        return span_index(self._d, v, axis)
 
     def footprint(self, centre: np.ndarray, radius: float):
         """``(hmax, kmax)`` over the spans within ``radius`` of ``centre`` (M, 3) horizontally, each (M,)."""
@@ -355,3 +426,55 @@ class SpanBounds:
             h[m] = self.hmax[i0[m]:i1[m] + 1, j0[m]:j1[m] + 1].max()
             kk[m] = self.kmax[i0[m]:i1[m] + 1, j0[m]:j1[m] + 1].max()
         return h, kk
+
+
+def span_index(d: dict, v, axis: int) -> np.ndarray:
+    """Span numbers along ``axis`` (0: x, 1: y) of the coordinates ``v``, by the rule of
+    :meth:`~wmr_casadi.geometry.terrain.DEMTerrain.span_arrays` ``d`` (clamped to the grid)."""
+    if d["uniform"]:
+        i = np.floor((np.asarray(v) - d["origin"][axis]) / d["step"][axis]).astype(int) - d["off"]
+    else:
+        i = np.searchsorted(d["knots"][axis], v, side="right") - 1
+    return np.clip(i, 0, (d["nx"], d["ny"])[axis] - 1)
+
+
+def ground_height(terrain: Terrain, x, y, chunk: int = 200_000) -> np.ndarray:
+    """Heights ``h(x, y)`` at arrays of points inside the domain: on a spline terrain from its span
+    polynomials in numpy (Horner's rule; the same spline as ``terrain.height`` to round-off, a few
+    tens of times faster than the B-spline's own evaluation), elsewhere ``terrain.height``.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    x, y : ndarray, same shape
+        Points inside ``terrain.domain`` (outside, a spline's nearest span is extended).
+    chunk : int
+        Points per block (each needs its span's row of the table).
+
+    Returns
+    -------
+    ndarray, shape of ``x``
+    """
+    if not hasattr(terrain, "span_arrays"):
+        return terrain.height(x, y)
+    x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+    d = terrain.span_arrays()
+    tab = d["table"]
+    n = tab.shape[1] - 4
+    k1 = int(round(math.sqrt(n)))
+    fx, fy = x.ravel(), y.ravel()
+    out = np.empty(fx.size)
+    for a in range(0, fx.size, chunk):
+        xs, ys = fx[a:a + chunk], fy[a:a + chunk]
+        rows = tab[span_index(d, xs, 0) * d["ny"] + span_index(d, ys, 1)]
+        s = (xs - rows[:, n]) * rows[:, n + 1]
+        t = (ys - rows[:, n + 2]) * rows[:, n + 3]
+        P = rows[:, :n].reshape(-1, k1, k1)            # P[point, b, a]: h = sum P[b, a] s^a t^b
+        hb = P[:, :, -1]
+        for p in range(k1 - 2, -1, -1):
+            hb = hb * s[:, None] + P[:, :, p]
+        h = hb[:, -1]
+        for p in range(k1 - 2, -1, -1):
+            h = h * t + hb[:, p]
+        out[a:a + chunk] = h
+    return out.reshape(x.shape)

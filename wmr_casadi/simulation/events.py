@@ -15,6 +15,7 @@ must open under the new motion; if it would close as well the wheel is wedged, a
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -112,10 +113,14 @@ class EventModel:
 
 @dataclass
 class EventRun(GridRun):
-    """A :class:`GridRun` with the transfers; ``stop`` is None or ``(cause, message)`` (a wedged wheel)."""
+    """A :class:`GridRun` with the transfers; ``stop`` is None or ``(cause, message)`` (a wedged wheel).
+
+    ``reached`` is ``(t, x, z)``, the latest state the integrator reached after the last sample of a
+    failed run (closer to the failure than the samples; None if not known)."""
 
     events: list = field(default_factory=list)
     stop: tuple | None = None
+    reached: tuple | None = None
 
 
 def _scaled(dae: dict) -> dict:
@@ -152,7 +157,11 @@ class _Loop:
         self.reach = max(c.wheel.r1 + c.wheel.r2 for c in model.contacts)
         self._hess = None
         self.scaled = _scaled(model.dae)
+        self.rough_options = dataclasses.replace(model.options,
+                                                 max_num_steps=min(model.options.max_num_steps, ROUGH_STEPS))
         self.scaled_integrators: dict = {}
+        #: the latest state an integration reached past a failure, ``(t, x, z)`` (see _search_failed_interval)
+        self.reached = None
 
     @property
     def clear(self) -> list:
@@ -187,15 +196,26 @@ class _Loop:
         return bool(np.max(lam, initial=-np.inf) >= min(self.kappa))
 
     # where is the state at time t (from a known sample) ----------------------------------------
-    def state_at(self, x, z, ta: float, t: float):
+    def state_at(self, x, z, ta: float, t: float, split: bool = True):
+        """``(x, z, steps)`` at ``t`` integrated from ``(x, z)`` at ``ta``, or None if the integrator fails.
+
+        On the step budget of the rough pieces (:data:`ROUGH_STEPS`); a span the budget does not cover
+        is tried once more in two halves (``split``)."""
         if t <= ta:
             return x, z, 0
         p_rest = [ta, t - ta]
-        run = run_grid(self.scaled, x, z if z.size else None, np.array([0.0, 1.0]), self.m.options,
+        run = run_grid(self.scaled, x, z if z.size else None, np.array([0.0, 1.0]), self.rough_options,
                        p_extra=p_rest, cache=self.scaled_integrators)
-        if run.failed is not None or len(run.t) < 2:
+        if run.failed is None and len(run.t) == 2:
+            return run.x[-1], run.z[-1], run.stats.get("steps", -1)
+        if not split:
             return None
-        return run.x[-1], run.z[-1], run.stats.get("steps", -1)
+        mid = 0.5 * (ta + t)
+        first = self.state_at(x, z, ta, mid, False)
+        second = None if first is None else self.state_at(first[0], first[1], mid, t, False)
+        if second is None:
+            return None
+        return second[0], second[1], -1 if min(first[2], second[2]) < 0 else first[2] + second[2]
 
     # the check at the samples -------------------------------------------------------------------
     def first_hit(self, X: np.ndarray, start: int, end: int):
@@ -227,12 +247,22 @@ class _Loop:
                 du = np.abs(U - uvc[:, 0, None, None])
                 dv = np.abs((V - uvc[:, 1, None, None] + np.pi) % (2 * np.pi) - np.pi)
                 mins &= ~((du <= np.pi / (cl.nu - 1)) & (dv <= np.pi / (cl.nv - 1)))
-                for m in np.nonzero(mins.any(axis=(1, 2)))[0]:
+                starts = [np.stack([U[m][mins[m]], V[m][mins[m]]], -1) for m in range(len(rows))]
+                # where the ground nearly conforms to the wheel (relative curvature below half the wheel's
+                # own), a second minimum forms close to the contact, unseen by the coarse grid: a fine band
+                kap, soft, stiff = cl.softness(R[rows, i], c[rows, i], uvc)
+                gated = np.nonzero(kap < self.kappa[i])[0]
+                if gated.size:
+                    near_starts = cl.band(R[rows[gated], i], c[rows[gated], i], uvc[gated], soft[gated],
+                                          stiff[gated], below=self.s.refine_below)
+                    for m, extra in zip(gated, near_starts):
+                        starts[m] = np.concatenate([starts[m], extra])
+                for m in (m for m in range(len(rows)) if len(starts[m])):
                     r = rows[m]
                     if best is not None and a + r > best[0]:
                         break
-                    starts = np.stack([U[m][mins[m]], V[m][mins[m]]], -1)
-                    cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts)
+                    starts_m = starts[m]
+                    cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts_m)
                     neg = [cd for cd in cands if cd.clearance < -self.s.clearance_tol]
                     if neg:   # every wheel's every candidate below the ground at the first such sample
                         if best is None or a + r < best[0]:
@@ -245,13 +275,16 @@ class _Loop:
         return None
 
     # the crossing between two samples ------------------------------------------------------------
-    def locate(self, x_a, z_a, ta: float, tb: float, wheel: int, cand):
+    def locate(self, x_a, z_a, ta: float, tb: float, wheel: int, cand, before=()):
         """Time in ``(ta, tb]`` where ``cand``'s clearance crosses zero, with the state there, the
         candidate at that time and the integrator steps from ``ta``: ``(t, x, z, candidate, steps)``,
         or None if the integrator fails on the way.
 
         Regula falsi with the Illinois rule (bisection while the clearance at ``ta`` is not known),
-        on the clearance of the candidate's minimum, followed by Newton at each trial time.
+        on the clearance of the candidate's minimum, followed by Newton at each trial time.  If the
+        candidate is below the ground at ``ta`` already (it was seen late), the bracket moves back to
+        the earlier states ``before`` (``(t, x, z)``, latest first) until it is above the ground or not
+        yet formed; the time found is then before ``ta``.
         """
         cl = self.clear[wheel]
         uv = cand.uv
@@ -276,6 +309,12 @@ class _Loop:
             if hi[2] is None:
                 return None
         lo = g(ta)
+        back = list(before)
+        while lo is not None and lo[1] is not None and lo[1] < -self.s.clearance_tol and back:
+            hi, tb = lo, ta        # the crossing is before ta: bracket from the state before
+            uv = lo[3].uv
+            ta, x_a, z_a = back.pop(0)
+            lo = g(ta)
         glo = None if lo is None or lo[1] is None or lo[1] <= 0 else lo[1]
         tlo, thi, ghi = ta, tb, hi[1]
         best, side = hi, 0
@@ -355,14 +394,23 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
     times = np.asarray(times, float)
     x0 = np.asarray(x0, float).ravel()
     z0 = np.zeros(0) if z0 is None else np.asarray(z0, float).ravel()
+    key = ("events", repr(s))
     if not s.enabled:
         run = run_grid(model.dae, x0, z0 if z0.size else None, times, model.options, cache=model.cache,
                        progress=progress)
-        return EventRun(run.t, run.x, run.z, run.failed, run.stats)
-    key = ("events", repr(s))
+        reached = None
+        if run.failed is not None and len(run.t) < len(times):   # how close to the failure it gets, to name it
+            if key not in model.cache:
+                model.cache[key] = _Loop(model, s)
+            loop = model.cache[key]
+            loop.reached = None
+            _search_failed_interval(loop, run, times, look=False)
+            reached = loop.reached if loop.reached[0] > run.t[-1] else None
+        return EventRun(run.t, run.x, run.z, run.failed, run.stats, reached=reached)
     if key not in model.cache:      # the screen, the clearance graphs and the integrators, built once
         model.cache[key] = _Loop(model, s)
     loop = model.cache[key]
+    loop.reached = None
     if loop.may_touch(x0[None]):
         start = loop.first_hit(x0[None], 0, 1)
         if start is not None:   # the placement puts a wheel into the ground somewhere else than its contact
@@ -395,7 +443,8 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
     while True:
         grid = np.r_[t_start, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
         try:
-            run = run_grid(model.dae, x, z if z.size else None, grid, model.options, cache=model.cache,
+            run = run_grid(model.dae, x, z if z.size else None, grid,
+                           model.options if chunk is None else loop.rough_options, cache=model.cache,
                            progress=progress)
         except Interrupted as exc:
             # keep the samples the piece had reached (its first is the piece's start, kept already);
@@ -416,27 +465,37 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
                 if ks is not None:
                     end = ks + 2          # the stop sample is kept; the simulator stops there
             hit = loop.first_hit(run.x, 1, end)
+        through = None
         if hit is None and run.failed is not None and end == n and n < len(grid):
             hit = _search_failed_interval(loop, run, grid)
+            if hit is not None and hit[0] == "through":    # no second contact: the interval was only hard
+                through, hit = hit[1:], None
         if hit is None:
             xs.extend(run.x[1:])
             zs.extend(run.z[1:] if run.z.size else [np.zeros(0)] * (n - 1))
             failed = run.failed
             k0 += n - 1
+            if through is not None:     # integrated in parts: the run goes on from the interval's end
+                xs.append(through[0])
+                zs.append(through[1])
+                steps = -1 if steps < 0 or through[2] < 0 else steps + through[2]
+                failed, k0 = None, k0 + 1
             if failed is not None or end < n or k0 >= len(times) - 1:
                 break
-            x, z, t_start = run.x[-1], run.z[-1] if run.z.size else np.zeros(0), times[k0]
+            x, z, t_start = xs[-1], zs[-1], times[k0]
             continue
-        k, pairs, ta, xa, za, tb = _unpack(hit, run)
-        # keep the samples before the crossing (the run's first k)
-        xs.extend(run.x[1:k])
-        zs.extend(run.z[1:k] if run.z.size else [np.zeros(0)] * (k - 1))
+        k, pairs, ta, xa, za, tb, before = _unpack(hit, run)
         # the first crossing of all the candidates below the ground at the sample (not the deepest's)
         found, (wheel, cand) = None, pairs[0]
         for wi, ci in pairs:
-            f = loop.locate(xa, za, ta, tb, wi, ci)
+            f = loop.locate(xa, za, ta, tb, wi, ci, before)
             if f is not None and (found is None or f[0] < found[0]):
                 found, wheel, cand = f, wi, ci
+        if found is not None:   # a crossing before ta (a candidate seen late): the samples after it go
+            k = min(k, int(np.searchsorted(run.t, found[0])))
+        # keep the samples before the crossing (the run's first k)
+        xs.extend(run.x[1:k])
+        zs.extend(run.z[1:k] if run.z.size else [np.zeros(0)] * (k - 1))
         if found is None:
             stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} between "
                                   f"t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be located "
@@ -486,7 +545,8 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
                 break
     t = times[:len(xs)]
     Z = np.array(zs).reshape(len(xs), -1)
-    return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop)
+    reached = loop.reached if failed is not None and loop.reached is not None and loop.reached[0] > t[-1] else None
+    return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop, reached)
 
 
 #: After a transfer the old point must open faster than this fraction of the wheel centre's speed (1/s);
@@ -496,37 +556,70 @@ OPENING = 1e-6
 #: Samples per integrator call after the first transfer (each call restarts the integrator).
 CHUNK = 25
 
+#: Integrator steps allowed per output interval in the pieces on rough ground and in the root finding
+#: (a sample interval there takes about 20).  A piece that runs past a missed contact into the singular
+#: contact beyond it burns the whole budget before it fails, and the default 20000 made those failures
+#: most of a rough run's time; an interval that needs more than this is integrated in parts instead
+#: (:func:`_search_failed_interval`), so the budget bounds the cost of a failure, not the motion.
+ROUGH_STEPS = 2000
+
 
 def _pt(p) -> str:
     return "(" + ", ".join(f"{v:.4f}" for v in p) + ")"
 
 
 def _unpack(hit, run):
-    """``(k, pairs, ta, xa, za, tb)``: keep the run's first ``k`` samples, the crossings are in (ta, tb]."""
-    if len(hit) == 6:  # from a failed interval: the bracket is inside it
+    """``(k, pairs, ta, xa, za, tb, before)``: keep the run's first ``k`` samples, the crossings are in
+    (ta, tb]; ``before`` the run's states before ``ta``, latest first (for a candidate seen late)."""
+    if len(hit) == 7:  # from a failed interval: the bracket is inside it
         return hit
     k, pairs = hit
-    za = run.z[k - 1] if run.z.size else np.zeros(0)
-    return k, pairs, run.t[k - 1], run.x[k - 1], za, run.t[k]
+    return (k, pairs, run.t[k - 1], run.x[k - 1], _z(run, k - 1), run.t[k],
+            [(run.t[j], run.x[j], _z(run, j)) for j in range(k - 2, -1, -1)])
 
 
-def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: int = 16):
+def _z(run, j):
+    return run.z[j] if run.z.size else np.zeros(0)
+
+
+def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: int = 16, halvings: int = 12,
+                            look: bool = True):
     """The integrator failed after the last sample: step through the failing interval in ``parts`` and
-    look for a second contact there (a missed one is what makes a contact singular)."""
+    look for a second contact there (a missed one is what makes a contact singular).  Where a part cannot
+    be integrated, the step is halved toward the failure, at most ``halvings`` times: on ground that
+    nearly conforms to the wheel the second contact crosses zero only shortly before the contact becomes
+    singular.
+
+    Returns the hit as :func:`_unpack` reads it, ``("through", x, z, steps)`` if the parts reach the
+    interval's end without a second contact (the interval was only too hard for one call), or None if
+    they cannot.  With ``look`` False no second contact is looked for (only how far the integrator gets).
+    The latest state reached is kept as ``loop.reached`` ``(t, x, z)``, for the diagnosis of the failure."""
     ta, tb = run.t[-1], grid[len(run.t)]
-    x, z = run.x[-1], run.z[-1] if run.z.size else np.zeros(0)
-    sub = np.linspace(ta, tb, parts + 1)
-    prev = (ta, x, z)
-    for tk in sub[1:]:
-        st = loop.state_at(prev[1], prev[2], prev[0], tk)
+    prev = (ta, run.x[-1], _z(run, len(run.t) - 1))
+    earlier = [(run.t[j], run.x[j], _z(run, j)) for j in range(len(run.t) - 2, -1, -1)]
+    loop.reached = prev
+    part = (tb - ta) / parts
+    targets = list(np.linspace(ta, tb, parts + 1)[1:])
+    step, steps = part, 0
+    while targets:
+        t_new = min(prev[0] + step, targets[0])
+        st = loop.state_at(prev[1], prev[2], prev[0], t_new, split=False)   # the halving here is the split
         if st is None:
-            return None
-        hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2)
+            step = 0.5 * (t_new - prev[0])
+            if step < part / 2 ** halvings:
+                return None
+            continue
+        steps = -1 if steps < 0 or st[2] < 0 else steps + st[2]
+        hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2) if look else None
         if hit is not None:
             # every sample of the run is kept; the crossing is inside the failing interval
-            return len(run.t), hit[1], prev[0], prev[1], prev[2], tk
-        prev = (tk, st[0], st[1])
-    return None
+            return len(run.t), hit[1], prev[0], prev[1], prev[2], t_new, earlier
+        earlier.insert(0, prev)
+        prev = loop.reached = (t_new, st[0], st[1])
+        if t_new >= targets[0]:
+            targets.pop(0)
+        step = min(part, 2 * step)      # past a hard stretch the parts grow back
+    return "through", prev[1], prev[2], steps
 
 
 def with_events(traj, events: Sequence[ContactEvent], input_breakpoints: Sequence[float] = ()):

@@ -65,7 +65,7 @@ def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_
         x, y = contact_xy[k, i]
         return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
                              f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
-    note = "" if contacts is None else "; " + curvature_note(contacts[i], coords[k, i])
+    note = "" if contacts is None else "; " + curvature_note(contacts[i], coords[k, i], checks.kmin_floor)
     return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
                                    f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
                                    f"the wheel's, and Montana's equations do not hold there{note}")
@@ -129,12 +129,14 @@ def falling_to_singular(kmin: np.ndarray, checks: StopChecks) -> np.ndarray:
     return low
 
 
-def curvature_note(contact, q) -> str:
+def curvature_note(contact, q, floor: float = StopChecks.kmin_floor) -> str:
     """Where and how a contact is singular: the ground more curved than the wheel, with both curvatures.
 
     ``contact`` is the wheel's :class:`~wmr_casadi.geometry.contact.ContactModel`, ``q`` (5,) its
     contact coordinates.  The direction is the eigenvector of ``K1 + K*`` for its smallest
-    eigenvalue; there the terrain's concave curvature approaches the wheel's own.
+    eigenvalue; there the terrain's concave curvature approaches the wheel's own.  Where it is still
+    more than ``floor`` (1/m) below the wheel's, the note says the ground is approaching the wheel's
+    curvature rather than more curved.
     """
     q = np.asarray(q, float)
     _, _, _, K1, _ = contact.wheel.geometry(q[0:2])
@@ -144,6 +146,59 @@ def curvature_note(contact, q) -> str:
     K1, Ks = np.array(K1), Rpsi @ np.array(K2) @ Rpsi
     w, V = np.linalg.eigh(K1 + Ks)
     d = V[:, 0]
-    return (f"the ground at (x, y) = ({q[2]:.4g}, {q[3]:.4g}) is more curved than the wheel: concave curvature "
-            f"{-d @ Ks @ d:.3g} 1/m against the wheel's {d @ K1 @ d:.3g} 1/m in that direction (K1 + K* smallest "
+    ground, wheel = -d @ Ks @ d, d @ K1 @ d
+    # taken before the singular point itself (an integrator failure on the way), the ground is less curved
+    # than the wheel there: say so, not more
+    how = "more curved than the wheel" if ground >= wheel - floor else "approaching the wheel's curvature"
+    return (f"the ground at (x, y) = ({q[2]:.4g}, {q[3]:.4g}) is {how}: concave curvature "
+            f"{ground:.3g} 1/m against the wheel's {wheel:.3g} 1/m in that direction (K1 + K* smallest "
             f"eigenvalue {w[0]:.3g} 1/m)")
+
+
+def becoming_singular(kmin: np.ndarray, coords: np.ndarray, contacts, labels, checks: StopChecks, t_last: float):
+    """``(cause, why)`` for an integrator failure on the way to a singular contact, or None.
+
+    Parameters
+    ----------
+    kmin : ndarray, shape (N, W)
+        Smallest eigenvalue of each wheel's ``K1 + K*`` at the samples, and last at the latest state the
+        integrator reached (at ``t_last``, s) if that is known.
+    coords : ndarray, shape (W, 5)
+        The contact coordinates at that last state.
+    contacts : list of ContactModel
+    labels : list of str
+    checks : StopChecks
+    t_last : float
+
+    Returns
+    -------
+    tuple of str or None
+        ``('singular_contact', why)`` naming the wheel, the curvatures there and ``kmin`` at ``t_last``
+        against its start value (:func:`falling_to_singular`).
+    """
+    falling = falling_to_singular(kmin, checks)
+    if not np.any(falling):
+        return None
+    i = int(np.argmin(np.where(falling, kmin[-1] / kmin[0], np.inf)))
+    note = curvature_note(contacts[i], coords[i], checks.kmin_floor)
+    return "singular_contact", (f"{labels[i]}'s contact is becoming singular (K1 + K* smallest eigenvalue "
+                                f"{kmin[-1, i]:.3g} 1/m at t = {t_last:.6g} s, the latest time reached, "
+                                f"{kmin[0, i]:.3g} 1/m at the start): {note}")
+
+
+def leaving(terrain: Terrain, ground: np.ndarray, rates: np.ndarray, dt: float, labels) -> tuple | None:
+    """``('domain', why)`` if a contact ``ground`` (W, 2) moving at ``rates`` (W, 2) leaves the terrain within
+    two output intervals ``dt`` (s), else None."""
+    nxt = np.asarray(ground) + 2 * dt * np.asarray(rates)
+    for i, (x, y) in enumerate(nxt):
+        if not terrain.contains(x, y):
+            return "domain", (f"{labels[i]} is about to leave the terrain {terrain.describe_domain()}: its "
+                              f"contact at (x, y) = ({ground[i][0]:.4g}, {ground[i][1]:.4g}) heads out of it")
+    return None
+
+
+def unidentified(t_reached: float, t_sample: float) -> str:
+    """The last resort of a failure's diagnosis: no cause found, and how far past the last sample
+    ``t_sample`` the integrator got (``t_reached``, s)."""
+    past = f"; the integrator reached t = {t_reached:.6g} s" if t_reached > t_sample else ""
+    return f"cause not identified: no contact becoming singular or leaving the terrain{past}"

@@ -13,7 +13,8 @@ from .integrators import IntegratorOptions, eliminate_linear, spline_dae
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.terrain import Terrain
-from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
+from .stops import (StopChecks, becoming_singular, first_stop, interrupted_run, leaving, output_grid, stop_run,
+                    unidentified)
 from ..interrupts import Interrupted
 from ..models.vehicle import Placement, Vehicle, VehicleParams
 from .jit import compiled
@@ -276,12 +277,16 @@ class VehicleSimulator:
 
     def _explain(self, traj, run, times):
         k = len(traj.t) - 1
-        kmin = traj.kmin
-        falling = falling_to_singular(kmin, self.checks)
-        if np.any(falling):
-            i = int(np.argmin(np.where(falling, kmin[-1] / kmin[0], np.inf)))
-            note = curvature_note(self.vehicle.contacts[i], traj.contact_coords[-1, i])
-            return "singular_contact", f"wheel {i + 1}'s contact is becoming singular: {note}"
+        veh = self.vehicle
+        labels = [f"wheel {i + 1}" for i in range(veh.nw)]
+        kmin, coords, t_last = traj.kmin, traj.contact_coords[-1], traj.t[-1]
+        if run.reached is not None:   # the latest state the integrator reached, closer to the failure
+            t_last, x_r = run.reached[0], run.reached[1]
+            kmin = np.vstack([kmin, self._state_samples(x_r[None], np.array([t_last]))[0][7][..., 0]])
+            coords = x_r[:veh.layout.n_contact].reshape(veh.nw, 5)
+        cause = becoming_singular(kmin, coords, veh.contacts, labels, self.checks, t_last)
+        if cause is not None:
+            return cause
         ratios = [self._conditioning(run.x[0], traj.t[0]), self._conditioning(run.x[-1], traj.t[-1])]
         # the conditioning fell by orders of magnitude on the way to the failure
         if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
@@ -291,14 +296,13 @@ class VehicleSimulator:
         if runaway is not None:
             return "singular_velocity", runaway
         if k + 1 < len(times):
-            dt = times[k + 1] - times[k]
-            xd = np.array(self.vehicle.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
-            for i in range(self.vehicle.nw):
-                ground = self.vehicle.layout.ground_point(i)
-                nxt = run.x[-1][ground] + 2 * dt * xd[ground]
-                if not self.vehicle.terrain.contains(nxt[0], nxt[1]):
-                    return "domain", f"wheel {i + 1} is about to leave the terrain"
-        return "integrator", "cause not identified"
+            xd = np.array(veh.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
+            sites = [veh.layout.ground_point(i) for i in range(veh.nw)]
+            cause = leaving(veh.terrain, [run.x[-1][g] for g in sites], [xd[g] for g in sites],
+                            times[k + 1] - times[k], labels)
+            if cause is not None:
+                return cause
+        return "integrator", unidentified(t_last, traj.t[-1])
 
     def _conditioning(self, x, t: float) -> float:
         """Singular value ratio ``s_min / s_max`` of the velocity equations at state ``x`` and time ``t``."""

@@ -24,7 +24,8 @@ from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.surfaces import Torus
 from ..geometry.terrain import Terrain
-from .stops import StopChecks, curvature_note, falling_to_singular, first_stop, interrupted_run, output_grid, stop_run
+from .stops import (StopChecks, becoming_singular, first_stop, interrupted_run, leaving, output_grid, stop_run,
+                    unidentified)
 from ..interrupts import Interrupted
 from .events import EventModel, EventSettings, run_with_events, with_events
 
@@ -157,11 +158,10 @@ class WheelSimulator:
             k, cause, msg = stop
             return stop_run(traj, k, cause, msg)
         if run.failed is not None:
-            k = len(traj.t) - 1
-            cause, why = self._explain(traj, run.x[-1], times, k)
+            cause, why = self._explain(traj, run, times)
             msg = (f"integration failed after t = {traj.t[-1]:.4g} s ({why}); "
                    f"integrator: {run.failed}")
-            return stop_run(traj, k + 1, cause, msg)
+            return stop_run(traj, len(traj.t), cause, msg)
         return traj
 
     def _mapped(self, f, N: int):
@@ -193,18 +193,25 @@ class WheelSimulator:
                                       lambda x, t: np.zeros(0), self._twists, self._stop_index, self._cache)
         return self._emodel
 
-    def _explain(self, traj, x_last, times, k):
-        """Name the likely cause of an integrator failure from the last good sample."""
-        if falling_to_singular(traj.kmin, self.checks)[0]:
-            return "singular_contact", (f"the contact is becoming singular: "
-                                        f"{curvature_note(self.contact, traj.contact_coords[-1, 0])}")
+    def _explain(self, traj, run, times):
+        """Name the likely cause of an integrator failure, as the vehicle's does: a contact becoming singular
+        (from the samples and the latest state the integrator reached), the wheel leaving the terrain, or,
+        as a last resort, no cause found."""
+        k = len(traj.t) - 1
+        kmin, coords, t_last = traj.kmin, traj.contact_coords[-1], traj.t[-1]
+        if run.reached is not None:   # the latest state the integrator reached, closer to the failure
+            t_last, q_r = run.reached[0], run.reached[1]
+            kmin = np.vstack([kmin, np.array(self._diag(q_r)).reshape(1, 1)])
+            coords = q_r[None]
+        cause = becoming_singular(kmin, coords, [self.contact], ["the wheel"], self.checks, t_last)
+        if cause is not None:
+            return cause
         if k + 1 < len(times):
-            dt = times[k + 1] - times[k]
-            qdot = np.array(self._rhs(x_last, 0.0, times[k])).ravel()
-            nxt = x_last[2:4] + 2 * dt * qdot[2:4]
-            if not self.terrain.contains(nxt[0], nxt[1]):
-                return "domain", f"the wheel is about to leave the terrain {self.terrain.describe_domain()}"
-        return "integrator", "cause not identified"
+            qdot = np.array(self._rhs(run.x[-1], 0.0, times[k])).ravel()
+            cause = leaving(self.terrain, [run.x[-1][2:4]], [qdot[2:4]], times[k + 1] - times[k], ["the wheel"])
+            if cause is not None:
+                return cause
+        return "integrator", unidentified(t_last, traj.t[-1])
 
     def _trajectory(self, t, Q) -> Trajectory:
         N = len(t)
