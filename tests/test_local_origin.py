@@ -1,7 +1,7 @@
 """A terrain in projected coordinates is integrated about a local origin (physics-notes section 7).
 
 The same grid is given once in UTM-sized coordinates and once near (0, 0): the
-vehicle drives the same way (steps within 5 %, closure within a factor 2), and
+vehicle drives the same way (steps within 5 %, closure at the round-off of its local numbers), and
 its end point, reported in the file's coordinates, is the local one shifted, to
 1e-6 m.  Files and summaries hold the file's coordinates; the trajectory's arrays
 are relative to its ``origin``.
@@ -51,9 +51,13 @@ def test_drive_in_utm_equals_the_local_drive(tmp_path):
     b = drive(utm, (SHIFT[0] + 0.0, SHIFT[1] + 0.5))
     assert a.success and b.success
     assert abs(b.stats["steps"] - a.stats["steps"]) <= 0.05 * a.stats["steps"]
-    # the UTM run's closure is no worse than twice the local one's (measured: 1.9e-10 against 6.0e-10;
-    # the two local grids differ by the shift of (12, 34) m, so their round-off differs)
-    assert b.max_closure_residual() <= 2 * a.max_closure_residual()
+    # closure is at round-off level in both (rtol 1e-11), so it depends on the numbers' size: the UTM
+    # grid's local coordinates run to 37 m against the local grid's 3 m, an ulp 16 times larger; and
+    # the same drive computed in the file's numbers (origin (0, 0), coordinates ~5e6 m) closes at
+    # least 10 times worse (measured: 1.7e-8 against 2-6e-10)
+    c = drive(DEMTerrain(x + SHIFT[0], y + SHIFT[1], z, origin=(0.0, 0.0)), (SHIFT[0] + 0.0, SHIFT[1] + 0.5))
+    assert b.max_closure_residual() <= 16 * a.max_closure_residual()
+    assert b.max_closure_residual() <= 0.1 * c.max_closure_residual()
     files = b.file_coordinates()
     np.testing.assert_allclose(files["platform_p"][-1, :2], a.platform_p[-1, :2] + SHIFT, rtol=0, atol=1e-6)
     np.testing.assert_allclose(files["contact_point"][-1], a.contact_point[-1] + np.r_[SHIFT, 0.0], rtol=0, atol=1e-6)

@@ -474,7 +474,8 @@ class DEMTerrain(Terrain):
             return [jac_q, ca.MX(rows, nc)] if parametric else [jac_q]
 
         opts = {"never_inline": True, "jac_penalty": 0}
-        jac4 = ca.Function(f"jac_dem_jet4{suffix}", args3 + [o4], with_c(ca.MX(5, 2), 5), names + ["out_o"], jac_names)
+        jac4 = ca.Function(f"jac_dem_jet4{suffix}", args3 + [o4], with_c(ca.DM.zeros(5, 2), 5), names + ["out_o"],
+                           jac_names)
         jet4 = ca.Function(f"dem_jet4{suffix}", args, [ca.vertcat(*self._order(q, 4, coeffs))], names, ["o"],
                            dict(opts, custom_jacobian=jac4))
         d4 = jet4(*args3)
