@@ -405,7 +405,8 @@ class Planner:
         nothing is rebuilt; otherwise the NLP's graph is assembled again from the interval blocks
         (compiled blocks come from the disk cache: no compilation, about the warm build time).  The
         vehicle for the initial guess and the re-simulation is made anew on ``terrain`` (same
-        description).
+        description).  Obstacles stay as they are, terrain keep-outs included (made from the first
+        map: their number is part of the NLP's structure).
 
         Parameters
         ----------
