@@ -242,20 +242,20 @@ def read_dem(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cro
     crop = _crop_arg(crop)
     step = None if resample is None else _pair(resample, "resample")
     axes = _axes_arg(x, y, origin, spacing)
-    rio = rasterio_module()
+    # rasterio only where a raster may need it: importing it takes a quarter of a second
     if ext not in READ_EXTENSIONS:  # read as .npz, as before other formats were known, else by GDAL
         try:
             load_dem(path)
             ext = ".npz"
         except InputError:
-            if rio is None:
+            if rasterio_module() is None:
                 raise InputError(f"{src}: unknown extension {path.suffix!r} (allowed: {', '.join(READ_EXTENSIONS)}), "
                                  f"and not a readable .npz file either; every raster format GDAL reads (.hgt, "
                                  f".img, .vrt, .nc, ...) needs rasterio: {GDAL_HINT}") from None
             ext = "gdal"
     raster = ext in (".asc", ".tif", ".tiff", "gdal")
     # an .asc without a CRS file is parsed here (exact line numbers in errors); with one, GDAL reads its CRS
-    gdal = rio is not None and raster and (ext != ".asc" or path.with_suffix(".prj").is_file())
+    gdal = raster and (ext != ".asc" or path.with_suffix(".prj").is_file()) and rasterio_module() is not None
     if axes is not None and ext not in (".npy", ".csv"):
         raise InputError(f"{src}: a {ext if ext != 'gdal' else 'raster'} file holds its own axes; `x`, `y`, "
                          f"`origin` and `spacing` apply only to .npy files and CSV matrices of heights")
@@ -285,7 +285,7 @@ def read_dem(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cro
         for key, val in (("band", band), ("crs", crs)):
             if val is not None:
                 raise InputError(f"{src}: `{key}` needs rasterio (GDAL): {GDAL_HINT}"
-                                 if rio is None else f"{src}: `{key}` needs a CRS file "
+                                 if rasterio_module() is None else f"{src}: `{key}` needs a CRS file "
                                  f"{path.with_suffix('.prj').name!r} next to it (an .asc has none)")
         gx, gy, gz = _read_asc(path, src) if ext == ".asc" else _read_geotiff(path, src)
         if xy_given is None:
