@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from wmr_casadi.scenarios.loader import load_scenario
 from helpers import dump_toml
 
 MARGIN = 0.1
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _file(tmp_path, obstacles, goal=(0.0, 6.0)):
@@ -114,3 +116,16 @@ def test_bad_obstacle_tables_are_named(tmp_path, table, pattern):
 def test_obstacle_orientation_is_normalised():
     cw = Obstacle(vertices=((0.0, 0.0), (0.0, 1.0), (1.0, 0.0)))
     assert cw.vertices == ((1.0, 0.0), (0.0, 1.0), (0.0, 0.0))
+
+
+def test_a_start_whose_footprint_holds_an_obstacle_is_refused_naming_it():
+    # P at (0.2, 2.2) heading +y: the contacts (-0.8, 2.2), (1.2, 2.2) and (0.2, 3.7) make a triangle
+    # that holds the disc's centre (0.2, 3.0) (closed form: la = 1, ls = 1.5), so its clearance is 0
+    from wmr_casadi.errors import InputError
+    scen = load_scenario(ROOT / "problems" / "plan_obstacles_flat.toml")
+    veh = scen.vehicle()
+    planner = scen.planner(veh)
+    start = veh.place(x=0.2, y=2.2, heading=math.pi / 2)
+    with pytest.raises(InputError, match=r"the start is infeasible: its footprint \(the contacts at .*\) is 0 m "
+                                         r"from obstacle 1 \(.*\), within obstacle_margin = 0.1 m"):
+        planner.solve(start)

@@ -620,16 +620,29 @@ class Planner:
         return out
 
     def check_start(self, placement: Placement) -> None:
-        """Refuse a start where the vehicle's velocity equations are singular, saying which free motion
-        makes them so (a plan cannot start there, nor its re-simulation).
+        """Refuse a start whose footprint is within the margin of an obstacle, or where the vehicle's
+        velocity equations are singular, saying which free motion makes them so (a plan cannot start
+        there, nor its re-simulation).
 
         Raises
         ------
         InputError
-            If the smallest singular value of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of
-            its largest.
+            If the footprint (the triangle of the contacts) at the start is nearer an obstacle (a
+            terrain keep-out included) than ``limits.obstacle_margin``, or if the smallest singular value
+            of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of its largest.
         """
         veh, lay = self.vehicle, self.vehicle.layout
+        x0 = np.asarray(placement.x0, float)
+        footprint = np.array([x0[lay.ground_point(i)] for i in range(veh.nw)])[None]
+        margin = self.limits.obstacle_margin
+        for j, o in enumerate(self.obstacles):
+            gap = float(clearance(o, footprint)[0])
+            if gap < margin:
+                o_ = self.vehicle.terrain.file_origin
+                where = ", ".join(f"({px + o_[0]:.4g}, {py + o_[1]:.4g})" for px, py in footprint[0])
+                raise InputError(f"planning: the start is infeasible: its footprint (the contacts at {where}) is "
+                                 f"{gap:.4g} m from obstacle {j + 1} ({o.describe()}), within obstacle_margin = "
+                                 f"{margin:g} m")
         A, _ = veh.velocity_system(placement.x0, np.zeros(veh.nu))
         _, sv, Vt = np.linalg.svd(np.array(A))
         if sv[-1] > 1e-6 * sv[0]:
