@@ -440,8 +440,8 @@ def span_index(d: dict, v, axis: int) -> np.ndarray:
 
 def ground_height(terrain: Terrain, x, y, chunk: int = 200_000) -> np.ndarray:
     """Heights ``h(x, y)`` at arrays of points inside the domain: on a spline terrain from its span
-    polynomials in numpy (Horner's rule; the same spline as ``terrain.height`` to round-off, a few
-    tens of times faster than the B-spline's own evaluation), elsewhere ``terrain.height``.
+    polynomials in numpy (Horner's rule; the same spline as ``terrain.height`` to round-off, about
+    2.4 times faster than the B-spline's own evaluation for 2e5 points), elsewhere ``terrain.height``.
 
     Parameters
     ----------

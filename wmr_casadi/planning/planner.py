@@ -239,13 +239,12 @@ class Planner:
         for j, o in enumerate(self.obstacles):
             if not isinstance(o, Obstacle):
                 raise InputError(f"obstacles[{j}] must be an Obstacle, got {type(o).__name__}")
-        if self._make_keepouts and isinstance(self.goal, Goal):
-            self.goal.validate()
-            o = self.vehicle.terrain.file_origin
+        goal = self._local_goal(self.goal)   # validated, in the terrain's coordinates, clear of the obstacles
+        if self._make_keepouts:   # each keep-out checks the goal itself, naming why it keeps out
             self.obstacles += keepouts_from_terrain(
-                self.vehicle.terrain, **self.limits.keepout_settings(), goal=(self.goal.x - o[0], self.goal.y - o[1]),
-                margin=self.limits.obstacle_margin, goal_tolerance=self.goal.tolerance)
-        self.goal = self._local_goal(self.goal)
+                self.vehicle.terrain, **self.limits.keepout_settings(), goal=(goal.x, goal.y),
+                margin=self.limits.obstacle_margin, goal_tolerance=goal.tolerance)
+        self.goal = goal
         self._check_joint_limits()
 
     def _local_goal(self, goal: Goal) -> Goal:
@@ -493,8 +492,9 @@ class Planner:
         return f.map(s.intervals, "thread", s.threads) if s.threads > 1 else f.map(s.intervals, "serial")
 
     def _assemble(self, V, p, goal: "_Block", objective: "_Block") -> tuple:
-        """g (nG,) of ``V`` and the goal parameters ``p`` and the Functions of its Jacobian and of the upper Hessian of the Lagrangian,
-        assembled from the interval, goal and objective blocks."""
+        """g (nG,) of ``V`` and the parameters ``p`` (the goal's, then the terrain's), and the Functions of
+        its Jacobian and of the upper Hessian of the Lagrangian, assembled from the interval, goal and
+        objective blocks."""
         interval, variables, N = self._interval, self._variables, self._N
         nc, nV = interval.n_residuals, variables.size
         idx, idxN = variables.interval_index, variables.columns("X", N)
@@ -808,9 +808,9 @@ class Planner:
         """Re-plan from the full state of a running vehicle, warm-started from ``previous`` shifted by ``t``.
 
         The NLP is the one built (same limits, N): the initial state (a bound), the start point and,
-        if given, the goal and the terrain's heights (parameters, see :meth:`set_goal` and
-        :meth:`set_terrain`) change, so nothing is rebuilt.  No
-        refinement re-solves (see :meth:`solve`).
+        if given, the goal (parameters, see :meth:`set_goal`) change, so nothing is rebuilt; a new map
+        changes parameters too with ``settings.terrain_parameters``, else the NLP is re-assembled (see
+        :meth:`set_terrain`).  No refinement re-solves (see :meth:`solve`).
 
         Parameters
         ----------
