@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from wmr_casadi.errors import InputError
 from wmr_casadi.planning import collocation
 from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.simulation import jit
@@ -65,3 +66,32 @@ def test_a_warm_cache_builds_no_graph(monkeypatch):
     jets = rng.standard_normal((collocation.JET_SIZE, first.n_sites))
     none = np.zeros(0)                                                # no obstacles
     np.testing.assert_array_equal(np.array(again.residual(w, jets, none)), np.array(first.residual(w, jets, none)))
+
+
+def test_an_hsl_solver_without_its_library_is_refused_by_name(tmp_path):
+    scen = load_scenario(BUMPS_TILT)
+    scen.settings.intervals, scen.settings.threads = 4, 1
+    missing = tmp_path / "libhsl.so"                                  # known not to exist
+    scen.settings.linear_solver, scen.settings.hsllib = "ma57", str(missing)
+    with pytest.raises(InputError) as info:
+        scen.planner(scen.vehicle())
+    msg = str(info.value)
+    assert msg.startswith("[planner] `linear_solver` = 'ma57' needs the HSL library"), msg
+    assert repr(str(missing)) in msg and "'mumps'" in msg, msg
+
+
+def test_another_linear_solver_finds_the_same_plan():
+    """SPRAL (shipped with CasADi, as MUMPS is) factorises the same KKT systems: the converged plan
+    is the same local solution, to the solver's tolerance (tol 1e-8 on the scaled KKT error)."""
+    plans = {}
+    for solver in ("mumps", "spral"):
+        scen = load_scenario(BUMPS_TILT)
+        scen.settings.intervals, scen.settings.threads, scen.settings.linear_solver = 10, 1, solver
+        veh = scen.vehicle()
+        planner = scen.planner(veh)
+        assert planner._nlp_opts["ipopt.linear_solver"] == solver
+        plans[solver] = planner._solve_once(veh.place(**scen.initial))
+    a, b = plans["mumps"], plans["spral"]
+    assert a.solver_converged and b.solver_converged
+    assert abs(a.final_time - b.final_time) <= 1e-6 * a.final_time
+    np.testing.assert_allclose(b.warm_start["x"], a.warm_start["x"], rtol=0, atol=1e-5 * np.max(np.abs(a.warm_start["x"])))

@@ -65,6 +65,8 @@ def other_valid_value(spec, given=None):
         return next(v for v in r.allowed if v != spec.default)
     if spec.type is bool:
         return not spec.default
+    if spec.type is str:  # a free string (a path)
+        return next(v for v in ("libcoinhsl.so", "libhsl.so") if v not in (spec.default, given))
     if spec.type is int:
         candidates = [spec.default + 1, spec.default + 2, spec.default - 1]
     elif spec.required or spec.default is None:
@@ -80,7 +82,7 @@ def invalid_values(spec):
     if spec.type is bool:
         return [("yes", InputError), (1, InputError)]
     if spec.type is str:
-        return [(3, InputTypeError), ("bogus", InputError)]
+        return [(3, InputTypeError)] + ([("bogus", InputError)] if r.allowed is not None else [])
     cases = [("abc", InputTypeError), (True, InputTypeError)]
     if spec.type is int:
         cases.append((2.5, InputTypeError))

@@ -40,6 +40,7 @@ re-simulation misses the goal or breaks a limit is reported as a failure.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -246,6 +247,21 @@ class Planner:
                 margin=self.limits.obstacle_margin, goal_tolerance=goal.tolerance)
         self.goal = goal
         self._check_joint_limits()
+        self._check_linear_solver()
+
+    def _check_linear_solver(self) -> None:
+        """Refuse an HSL solver whose library cannot be loaded (IPOPT would only say "Invalid_Option"
+        after the build)."""
+        s = self.settings
+        if not s.linear_solver.startswith("ma"):
+            return
+        lib = s.hsllib or "libhsl.so"  # IPOPT's default name
+        try:
+            ctypes.CDLL(lib)
+        except OSError as err:
+            raise InputError(f"[planner] `linear_solver` = {s.linear_solver!r} needs the HSL library, and "
+                             f"`hsllib` = {lib!r} could not be loaded ({err}); give the path of libhsl.so "
+                             f"(or libcoinhsl.so) as `hsllib`, or use 'mumps', which comes with CasADi") from None
 
     def _local_goal(self, goal: Goal) -> Goal:
         """``goal`` validated and moved to the terrain's local coordinates; an error if an obstacle
@@ -540,6 +556,9 @@ class Planner:
                 # MUMPS's permuting scaling (a weighted matching, redone at every solve) took most of a
                 # warm re-plan (45 of 90 ms at N = 20) and gained nothing on these KKT matrices
                 "ipopt.mumps_pivot_order": 6, "ipopt.mumps_permuting_scaling": 0, "calc_lam_p": False}
+        opts["ipopt.linear_solver"] = s.linear_solver
+        if s.hsllib is not None:
+            opts["ipopt.hsllib"] = s.hsllib
         if s.hessian == "exact":
             opts["hess_lag"] = hess_lag
         return opts

@@ -106,6 +106,14 @@ class PlannerSettings(Settings):
     mu_init: float = setting(1e-3, positive=True)
     """IPOPT's initial barrier parameter; the initial guess is a simulated, consistent motion, so a
     small value (IPOPT's default is 0.1) saves a third of the iterations."""
+    linear_solver: str = setting("mumps", allowed=("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "spral"))
+    """IPOPT's sparse linear solver.  Factorising the KKT matrix is most of a solve's time on these
+    problems (about 200 Mflop per iteration at N = 50, degree 3).  MUMPS comes with CasADi; the HSL
+    solvers (``ma*``) need the HSL library, which IPOPT loads at run time (see ``hsllib``); SPRAL
+    comes with CasADi too but was five times slower than MUMPS on ``plan_bumps_tilt``."""
+    hsllib: Optional[str] = setting(None)
+    """Path (or name) of the HSL library for the ``ma*`` solvers; None: IPOPT's default,
+    ``libhsl.so`` on the library search path."""
     terrain_parameters: bool = setting(False)
     """Make a DEM's spline coefficients parameters of the NLP, so that
     :meth:`~wmr_casadi.planning.planner.Planner.set_terrain` (a new map on the same grid) changes
