@@ -1,10 +1,13 @@
 """``wmr simulate`` of paper case 3 as a whole process, and what its figures cost.
 
 Run with ``python benchmarks/command.py`` (``make bench`` runs it through ``benchmarks/run.py``).
-Prints, on a warm model cache (one run first, not counted):
+Prints, on a warm model cache and a warm bytecode cache (one run first, not counted; the bytecode in a
+temporary ``PYTHONPYCACHEPREFIX``, whether or not the shell sets ``PYTHONDONTWRITEBYTECODE``):
 
 * the process's wall time and CPU time (user + system, from ``getrusage``), best of ``REPEAT``,
-  with the figures and with ``--no-figures``, and ``python -c "import wmr_casadi.apps.cli"`` alone;
+  with the figures and with ``--no-figures`` (and once more without any bytecode cache, every module
+  compiled from its source as with ``PYTHONDONTWRITEBYTECODE=1``), ``python -c "import wmr_casadi.apps.cli"``
+  alone and the bare interpreter with numpy and CasADi (``python -c "import numpy, casadi"``);
 * in a fresh process: the stages of the command (import, scenario, run, files) and each figure,
   drawn and written as ``wmr simulate`` does, the first time (what one command pays, font loading
   included) and the best of ``REPEAT`` further times, in CPU time (``time.process_time``).
@@ -32,27 +35,42 @@ def _child_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run_process(args: list, repeat: int = REPEAT) -> tuple[float, float]:
+def environment(pycache: str | None) -> dict:
+    """The children's environment: bytecode written to and read from ``pycache``, or none at all (None)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
+    env["MPLBACKEND"] = "Agg"
+    if pycache is None:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+    else:
+        env["PYTHONPYCACHEPREFIX"] = pycache
+    return env
+
+
+def run_process(args: list, repeat: int = REPEAT, env: dict | None = None) -> tuple[float, float]:
     """Best wall time and best CPU time (s) of ``python args`` over ``repeat`` runs."""
     walls, cpus = [], []
     for _ in range(repeat):
         cpu0, tic = _child_cpu(), time.perf_counter()
         subprocess.run([sys.executable, *args], check=True, capture_output=True, cwd=ROOT,
-                       env={**os.environ, "MPLBACKEND": "Agg"})
+                       env=env or environment(None))
         walls.append(time.perf_counter() - tic)
         cpus.append(_child_cpu() - cpu0)
     return min(walls), min(cpus)
 
 
-def processes(repeat: int = REPEAT) -> None:
-    """The whole command as a process, with and without figures, and the import alone."""
+def processes(pycache: str, repeat: int = REPEAT) -> None:
+    """The whole command as a process, with and without figures, the imports alone."""
+    env = environment(pycache)
     with tempfile.TemporaryDirectory() as tmp:
         cmd = ["-m", "wmr_casadi.apps.cli", "simulate", str(CASE), "--out", tmp, "--quiet"]
-        run_process(cmd, 1)  # warms the compiled-model cache
-        rows = [("wmr simulate (figures)", run_process(cmd, repeat)),
-                ("wmr simulate --no-figures", run_process(cmd + ["--no-figures"], repeat)),
-                ("python -c 'import wmr_casadi.apps.cli'", run_process(["-c", "import wmr_casadi.apps.cli"], repeat))]
-    print(f"{CASE.name} as a process, warm cache, best of {repeat}:")
+        run_process(cmd, 1, env)  # warms the compiled-model cache and the bytecode cache
+        rows = [("wmr simulate (figures)", run_process(cmd, repeat, env)),
+                ("wmr simulate --no-figures", run_process(cmd + ["--no-figures"], repeat, env)),
+                ("  the same without bytecode cache", run_process(cmd + ["--no-figures"], repeat, environment(None))),
+                ("python -c 'import wmr_casadi.apps.cli'",
+                 run_process(["-c", "import wmr_casadi.apps.cli"], repeat, env)),
+                ("python -c 'import numpy, casadi'", run_process(["-c", "import numpy, casadi"], repeat, env))]
+    print(f"{CASE.name} as a process, warm caches, best of {repeat}:")
     for name, (wall, cpu) in rows:
         print(f"  {name:40s} wall {wall:5.2f} s   cpu {cpu:5.2f} s")
 
@@ -123,10 +141,11 @@ def main() -> None:
         stages()
         return
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} on {os.cpu_count()} CPUs")
-    processes()
-    # the stages in a fresh process, so that the first figure pays what a command pays
-    subprocess.run([sys.executable, __file__, "--stages"], check=True, cwd=ROOT,
-                   env={**os.environ, "MPLBACKEND": "Agg"})
+    with tempfile.TemporaryDirectory() as pycache:
+        processes(pycache)
+        # the stages in a fresh process, so that the first figure pays what a command pays
+        subprocess.run([sys.executable, __file__, "--stages"], check=True, cwd=ROOT, env=environment(pycache))
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} at the end")
 
 
 if __name__ == "__main__":

@@ -11,29 +11,39 @@ The package is built in layers; each imports only from the layers below it (READ
 * :mod:`wmr_casadi.scenarios` -- TOML scenario files
 * :mod:`wmr_casadi.apps` -- the ``wmr`` command, sweeps, the design comparison
 
-This module is the facade: the names a user needs, from any layer.
+This module is the facade: the names a user needs, from any layer, each imported on first use.
 """
 __version__ = "0.1.0"
 
-from .errors import InputError, InputTypeError, PlacementError, SimulationError, WmrError
-from .geometry.surfaces import Surface, Torus
-from .geometry.terrain import (BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane,
-                               RampTerrain, Terrain)
-from .grids.files import read_dem, read_grid, write_grid
-from .grids.generate import generate_terrain
-from .results.audit import audit_poses
-from .results.trajectory import Trajectory
-from .models.description import VehicleDescription, Wheel
-from .models.designs import DESIGNS, design
-from .models.vehicle import Placement, Vehicle, VehicleParams, steering_for_rates
-from .simulation.integrators import IntegratorOptions
-from .simulation.vehicle import VehicleSimulator, simulate_vehicle
-from .simulation.wheel import WheelSimulator, simulate_wheel
-from .planning.planner import Plan, Planner, plan_motion
-from .planning.settings import Goal, Limits, PlannerSettings
-from .scenarios.loader import load_scenario, scenario_from_dict
-from .apps.compare import compare_designs
-from .apps.sweep import run_sweep
+import importlib
+
+# The names load on first use (PEP 562): ``import wmr_casadi`` alone costs nothing, and a command
+# imports only the layers it runs (``wmr simulate`` neither the planner nor matplotlib).
+_SOURCES = {
+    ".errors": ("InputError", "InputTypeError", "PlacementError", "SimulationError", "WmrError"),
+    ".geometry.surfaces": ("Surface", "Torus"),
+    ".geometry.terrain": ("BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain", "InclinedPlane",
+                          "RampTerrain", "Terrain"),
+    ".grids.files": ("read_dem", "read_grid", "write_grid"),
+    ".grids.generate": ("generate_terrain",),
+    ".results.audit": ("audit_poses",),
+    ".results.trajectory": ("Trajectory",),
+    ".models.description": ("VehicleDescription", "Wheel"),
+    ".models.designs": ("DESIGNS", "design"),
+    ".models.vehicle": ("Placement", "Vehicle", "VehicleParams", "steering_for_rates"),
+    ".simulation.integrators": ("IntegratorOptions",),
+    ".simulation.vehicle": ("VehicleSimulator", "simulate_vehicle"),
+    ".simulation.wheel": ("WheelSimulator", "simulate_wheel"),
+    ".planning.planner": ("Plan", "Planner", "plan_motion"),
+    ".planning.settings": ("Goal", "Limits", "PlannerSettings"),
+    ".scenarios.loader": ("load_scenario", "scenario_from_dict"),
+    ".apps.compare": ("compare_designs",),
+    ".apps.sweep": ("run_sweep",),
+}
+#: Each public name -> the module that defines it.
+_WHERE = {name: module for module, names in _SOURCES.items() for name in names}
+#: The layers, reachable as attributes (``wmr_casadi.planning``) as when the facade imported them all.
+_PACKAGES = ("grids", "viz", "geometry", "results", "models", "simulation", "planning", "scenarios", "apps")
 
 __all__ = ["WmrError", "InputError", "InputTypeError", "PlacementError", "SimulationError",
            "Surface", "Torus", "Terrain", "BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain",
@@ -43,3 +53,26 @@ __all__ = ["WmrError", "InputError", "InputTypeError", "PlacementError", "Simula
            "VehicleSimulator", "simulate_vehicle", "WheelSimulator", "simulate_wheel",
            "Plan", "Planner", "plan_motion", "Goal", "Limits", "PlannerSettings",
            "load_scenario", "scenario_from_dict", "compare_designs", "run_sweep"]
+
+
+def __getattr__(name: str):
+    """A public name or a layer, imported on first use and kept (PEP 562).
+
+    Raises
+    ------
+    AttributeError
+        If ``name`` is neither (the message lists where the public names are: ``__all__``).
+    """
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+    elif name in _PACKAGES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r} (its public names: wmr_casadi.__all__)")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list:
+    """The loaded names, the public names and the layers (what ``dir(wmr_casadi)`` lists)."""
+    return sorted(set(globals()) | set(__all__) | set(_PACKAGES))

@@ -18,25 +18,25 @@ import threading
 import time
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 
 from ..errors import InputError, SimulationError, WmrError
-from ..grids.files import write_grid
-from ..grids.generate import add_rocks, generate_terrain
 from ..progress import Progress
 from ..results.trajectory import Trajectory
 from ..scenarios.loader import load_scenario
-from ..scenarios.plan import PlanScenario
 from ..scenarios.vehicle import VehicleScenario
+from ..scenarios.wheel import WheelScenario
 from ..simulation.vehicle import VehicleSimulator
 from ..interrupts import Interrupted, on_signal, received
-from ..models.designs import DESIGNS
-from .compare import compare_designs
 from .outputs import OWNS, PENDING, OutputFolder, os_reason, replace_file, write_json
-from .sweep import Sweep
 from .terrain import add_terrain_commands, write_path_outputs
+# Each command imports what only it needs (the planner, sweeps, the designs, the terrain generator)
+# in its function: `wmr simulate` loads neither the planner nor matplotlib.
+if TYPE_CHECKING:
+    from ..scenarios.plan import PlanScenario
 
 __all__ = ["main", "DEFAULT_OUT"]
 
@@ -84,7 +84,7 @@ def _interrupted(partial, folder: OutputFolder, out: Path) -> int:
 def cmd_simulate(args) -> int:
     out = _out(args)
     scen = load_scenario(args.file, progress=_progress(args))
-    if isinstance(scen, PlanScenario):
+    if not isinstance(scen, (WheelScenario, VehicleScenario)):  # the third kind: a planning problem
         _say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
         return 1
     with OutputFolder(out, OWNS["simulate"]) as folder:
@@ -117,6 +117,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_plan(args) -> int:
+    from ..scenarios.plan import PlanScenario
     scen = load_scenario(args.file, progress=_progress(args))
     if not isinstance(scen, PlanScenario):
         _say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
@@ -204,6 +205,8 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
 
 
 def cmd_compare(args) -> int:
+    from ..models.designs import DESIGNS
+    from .compare import compare_designs
     scen = load_scenario(args.file)
     if not isinstance(scen, VehicleScenario) or scen.vehicle_kind != "3dof":
         _say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
@@ -238,6 +241,8 @@ def cmd_animate(args) -> int:
 
 
 def cmd_terrain_generate(args) -> int:
+    from ..grids.files import write_grid
+    from ..grids.generate import add_rocks, generate_terrain
     x, y, z = generate_terrain(args.extent, args.spacing, args.roughness, args.correlation, seed=args.seed)
     rms = float((z ** 2).mean()) ** 0.5
     if args.rocks:
@@ -272,6 +277,7 @@ def _add_terrain_parser(sub) -> None:
 
 
 def cmd_sweep(args) -> int:
+    from .sweep import Sweep
     if args.workers is not None and args.workers < 1:
         _say_error(f"--workers must be >= 1, got {args.workers}")
         return 1
@@ -290,12 +296,14 @@ def cmd_sweep(args) -> int:
         print(f"[{len(result.rows)}/{result.n_runs}] run {row['run']} {swept}: {what}", flush=True)
 
     with OutputFolder(out, OWNS["sweep"]) as folder:
-        res = sweep.run(folder.dir, workers=args.workers, scheduler=args.scheduler, on_row=progress)
+        res = sweep.run(folder.dir, workers=args.workers, scheduler=args.scheduler, on_row=progress,
+                        figures=args.figures)
         folder.commit()
     if res.interrupted:
         _say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
         return 130
-    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, "
+    runs = ", each run's figures (runN_NAME.png)" if args.figures else ""
+    print(f"wrote {out / 'sweep.csv'}{runs} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, "
           f"{len(res.failed)} failed) in {_where(args, out)}")
     if res.failed:
         _say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
@@ -364,6 +372,8 @@ def _signals():
         yield
     finally:
         stop.set()
+        with contextlib.suppress(OSError):  # wakes the watchdog's select (else the command waits up to 0.1 s)
+            os.write(w, b"\0")
         guard.join()
         signal.set_wakeup_fd(old_fd)
         os.close(r)
@@ -440,6 +450,9 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: number of CPUs)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on this Dask scheduler (tcp://host:8786) instead of local processes")
+    p.add_argument("--figures", action="store_true",
+                   help="also write each run's figures, as `wmr simulate` draws them, as runN_NAME.png in --out "
+                        "(off by default: about a second a run)")
     p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("compare", help="run the paper's design comparison (torus tilt, locked, disk, VLA) "
                        "on a vehicle scenario")

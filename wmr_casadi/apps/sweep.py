@@ -24,6 +24,7 @@ import os
 import re
 import signal
 import time
+import tempfile
 import tomllib
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -40,12 +41,15 @@ from ..scenarios.schema import UnknownKeyError, read_toml
 from ..scenarios.loader import scenario_from_dict
 
 __all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "parse_set", "split_values", "parse_value",
-           "run_case", "FIGURES"]
+           "run_case", "run_pngs", "FIGURES", "PNGS"]
 
 #: Columns of every row after the run number and the swept keys, in order.
 FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "audit_resolved", "max_slip_speed",
            "max_contact_residual", "max_closure_residual", "max_tilt", "final_x", "final_y", "final_z",
            "final_heading", "transfers")
+
+#: The key of a row that holds the run's figures as PNG bytes by name (``figures=True``; not a column).
+PNGS = "_pngs"
 
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT = 10.0
@@ -256,7 +260,18 @@ def trajectory_figures(traj) -> dict:
     return fig
 
 
-def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dict:
+def run_pngs(traj) -> dict:
+    """The figures ``wmr simulate`` draws of a run (:meth:`Trajectory.plot`), as PNG bytes by name.
+
+    Drawn where the run ran (a worker) and sent back as bytes, so that the calling process writes
+    them into its output folder, on a Dask cluster too.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        traj.plot(tmp)
+        return {png.stem: png.read_bytes() for png in sorted(Path(tmp).glob("*.png"))}
+
+
+def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]], figures: bool = False) -> dict:
     """Build and run one combination; never raises for a failed run (the error is in the row).
 
     This is the pure function sent to the workers (local processes or Dask).
@@ -269,6 +284,9 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dic
         The scenario file's path (for messages and relative terrain files).
     overrides : sequence of (str, value)
         Dotted key paths and their values for this run.
+    figures : bool
+        Also draw the run's figures (:func:`run_pngs`) into the row's :data:`PNGS` key, for a run
+        of at least five samples (as ``wmr simulate``).
 
     Returns
     -------
@@ -285,6 +303,8 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]]) -> dic
         # a run that stops early is a failed row with its partial figures and the stop's message
         row.update(trajectory_figures(traj), success=traj.success,
                    error="" if traj.success else " ".join(traj.message.split()))
+        if figures and len(traj.t) >= 5:
+            row[PNGS] = run_pngs(traj)
     except Exception as exc:  # noqa: BLE001 - any failure of one run is recorded and the sweep goes on
         row.update(success=False, error=_one_line(exc))
     row["wall_time"] = time.perf_counter() - tic
@@ -459,7 +479,7 @@ class Sweep:
         return errors
 
     def run(self, out: str | Path | None = None, *, workers: int | None = None, scheduler: Any = None,
-            on_row: Optional[Callable[[dict, SweepResult], None]] = None) -> SweepResult:
+            on_row: Optional[Callable[[dict, SweepResult], None]] = None, figures: bool = False) -> SweepResult:
         """Check every combination, then run them in parallel.
 
         Parameters
@@ -475,13 +495,24 @@ class Sweep:
             scenario's files at the same paths.
         on_row : callable, optional
             ``on_row(row, result)`` after each finished row (progress output).
+        figures : bool
+            Also write each run's figures into ``out``, as ``wmr simulate`` draws them, named
+            ``run<N>_<figure>.png`` (``run03_tilts.png``); off by default, as they cost about a
+            second a run, more than a short run itself.
 
         Returns
         -------
         SweepResult
             With ``interrupted`` set if Ctrl-C stopped the sweep; the rows
             finished until then are kept (and written).
+
+        Raises
+        ------
+        InputError
+            If ``workers`` is not a positive integer, or ``figures`` is asked for without ``out``.
         """
+        if figures and out is None:
+            raise InputError("`figures` writes each run's figures into `out`: give an output folder")
         if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
             raise InputError(f"workers must be a positive integer, got {describe(workers)}")
         cases = self.cases()
@@ -497,7 +528,11 @@ class Sweep:
             writer.writeheader()
             fh.flush()
 
+        width = len(str(len(cases) - 1))
+
         def finish(i: int, figures: dict) -> None:
+            for name, png in (figures.pop(PNGS, None) or {}).items():
+                (out / f"run{i:0{width}d}_{name}.png").write_bytes(png)
             row = {"run": i, **cases[i][1], **figures}
             result.rows.append(row)
             if writer is not None:
@@ -511,9 +546,9 @@ class Sweep:
             for i, msg in build_errors.items():
                 finish(i, {**dict.fromkeys(FIGURES), "success": False, "error": msg})
             if dask is not None:
-                self._run_dask(dask[0], todo, cases, finish)
+                self._run_dask(dask[0], todo, cases, finish, figures)
             elif todo:
-                self._run_local(workers or os.cpu_count() or 1, todo, cases, finish)
+                self._run_local(workers or os.cpu_count() or 1, todo, cases, finish, figures)
         except KeyboardInterrupt:
             result.interrupted = True
         finally:
@@ -529,13 +564,13 @@ class Sweep:
                 plt.close(result.plot(out / "sweep.png"))
         return result
 
-    def _run_local(self, workers: int, todo: list, cases: list, finish) -> None:
+    def _run_local(self, workers: int, todo: list, cases: list, finish, figures: bool = False) -> None:
         # Python's default start method (fork on Linux up to 3.13): a script need not guard its sweep with
         # `if __name__ == "__main__"` there, while it must where processes are spawned (macOS, Windows)
         pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_ignore_sigint)
         futures = {}
         try:
-            futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0]): i for i in todo}
+            futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0], figures): i for i in todo}
             for fut in as_completed(futures):
                 try:
                     figures = fut.result()
@@ -571,12 +606,12 @@ class Sweep:
             raise InputError(f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler "
                              f"({' '.join(str(exc).split())})") from None
 
-    def _run_dask(self, client: Any, todo: list, cases: list, finish) -> None:
+    def _run_dask(self, client: Any, todo: list, cases: list, finish, figures: bool = False) -> None:
         from distributed import as_completed as dask_completed
         tag = uuid.uuid4().hex[:8]
         futures = {}
         try:
-            futures = {client.submit(run_case, self.data, str(self.path), cases[i][0], pure=False,
+            futures = {client.submit(run_case, self.data, str(self.path), cases[i][0], figures, pure=False,
                                      key=f"wmr-sweep-{tag}-{i}"): i for i in todo}
             for fut in dask_completed(list(futures)):
                 try:
@@ -591,7 +626,8 @@ class Sweep:
 
 def run_sweep(file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (), *,
               terrain: Sequence[str | Path] = (), out: str | Path | None = None, workers: int | None = None,
-              scheduler: Any = None, on_row: Optional[Callable[[dict, SweepResult], None]] = None) -> SweepResult:
+              scheduler: Any = None, on_row: Optional[Callable[[dict, SweepResult], None]] = None,
+              figures: bool = False) -> SweepResult:
     """Run every combination of the swept keys of a scenario file (see :class:`Sweep` and :meth:`Sweep.run`).
 
     Examples
@@ -600,4 +636,4 @@ def run_sweep(file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (
     ...                 ["vehicle.r1=0.03,0.05", "inputs.theta2_dot=0.2,0.3"], out="out/sweep")  # doctest: +SKIP
     >>> [(r["vehicle.r1"], r["max_tilt"]) for r in res.rows]  # doctest: +SKIP
     """
-    return Sweep(file, sets, terrain).run(out, workers=workers, scheduler=scheduler, on_row=on_row)
+    return Sweep(file, sets, terrain).run(out, workers=workers, scheduler=scheduler, on_row=on_row, figures=figures)

@@ -5,7 +5,6 @@ from pathlib import Path
 from ..errors import InputError, InputTypeError, describe
 from .schema import read_toml
 from .sections import terrain_progress
-from .plan import plan_scenario
 from .vehicle import is_planning, vehicle_scenario
 from .wheel import wheel_scenario
 
@@ -55,6 +54,9 @@ def scenario_from_dict(data: dict, path: str | Path):
     if "wheel" in data:
         return wheel_scenario(data, path)
     if "vehicle" in data:
-        return plan_scenario(data, path) if is_planning(data) else vehicle_scenario(data, path)
+        if is_planning(data):
+            from .plan import plan_scenario  # the planner is imported by the files that plan only
+            return plan_scenario(data, path)
+        return vehicle_scenario(data, path)
     raise InputError(f"{src}: needs a [wheel] section (single wheel) or a [vehicle] section; "
                      f"found {', '.join(f'[{k}]' for k in data) or 'nothing'}")

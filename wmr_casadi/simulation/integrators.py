@@ -22,7 +22,7 @@ from . import lookups
 from ..interrupts import Interrupted, swallowed, watch
 from ..errors import InputError
 from ..fields import Settings, setting
-from .jit import compiled, compiled_library
+from .jit import compiled, compiled_on_demand
 from ..progress import as_progress
 
 __all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "spline_dae", "eliminate_linear"]
@@ -501,12 +501,17 @@ def spline_dae(terrain, x, z, t, p, ode, alg, jets, sites, u=None, signals=(), j
                            (o, "t"): ca.mtimes(Ju, dudt), (o, "p"): ca.mtimes(Ju, dudp)})
     keys = sorted(blocks)
     name = "ode_spans" if eliminate else "dae_spans"
-    f_res = ca.Function(name, [x, z, u, C], [ode, alg], {"cse": True})
-    f_jac = ca.Function(name + "_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": True})
+
+    def spans(cse: bool) -> tuple:
+        # with cse (a tenth of a second for the Jacobian) only where they are built; without, they
+        # identify the compiled model in the cache (jit.compiled_on_demand)
+        return (ca.Function(name, [x, z, u, C], [ode, alg], {"cse": cse}),
+                ca.Function(name + "_jac", [x, z, u, dudt, dudp, C], [blocks[k] for k in keys], {"cse": cse}))
+
     tm, xm, zm, pm = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("p", p.numel())
     ins, size = ["t", "x", "z", "p"], {"t": 1, "x": nx, "z": nz, "p": p.numel()}
     rows = {"ode": nx, "alg": nz}
-    parts = (terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows)
+    parts = (terrain, sites, spans, keys, tm, xm, zm, pm, ins, size, rows)
     ext = lookups.externals(m, ns, nu) if jit else None
     out = None if ext is None else _compiled_spline_dae(*parts, ext, signals, (m, ns, nu))
     if out is None:
@@ -535,31 +540,36 @@ def _jac_outputs(blocks: dict, ins, size, rows) -> tuple[list, list]:
     return outs, names
 
 
-def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, ext, signals,
-                         dims):
+def _compiled_spline_dae(terrain, sites, spans, keys, tm, xm, zm, pm, ins, size, rows, ext, signals, dims):
     """The DAE as one compiled external ``wmr_dae(t, x, z, p, dem, sig)``, its library holding ``jac_wmr_dae``
-    (CasADi's rule for an external's Jacobian); None if compiling failed."""
-    rows_of, signals_at = ext
-    dem, sig = ca.MX.sym("dem"), ca.MX.sym("sig")
-    nu = dims[2]
-    T = tm + pm[0]
-    if nu:
-        uv, du = signals_at(T, sig)
-    else:
-        uv, du = ca.MX(0, 1), ca.MX(0, 1)
-    Cm = rows_of(ca.horzcat(*[xm[i:i + 2] for i in sites]), dem)
-    o_ode, o_alg = f_res(xm, zm, uv, Cm)
-    blocks = dict(zip(keys, f_jac(xm, zm, uv, du, ca.mtimes(du, ca.jacobian(T, pm)), Cm)))
-    # the nominal outputs are not used: declared structurally empty, so that CasADi need not
-    # evaluate the residual before each Jacobian
-    seeds = [ca.MX.sym("out_ode", ca.Sparsity(rows["ode"], 1)), ca.MX.sym("out_alg", ca.Sparsity(rows["alg"], 1))]
-    ins6, size6 = ins + ["dem", "sig"], dict(size, dem=1, sig=1)
-    outs, names = _jac_outputs(blocks, ins6, size6, rows)
+    (CasADi's rule for an external's Jacobian); None if compiling failed.  From the cache, its graph
+    is not built (:func:`~wmr_casadi.simulation.jit.compiled_on_demand`)."""
     name = "wmr_dae" if rows["alg"] else "wmr_ode"
-    res = ca.Function(name, [tm, xm, zm, pm, dem, sig], [o_ode, o_alg], ins6, ["ode", "alg"])
-    jac = ca.Function("jac_" + name, [tm, xm, zm, pm, dem, sig] + seeds, outs, ins6 + ["out_ode", "out_alg"],
-                      names)
-    funs, lib = compiled_library([res, jac], "wmr_dae", lookups.source(*dims))
+
+    def build() -> list:
+        f_res, f_jac = spans(True)
+        rows_of, signals_at = ext
+        dem, sig = ca.MX.sym("dem"), ca.MX.sym("sig")
+        T = tm + pm[0]
+        if dims[2]:
+            uv, du = signals_at(T, sig)
+        else:
+            uv, du = ca.MX(0, 1), ca.MX(0, 1)
+        Cm = rows_of(ca.horzcat(*[xm[i:i + 2] for i in sites]), dem)
+        o_ode, o_alg = f_res(xm, zm, uv, Cm)
+        blocks = dict(zip(keys, f_jac(xm, zm, uv, du, ca.mtimes(du, ca.jacobian(T, pm)), Cm)))
+        # the nominal outputs are not used: declared structurally empty, so that CasADi need not
+        # evaluate the residual before each Jacobian
+        seeds = [ca.MX.sym("out_ode", ca.Sparsity(rows["ode"], 1)), ca.MX.sym("out_alg", ca.Sparsity(rows["alg"], 1))]
+        ins6, size6 = ins + ["dem", "sig"], dict(size, dem=1, sig=1)
+        outs, names = _jac_outputs(blocks, ins6, size6, rows)
+        res = ca.Function(name, [tm, xm, zm, pm, dem, sig], [o_ode, o_alg], ins6, ["ode", "alg"])
+        jac = ca.Function("jac_" + name, [tm, xm, zm, pm, dem, sig] + seeds, outs, ins6 + ["out_ode", "out_alg"],
+                          names)
+        return [res, jac]
+
+    funs, lib = compiled_on_demand([name, "jac_" + name], spans(False), build, "wmr_dae", lookups.source(*dims),
+                                   repr((list(sites), keys, dims, rows, size)))
     if lib is None:
         return None
     o = funs[0](tm, xm, zm, pm, lookups.register_span_table(lib, terrain.span_arrays(), owner=terrain),
@@ -567,9 +577,10 @@ def _compiled_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins
     return {"x": xm, "p": pm, "t": tm, "ode": o[0], "z": zm, "alg": o[1]}
 
 
-def _vm_spline_dae(terrain, sites, f_res, f_jac, keys, tm, xm, zm, pm, ins, size, rows, pre, compile_model):
+def _vm_spline_dae(terrain, sites, spans, keys, tm, xm, zm, pm, ins, size, rows, pre, compile_model):
     """The DAE with the lookup an interpolant call and a custom Jacobian, in CasADi's virtual machine
     (its SX parts compiled if ``compile_model``); ``pre`` holds the inputs, their derivatives and the span numbers."""
+    f_res, f_jac = spans(True)
     if compile_model:
         f_res, f_jac = compiled([f_res, f_jac], "wmr_dae")
     uv, du_dt, du_dp, k = pre

@@ -32,19 +32,21 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import inspect
 import os
 import platform
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import casadi as ca
 
-__all__ = ["compiled", "compiled_library", "jit_enabled", "cache_dir", "compiler", "build_library", "LAST_FALLBACK",
+__all__ = ["compiled", "compiled_library", "compiled_on_demand", "jit_enabled", "cache_dir", "compiler", "build_library", "LAST_FALLBACK",
            "STATS", "CacheWarning", "verified"]
 
 #: Flags for the C compiler: -O1 compiled the vehicle model in half the time of -O2 and ran as fast.
@@ -104,8 +106,7 @@ def build_library(source: str, tag: str) -> Path:
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC), or WMR_JIT=0")
-    identity = "\n".join([cc, _compiler_version(cc), *CFLAGS, ca.__version__, *_machine()])
-    key = hashlib.sha256((identity + "\n" + source).encode()).hexdigest()[:24]
+    key = hashlib.sha256((_build_identity(cc) + "\n" + source).encode()).hexdigest()[:24]
     lib = cache_dir() / f"{tag}_{key}.so"
     if lib.exists():
         if verified(lib):
@@ -116,6 +117,11 @@ def build_library(source: str, tag: str) -> Path:
         STATS["rebuilt"] += 1
     _build(cc, source, lib)
     return lib
+
+
+def _build_identity(cc: str) -> str:
+    """What a library's bytes depend on besides its source: the compiler, its flags, CasADi, the machine."""
+    return "\n".join([cc, _compiler_version(cc), *CFLAGS, ca.__version__, *_machine()])
 
 
 def _machine() -> tuple:
@@ -224,23 +230,136 @@ def compiled_library(functions: Sequence[ca.Function], tag: str = "wmr",
     if _compiler() is None:
         LAST_FALLBACK = "no C compiler found (set CC)"
         return functions, None
-    # the generator prefixes its helpers with the file name (tag_sq, tag_fmin, ...)
-    cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
-    for f in functions:
-        cg.add(f)
-    source = cg.dump() + extra_source
-    key = hashlib.sha256(source.encode()).hexdigest()
-    if key in _loaded:
+    key = _functions_key(functions, tag, extra_source)
+    if key is not None and key in _loaded:
         out, lib = _loaded[key]
         return list(out), lib
     try:
-        lib = str(build_library(source, tag))
+        lib = _indexed(tag, key)
+        if lib is None:
+            # the generator prefixes its helpers with the file name (tag_sq, tag_fmin, ...)
+            cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
+            for f in functions:
+                cg.add(f)
+            lib = str(build_library(cg.dump() + extra_source, tag))
+            _index(tag, key, lib)
         out = [ca.external(f.name(), lib) for f in functions]
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         LAST_FALLBACK = f"compiling failed: {' '.join(str(exc).split())[:400] or repr(exc)}"
         return functions, None
-    _loaded[key] = (out, lib)
+    if key is not None:
+        _loaded[key] = (out, lib)
     return list(out), lib
+
+
+def compiled_on_demand(names: Sequence[str], identity: Sequence[ca.Function], build: Callable[[], Sequence[ca.Function]],
+                       tag: str = "wmr", extra_source: str = "", context: str = "") -> tuple[list, str | None]:
+    """Like :func:`compiled_library` of ``build()``, without calling ``build`` when the cache holds its library.
+
+    Building some Functions costs more than loading their library: the vehicle model's Jacobian with
+    common subexpressions eliminated takes a tenth of a second, its source as long again.  Here the
+    library is found by cheaper Functions that determine what ``build`` returns (the same graphs
+    before that elimination), the code that builds from them and ``context``.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The names of the Functions ``build`` returns, in order.
+    identity : sequence of casadi.Function
+        Functions whose serializations, with ``context``, the source file of ``build`` and this
+        module's, determine ``build()`` exactly.
+    build : callable
+        Returns the Functions to compile (as for :func:`compiled_library`); defined in a file (a
+        ``build`` without one is called every time).
+    tag, extra_source : str
+        As for :func:`compiled_library`.
+    context : str
+        Whatever else ``build`` depends on (sizes, indices).
+
+    Returns
+    -------
+    functions : list of casadi.Function
+        Compiled (from the cache, or built and compiled), or ``build()`` unchanged if compiling is
+        not possible (:data:`LAST_FALLBACK` says why).
+    lib : str or None
+        As for :func:`compiled_library`.
+    """
+    global LAST_FALLBACK
+    if not jit_enabled() or _compiler() is None:
+        return compiled_library(build(), tag, extra_source)
+    try:
+        code = Path(inspect.getsourcefile(build) or "").read_text()
+    except (OSError, TypeError):  # code typed in (python -c): nothing to know it by, so built each time
+        return compiled_library(build(), tag, extra_source)
+    key = _functions_key(identity, tag, "\n".join([extra_source, context, *names, code, Path(__file__).read_text()]))
+    if key is not None and key in _loaded:
+        out, lib = _loaded[key]
+        return list(out), lib
+    lib = _indexed(tag, key)
+    if lib is None:
+        out, lib = compiled_library(build(), tag, extra_source)
+        if lib is None:
+            return out, None
+        _index(tag, key, lib)
+    else:
+        LAST_FALLBACK = None
+        out = [ca.external(name, lib) for name in names]
+    if key is not None:
+        _loaded[key] = (out, lib)
+    return list(out), lib
+
+
+def _functions_key(functions: Sequence[ca.Function], tag: str, extra_source: str) -> str | None:
+    """A hash of what the generated source of ``functions`` is made from, or None if one cannot be serialized.
+
+    For one CasADi version the C that :class:`casadi.CodeGenerator` writes is a function of the
+    Functions, and a Function's serialization holds all of it: hashing the serializations finds the
+    library without generating its source (a third of the cost of generating the vehicle model's).
+    """
+    h = hashlib.sha256("\n".join([tag, _build_identity(_compiler()), extra_source]).encode())
+    for f in functions:
+        try:
+            h.update(b"\0" + f.serialize().encode())
+        except RuntimeError:  # a Function CasADi cannot serialize: the source is generated and hashed
+            return None
+    return h.hexdigest()
+
+
+def _index_path(tag: str, key: str) -> Path:
+    return cache_dir() / "index" / f"{tag}_{key[:32]}"
+
+
+def _indexed(tag: str, key: str | None) -> str | None:
+    """The library recorded for the Functions of ``key`` (:func:`_index`), if it is there and whole.
+
+    A library whose bytes do not match its checksum is not returned: the source is generated again
+    and :func:`build_library` rebuilds it (with its :class:`CacheWarning`).
+    """
+    if key is None:
+        return None
+    try:
+        lib = cache_dir() / _index_path(tag, key).read_text().strip()
+    except OSError:
+        return None
+    if lib.parent != cache_dir() or not verified(lib):
+        return None
+    STATS["cached"] += 1
+    return str(lib)
+
+
+def _index(tag: str, key: str | None, lib: str) -> None:
+    """Record that the Functions of ``key`` are compiled in ``lib`` (its file name, in the cache folder)."""
+    if key is None:
+        return
+    path = _index_path(tag, key)
+    # written whole, then renamed: a process reading it at the same time sees the old entry or the new
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(Path(lib).name + "\n")
+        os.replace(tmp, path)
+    except OSError:  # the library is there all the same: the next process generates its source again
+        tmp.unlink(missing_ok=True)
 
 
 def _build(cc: str, source: str, lib: Path) -> None:
