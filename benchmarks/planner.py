@@ -25,6 +25,7 @@ if hasattr(os, "sched_setaffinity"):
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
 from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
@@ -50,6 +51,36 @@ def run(scen, veh, placement, n: int, compiled: bool = True) -> str:
             f"{plan.max_tilt_sim:9.5f}  {plan.status}{'' if plan.success else ' (rejected)'}{note}")
 
 
+def kkt_floor(scen, veh, placement, n: int = 50) -> str:
+    """What factorising IPOPT's KKT matrix alone costs at N = ``n``: its size, the fill of an LDL^T
+    factorisation under AMD ordering (CasADi's symbolic ``Sparsity.ldl``), its flops (the sum of the
+    squared column counts of L), and the best of five numeric factorisations by CasADi's sparse
+    ``ldl`` linear solver; times the plan's iterations, a floor for the solve under any tuning."""
+    planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=n, threads=1), scen.options,
+                      scen.dt_out)
+    plan = planner.solve(placement)
+    x, lam, p = plan.warm_start["x"], plan.warm_start["lam_g"], planner._parameters()
+    _, J = planner._nlp_opts["jac_g"](x, p)
+    U = planner._nlp_opts["hess_lag"](x, p, 1.0, lam)
+    nV, nG = J.size2(), J.size1()
+    # IPOPT's augmented system: the Hessian plus the barrier's diagonal, and a small regularisation
+    K = ca.blockcat([[U + U.T - ca.diag(ca.diag(U)) + ca.DM.eye(nV), J.T], [J, -1e-8 * ca.DM.eye(nG)]])
+    L, _ = K.sparsity().ldl(True)
+    mflop = float(np.sum(np.diff(np.array(L.colind(), float)) ** 2)) / 1e6
+    solver = ca.Linsol("kkt", "ldl", K.sparsity())
+    solver.sfact(K)
+    best = min(_timed(lambda: solver.nfact(K)) for _ in range(5))
+    return (f"KKT matrix at N = {n}: {K.size1()} rows, {K.nnz()} nonzeros, L {L.nnz()} nonzeros (AMD), "
+            f"{mflop:.0f} Mflop a factorisation, {1e3 * best:.1f} ms by CasADi's ldl "
+            f"({mflop / 1e3 / best:.1f} Gflop/s); x {plan.iterations} iterations = {plan.iterations * best:.2f} s")
+
+
+def _timed(f) -> float:
+    tic = time.perf_counter()
+    f()
+    return time.perf_counter() - tic
+
+
 def main(sizes=(25, 50, 100, 200)):
     scen = load_scenario(ROOT / "problems" / "plan_bumps_tilt.toml")
     veh = scen.vehicle()
@@ -60,6 +91,7 @@ def main(sizes=(25, 50, 100, 200)):
     for n in sizes:
         print(run(scen, veh, placement, n), flush=True)
     print(run(scen, veh, placement, 50, compiled=False), flush=True)
+    print(kkt_floor(scen, veh, placement), flush=True)
     # a re-plan at N = 20 from the state of node 4 of a plan, warm-started from it (no re-simulation)
     planner = Planner(veh, scen.goal, scen.limits, replace(scen.settings, intervals=20, threads=1), scen.options,
                       scen.dt_out)
