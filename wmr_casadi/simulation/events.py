@@ -533,8 +533,8 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
         k0 += k - 1
         # restart from the transfer; samples from times[k0 + 1] on come from the new piece
         x, z, t_start = x_new, z_new, t_star
-        # a piece that ran into a missed contact integrates on past it (often into a failure and
-        # a sample-by-sample retry): from now on the pieces are short
+        # a piece that ran into a missed contact integrates on past it (often into a failure that
+        # burns the step budget): from now on the pieces are short
         chunk = CHUNK
         if t_star >= times[k0 + 1] - 1e-14:
             # the crossing is (to round-off) at the sample itself: keep that sample with the new contact

@@ -2,9 +2,9 @@
 
 A registry of methods (as in scipy's ``solve_ivp``) maps a name to the CasADi
 plugin; the fast path integrates the whole output grid in one call (one
-solver run, no restarts).  If that call fails, the same problem is stepped
-sample by sample to keep everything computed up to the failure and to name
-the time at which it happened.
+solver run, no restarts).  If that call fails, the samples it wrote before the
+failure are kept and the failure is named after the last of them, with the
+solver's message: the work is not done again.
 """
 from __future__ import annotations
 
@@ -32,6 +32,11 @@ METHODS = {"idas": ("idas", True), "cvodes": ("cvodes", False)}
 
 #: How a model whose algebraic equations are linear in the algebraic states is integrated.
 FORMS = ("dae", "ode")
+
+#: True: a failed call's samples are dropped and the grid is integrated again from its start, one
+#: integrator call per sample, up to the failure (the recovery before the failed call's own samples
+#: were kept; it paid every failure twice).  Kept so that the tests can compare against it.
+STEP_BY_STEP_ON_FAILURE = False
 
 
 @dataclass
@@ -117,12 +122,16 @@ def captured_stderr(sink: list):
                 sink.append(text)
 
 
-def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict]:
+def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict, str | None]:
     """Run the integrator ``F`` on ``args`` (``x0``, ``z0``, ``p``; the rest zero).
 
-    Returns the samples ``xf`` (N, nx) and ``zf`` (N, nz) and the run's stats.  The
-    results are written straight into numpy arrays (a CasADi function buffer): converting
-    the returned matrices cost a noticeable share of a run.  What SUNDIALS prints goes to ``sink``.
+    Returns the samples ``xf`` (k, nx) and ``zf`` (k, nz) computed, the run's stats and
+    None, or the failure's message (:func:`clean_message`, or that the solution became NaN)
+    for the interval after the ``k`` samples.  The results are written straight into numpy
+    arrays (a CasADi function buffer): converting the returned matrices cost a noticeable
+    share of a run.  A failed call keeps what it wrote: CasADi copies each output column
+    when the solver reaches its time, and its stats (steps) are those at the last column
+    written (seen with IDAS and CVODES in CasADi 3.8.2).  What SUNDIALS prints goes to ``sink``.
     """
     buf, trigger = F.buffer()
     arrays = []  # the buffer reads and writes these: keep them alive until it has run
@@ -145,25 +154,27 @@ def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict]:
         zs = out["zf"].reshape(-1, shape["zf"]) if shape["zf"] else np.zeros((len(xs), 0))
         return xs, zs
 
+    failed = None
     with watch() as w:
         try:
             with captured_stderr(sink):
                 trigger()
         except RuntimeError as exc:
-            if not swallowed(w, exc, sink):
-                raise
-            interrupted = True
+            interrupted = swallowed(w, exc, sink)
+            if not interrupted:
+                failed = clean_message(exc, sink)
         except KeyboardInterrupt:
             interrupted = True
         else:
             interrupted = w.fired
-    if interrupted:  # never a failure to retry: hand on the samples done
-        xs, zs = samples()
-        done = np.all(np.isfinite(xs), axis=1) & np.all(np.isfinite(zs), axis=1)
-        k = int(np.argmin(done)) if not done.all() else len(done)
-        raise Interrupted(partial=(xs[:k].copy(), zs[:k].copy()))
     xs, zs = samples()
-    return xs, zs, buf.stats()
+    done = np.all(np.isfinite(xs), axis=1) & np.all(np.isfinite(zs), axis=1)
+    k = int(np.argmin(done)) if not done.all() else len(done)
+    if interrupted:  # never a failure: hand on the samples done
+        raise Interrupted(partial=(xs[:k].copy(), zs[:k].copy()))
+    if failed is None and k < len(xs):
+        failed = "the solution became NaN or inf"
+    return xs[:k], zs[:k], buf.stats(), failed
 
 
 def _interrupted_run(times: np.ndarray, xs: list, zs: list, exc: Interrupted) -> Interrupted:
@@ -248,6 +259,14 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
         time, one integrator call each (restarted from the last sample, steps
         summed), and the simulated time and steps are reported after each;
         otherwise (the default) the whole grid is one integrator call.
+
+    Returns
+    -------
+    GridRun
+        The samples up to the last one the integrator reached; if it failed, ``failed`` is its
+        message for the interval after them and ``stats['steps']`` the steps up to that sample.
+        The samples are those of the failed call (not integrated again, see
+        :data:`STEP_BY_STEP_ON_FAILURE`).
     """
     times = np.asarray(times, float)
     algebraic = "z" in dae and dae["z"].numel() > 0
@@ -262,17 +281,14 @@ def run_grid(dae: dict, x0: np.ndarray, z0: np.ndarray | None, times: np.ndarray
     args = {"x0": x0, "p": [times[0]] + p_rest}
     if algebraic:
         args["z0"] = z0v
-    printed: list = []
     try:
-        xs, zs, stats = _call(F, args, printed)
+        xs, zs, stats, failed = _call(F, args, [])
     except Interrupted as exc:
         raise _interrupted_run(times, [x0], [z0v], exc) from None
-    except RuntimeError as exc:
-        return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, clean_message(exc, printed))
-    run = GridRun(times, np.vstack([x0, xs]), np.vstack([z0v, zs]), None, {"steps": _steps(stats)})
-    if np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.z)):
-        return run
-    return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic, "the solution became NaN or inf")
+    if failed is not None and STEP_BY_STEP_ON_FAILURE:
+        return _step_by_step(dae, x0, z0v, times, opts, p_rest, algebraic)
+    k = len(xs) + 1
+    return GridRun(times[:k], np.vstack([x0, xs]), np.vstack([z0v, zs]), failed, {"steps": _steps(stats)})
 
 
 def _integrator(dae: dict, grid: np.ndarray, opts: IntegratorOptions, algebraic: bool, cache: dict | None):
@@ -319,32 +335,23 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
             args = {"x0": xs[-1], "p": [chunk[0]] + p_rest}
             if algebraic:
                 args["z0"] = zs[-1]
-            printed: list = []
-            message = None
-            try:
-                cx, cz, chunk_stats = _call(F, args, printed)
-                if not (np.all(np.isfinite(cx)) and np.all(np.isfinite(cz))):
-                    message = "the solution became NaN or inf"
-            except RuntimeError as exc:
-                message = clean_message(exc, printed)
-            if message is not None:
-                # keep the chunks done so far; step the failing chunk sample by sample to name the time
-                rest = _step_by_step(dae, xs[-1], zs[-1], chunk, opts, p_rest, algebraic, message)
-                xs.extend(rest.x[1:])
-                zs.extend(rest.z[1:])
-                k = len(xs)
-                return GridRun(times[:k], np.array(xs), np.array(zs).reshape(k, -1), rest.failed,
-                               {"steps": -1})
+            cx, cz, chunk_stats, message = _call(F, args, [])
+            k_steps = _steps(chunk_stats)
+            steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
+            if message is not None and STEP_BY_STEP_ON_FAILURE:
+                rest = _step_by_step(dae, xs[-1], zs[-1], chunk, opts, p_rest, algebraic)
+                cx, cz, message, steps = rest.x[1:], rest.z[1:], rest.failed, -1
             xs.extend(cx)
             zs.extend(cz)
+            if message is not None:  # the chunks done so far and the failing chunk's samples before the failure
+                k = len(xs)
+                return GridRun(times[:k], np.array(xs), np.array(zs).reshape(k, -1), message, {"steps": steps})
             wall = time.perf_counter() - tic
             if wall < 0.5 * PROGRESS_WALL:
                 size *= 2
             elif wall > 2 * PROGRESS_WALL and size > 1:
                 size //= 2
             a = b
-            k_steps = _steps(chunk_stats)
-            steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
             progress.update(f"t = {chunk[-1]:.4g} / {times[-1]:.4g} s "
                             f"({100 * (chunk[-1] - times[0]) / span:.0f}%), {steps} integrator steps")
     except KeyboardInterrupt as exc:  # keep the chunks done, and the samples of the interrupted one
@@ -361,9 +368,11 @@ def _steps(stats: dict) -> int:
     return -1
 
 
-def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) -> GridRun:
+def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic) -> GridRun:
+    """The grid ``times`` integrated one sample interval per call, up to the first that fails
+    (the old recovery, see :data:`STEP_BY_STEP_ON_FAILURE`): every sample is a restart."""
     xs, zs = [x0], [z0]
-    failed = first_message
+    failed = None
     cache = {}
     steps = 0  # summed over the kept intervals (the contact-event loop bounds its error by them)
     for k in range(len(times) - 1):
@@ -375,23 +384,15 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic, first_message) ->
         args = {"x0": xs[-1], "p": [times[k]] + p_rest}
         if algebraic:
             args["z0"] = zs[-1]
-        printed = []
         try:
-            x, z, st = _call(F, args, printed)
+            x, z, st, failed = _call(F, args, [])
         except Interrupted as exc:
             raise _interrupted_run(times, xs, zs, exc) from None
-        except RuntimeError as exc:
-            failed = clean_message(exc, printed)
+        if failed is not None:
             break
-        x, z = x.ravel(), z.ravel()
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
-            failed = "the solution became NaN or inf"
-            break
-        xs.append(x)
-        zs.append(z)
+        xs.append(x.ravel())
+        zs.append(z.ravel())
         steps = -1 if steps < 0 or _steps(st) < 0 else steps + _steps(st)
-    else:
-        failed = None
     n = len(xs)
     return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": steps})
 
