@@ -27,6 +27,7 @@ from ..errors import InputError, InputTypeError, describe, finite_number
 from ..geometry.terrain import DEMTerrain, Terrain
 from ..grids.survey import principal_curvatures
 from .obstacles import Obstacle, signed_distance
+from .settings import Limits
 
 __all__ = ["KeepOut", "keepouts_from_terrain", "DEFAULT_SPACING", "MAX_SAMPLES"]
 
@@ -70,7 +71,8 @@ class KeepOut(Obstacle):
 
 def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = None,
                           avoid_curvature_above: float | None = None, *, keepout_spacing: float | None = None,
-                          keepout_overreach: float | None = None, keepout_max_polygons: int = 64,
+                          keepout_overreach: float | None = None,
+                          keepout_max_polygons: int = Limits.keepout_max_polygons,
                           region=None, start=None, goal=None, margin: float = 0.0,
                           goal_tolerance: float = 0.0) -> tuple:
     """Convex keep-out polygons around the ground steeper than ``avoid_slope_above`` or more concave
@@ -92,7 +94,8 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
         How far (m, > 0) a polygon may reach past the flagged sample points (measured to sample
         points inside it); default three grid steps.  Smaller: more, tighter polygons.
     keepout_max_polygons : int
-        Most polygons (>= 1); more is an error that says what to change.
+        Most polygons (>= 1; default that of :class:`~wmr_casadi.planning.settings.Limits`); more is an
+        error that says what to change.
     region : ((xmin, xmax), (ymin, ymax)), optional
         Where to sample (m); default the terrain's domain, which must then be bounded.
     start, goal : (x, y), optional
