@@ -129,3 +129,20 @@ def test_a_start_whose_footprint_holds_an_obstacle_is_refused_naming_it():
     with pytest.raises(InputError, match=r"the start is infeasible: its footprint \(the contacts at .*\) is 0 m "
                                          r"from obstacle 1 \(.*\), within obstacle_margin = 0.1 m"):
         planner.solve(start)
+
+
+def test_a_files_infeasible_start_is_named_before_the_nlp_is_built(monkeypatch):
+    # the same start as above, through the file's planner: refused before any build (with many
+    # obstacles a first build compiles for minutes)
+    from wmr_casadi.errors import InputError
+    from wmr_casadi.planning.planner import Planner
+    scen = load_scenario(ROOT / "problems" / "plan_obstacles_flat.toml")
+    veh = scen.vehicle()
+    start = veh.place(x=0.2, y=2.2, heading=math.pi / 2)
+
+    def no_build(self):
+        raise AssertionError("the NLP was built")
+    monkeypatch.setattr(Planner, "_build", no_build)
+    with pytest.raises(InputError, match=r"the start is infeasible: its footprint \(the contacts at .*\) is 0 m "
+                                         r"from obstacle 1 \(.*\), within obstacle_margin = 0.1 m"):
+        scen.planner(veh, start)

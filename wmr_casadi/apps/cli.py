@@ -170,7 +170,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     with OutputFolder(out, OWNS["plan"]) as folder:
         veh = scen.vehicle()
         placement = scen.placement(veh)
-        planner = scen.planner(veh)
+        planner = scen.planner(veh, placement)   # an infeasible start is named before the build
         try:
             plan = planner.solve(placement, progress=progress)
         except Interrupted as exc:

@@ -10,7 +10,7 @@ from ..models.description import VehicleDescription
 from ..models.vehicle import Placement, Vehicle
 from ..planning.keepouts import keepouts_from_terrain
 from ..planning.obstacles import Obstacle
-from ..planning.planner import Planner
+from ..planning.planner import Planner, check_start
 from ..planning.settings import Goal, Limits, PlannerSettings
 from .schema import Section
 from .vehicle import place_initial, read_vehicle_parts
@@ -44,9 +44,15 @@ class PlanScenario:
         """The start of ``[initial]`` (errors name the file and the section)."""
         return place_initial(vehicle, self.initial, self.path)
 
-    def planner(self, vehicle: Vehicle | None = None) -> Planner:
+    def planner(self, vehicle: Vehicle | None = None, placement: Placement | None = None) -> Planner:
+        """The file's planner; with ``placement``, the start is checked first (:func:`check_start`), so
+        that an infeasible start is named before the NLP is built (a first build with many obstacles
+        compiles for minutes)."""
+        vehicle = vehicle or self.vehicle()
         # the terrain keep-outs were made on reading (errors name the file): they are in `obstacles`
-        return Planner(vehicle or self.vehicle(), self.goal, self.limits, self.settings, self.options, self.dt_out,
+        if placement is not None:
+            check_start(vehicle, placement, self.obstacles, self.limits.obstacle_margin)
+        return Planner(vehicle, self.goal, self.limits, self.settings, self.options, self.dt_out,
                        joint_limits=self.joint_limits, obstacles=self.obstacles, keepouts=())
 
 
