@@ -18,7 +18,7 @@ sampled field, and a finer ``keepout_spacing`` refines it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError, InputTypeError, describe, finite_number
 from ..geometry.terrain import DEMTerrain, Terrain
 from ..grids.survey import principal_curvatures
-from .obstacles import Obstacle, signed_distance
+from .obstacles import Obstacle, point_text, signed_distance
 from .settings import Limits
 
 __all__ = ["KeepOut", "keepouts_from_terrain", "DEFAULT_SPACING", "MAX_SAMPLES"]
@@ -63,10 +63,17 @@ class KeepOut(Obstacle):
     peak: float = 0.0
     peak_at: tuple = (0.0, 0.0)
 
-    def describe(self) -> str:
+    def shifted(self, dx: float, dy: float) -> "KeepOut":
+        """The same keep-out moved by ``(dx, dy)`` (m), its peak too."""
+        return replace(super().shifted(dx, dy), peak_at=(self.peak_at[0] + dx, self.peak_at[1] + dy))
+
+    def describe(self, origin=(0.0, 0.0)) -> str:
+        """Why and where, coordinates plus ``origin`` (see :meth:`Obstacle.describe`)."""
         key, name, unit = _WHAT[self.reason]
-        return (f"{self.reason} keep-out: {name} up to {self.peak:.3g}{unit} at ({self.peak_at[0]:.4g}, "
-                f"{self.peak_at[1]:.4g}), above {key} = {self.threshold:g}{unit}; {super().describe()}")
+        at = (f"({self.peak_at[0]:.4g}, {self.peak_at[1]:.4g})" if not (origin[0] or origin[1])
+              else point_text(origin)(*self.peak_at))
+        return (f"{self.reason} keep-out: {name} up to {self.peak:.3g}{unit} at {at}, "
+                f"above {key} = {self.threshold:g}{unit}; {super().describe(origin)}")
 
 
 def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = None,
@@ -153,8 +160,9 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
             out.append(KeepOut(vertices=poly, reason=reason,
                                threshold=float(threshold), peak=float(vals[k]),
                                peak_at=(float(x[i]), float(y[j]))))
-    _check_clear(out, start, "the start", margin, 0.0)
-    _check_clear(out, goal, "the goal", margin, goal_tolerance)
+    origin = getattr(terrain, "file_origin", (0.0, 0.0))  # messages give the file's coordinates
+    _check_clear(out, start, "the start", margin, 0.0, origin)
+    _check_clear(out, goal, "the goal", margin, goal_tolerance, origin)
     return tuple(out)
 
 
@@ -353,7 +361,7 @@ def _too_many(reason: str, threshold: float, most: int, mask, x, y, reach: float
                       f"(`keepout_spacing`), or raise `keepout_max_polygons`")
 
 
-def _check_clear(keepouts: list, point, what: str, margin: float, tolerance: float) -> None:
+def _check_clear(keepouts: list, point, what: str, margin: float, tolerance: float, origin=(0.0, 0.0)) -> None:
     """Refuse a keep-out that P, inside the footprint, cannot keep ``margin`` from anywhere within
     ``tolerance`` of ``point`` (the distance from a convex set is 1-Lipschitz)."""
     if point is None:
@@ -364,6 +372,6 @@ def _check_clear(keepouts: list, point, what: str, margin: float, tolerance: flo
         if sd + tolerance < margin:
             where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
             end = f" and P end within {tolerance:g} m of it" if tolerance else ""
-            raise InputError(f"planning is infeasible: keep-out {k + 1} ({o.describe()}) covers {what} "
-                             f"({p[0]:g}, {p[1]:g}): {what} is {where}, but the platform footprint must keep "
+            raise InputError(f"planning is infeasible: keep-out {k + 1} ({o.describe(origin)}) covers {what} "
+                             f"{point_text(origin)(p[0], p[1])}: {what} is {where}, but the platform footprint must keep "
                              f"obstacle_margin = {margin:g} m from it{end}")

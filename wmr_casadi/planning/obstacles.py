@@ -8,13 +8,13 @@ is at least the margin.  The planner imposes that by a separating line per inter
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Obstacle", "clearance", "signed_distance"]
+__all__ = ["Obstacle", "clearance", "signed_distance", "point_text"]
 
 
 @dataclass(frozen=True)
@@ -81,10 +81,31 @@ class Obstacle:
         """The numbers the transcription reads: ``(cx, cy, r)`` or the vertices ``(x1, y1, x2, ...)``."""
         return np.array([*self.center, self.radius]) if self.vertices is None else np.ravel(self.vertices)
 
-    def describe(self) -> str:
+    def shifted(self, dx: float, dy: float) -> "Obstacle":
+        """The same obstacle moved by ``(dx, dy)`` (m), of the same class."""
         if self.vertices is None:
-            return f"disc at ({self.center[0]:g}, {self.center[1]:g}), radius {self.radius:g} m"
-        return "polygon " + ", ".join(f"({a:g}, {b:g})" for a, b in self.vertices)
+            return replace(self, center=(self.center[0] + dx, self.center[1] + dy))
+        return replace(self, vertices=tuple((a + dx, b + dy) for a, b in self.vertices))
+
+    def describe(self, origin=(0.0, 0.0)) -> str:
+        """The obstacle in words, its coordinates plus ``origin`` (2,): the terrain's local origin in
+        the file's coordinates, so that a message gives the numbers of the file."""
+        xy = point_text(origin)
+        if self.vertices is None:
+            return f"disc at {xy(*self.center)}, radius {self.radius:g} m"
+        return "polygon " + ", ".join(xy(a, b) for a, b in self.vertices)
+
+
+def point_text(origin):
+    """``(x, y) -> '(x + ox, y + oy)'``: 6 significant digits without an origin, else to 0.1 mm (UTM
+    coordinates have 7 digits before the point)."""
+    ox, oy = float(origin[0]), float(origin[1])
+    if not (ox or oy):
+        return lambda a, b: f"({a:g}, {b:g})"
+
+    def text(v):
+        return np.format_float_positional(round(v, 4), trim="-")
+    return lambda a, b: f"({text(a + ox)}, {text(b + oy)})"
 
 
 def signed_distance(obstacle: Obstacle, points) -> np.ndarray:

@@ -60,7 +60,7 @@ from ..models.vehicle import Placement, Vehicle
 from ..simulation.vehicle import VehicleSimulator
 from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_interval, lagrange_weights
 from .keepouts import keepouts_from_terrain
-from .obstacles import Obstacle, clearance, signed_distance
+from .obstacles import Obstacle, clearance, point_text, signed_distance
 from .settings import Goal, Limits, PlannerSettings
 
 #: The NLP's parameters: the goal's x, y and the cosine and sine of its heading.
@@ -269,9 +269,10 @@ class Planner:
         if not isinstance(goal, Goal):
             raise InputError(f"`goal` must be a Goal, got {type(goal).__name__}")
         goal.validate()
-        o = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
-        if o[0] or o[1]:
-            goal = replace(goal, x=goal.x - float(o[0]), y=goal.y - float(o[1]))
+        origin = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
+        file_goal = point_text(origin)(goal.x - origin[0], goal.y - origin[1])  # the goal as given
+        if origin[0] or origin[1]:
+            goal = replace(goal, x=goal.x - float(origin[0]), y=goal.y - float(origin[1]))
         margin, tol = self.limits.obstacle_margin, goal.tolerance
         for j, o in enumerate(self.obstacles):
             sd = float(signed_distance(o, [goal.x, goal.y]))
@@ -279,13 +280,13 @@ class Planner:
             # most sd + tol, and P (inside the footprint) must keep the margin
             if sd + tol < margin:
                 where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
-                raise InputError(f"planning is infeasible: obstacle {j + 1} ({o.describe()}) covers the goal "
-                                 f"({goal.x:g}, {goal.y:g}): the goal is {where}, but the platform "
+                raise InputError(f"planning is infeasible: obstacle {j + 1} ({o.describe(origin)}) covers the goal "
+                                 f"{file_goal}: the goal is {where}, but the platform "
                                  f"footprint must keep obstacle_margin = {margin:g} m from it and P end within "
                                  f"{tol:g} m of the goal")
         terr = self.vehicle.terrain
         if not terr.contains(goal.x, goal.y):
-            raise InputError(f"goal ({goal.x:g}, {goal.y:g}) is outside the terrain ({terr.describe_domain()})")
+            raise InputError(f"goal {file_goal} is outside the terrain ({terr.describe_domain()})")
         return goal
 
     def _check_joint_limits(self) -> None:
@@ -1033,7 +1034,7 @@ class Planner:
             plan.clearance_sim[j + 1] = gap = float(np.min(clearance(o, traj.contact_point[:, :, :2])))
             if gap < margin - 1e-9 * max(1.0, margin):
                 problems.append(f"the re-simulated footprint comes within {gap:.4g} m of obstacle {j + 1} "
-                                f"({o.describe()}; obstacle_margin {margin:g} m)")
+                                f"({o.describe(self.vehicle.terrain.file_origin)}; obstacle_margin {margin:g} m)")
         plan.success = not problems
         plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                         else "plan rejected: " + "; ".join(problems))
@@ -1167,7 +1168,7 @@ def check_start(vehicle: Vehicle, placement: Placement, obstacles: Sequence[Obst
             o_ = veh.terrain.file_origin
             where = ", ".join(f"({px + o_[0]:.4g}, {py + o_[1]:.4g})" for px, py in footprint[0])
             raise InputError(f"planning: the start is infeasible: its footprint (the contacts at {where}) is "
-                             f"{gap:.4g} m from obstacle {j + 1} ({o.describe()}), within obstacle_margin = "
+                             f"{gap:.4g} m from obstacle {j + 1} ({o.describe(o_)}), within obstacle_margin = "
                              f"{margin:g} m")
     A, _ = veh.velocity_system(placement.x0, np.zeros(veh.nu))
     _, sv, Vt = np.linalg.svd(np.array(A))

@@ -98,9 +98,12 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     settings = p.settings(PlannerSettings)
     compare = p.signals("compare_inputs", desc.input_names)
     p.done()
-    obstacles = _obstacles(data.get("obstacles", []), src)
-    if not terrain.contains(goal.x, goal.y):
-        raise InputError(f"{src}: [goal] ({goal.x:g}, {goal.y:g}) is outside the terrain "
+    # [initial], [goal] and [[obstacles]] are in the file's coordinates, the model in the terrain's
+    # (a UTM DEM's local origin: terrain.file_origin)
+    o = terrain.file_origin
+    obstacles = tuple(ob.shifted(-float(o[0]), -float(o[1])) for ob in _obstacles(data.get("obstacles", []), src))
+    if not terrain.contains(goal.x - o[0], goal.y - o[1]):
+        raise InputError(f"{src}: [goal] ({goal.x:.10g}, {goal.y:.10g}) is outside the terrain "
                          f"({terrain.describe_domain()})")
     if limits.avoid_slope_above is not None or limits.avoid_curvature_above is not None:
         obstacles += _keepouts(terrain, parts.initial, goal, limits, src)
