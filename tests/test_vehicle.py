@@ -719,3 +719,16 @@ def test_compiled_outputs_agree_with_the_virtual_machine(terrain, request):
     r = VehicleSimulator._singular_ratios(near)
     s0 = np.linalg.svd(near[0], compute_uv=False)
     assert r[0] == s0[-1] / s0[0] and r[0] <= 1e-9
+
+
+def test_a_placement_that_fails_by_the_edge_of_a_dem_says_so():
+    # P 0.5 m ahead of the rear axle at y = 0.5: the rear wheels stand on the DEM's edge y = 0, where
+    # the spline ends (the jet is zero outside), and Newton does not converge on this rough field
+    from wmr_casadi.grids.generate import generate_terrain
+    x, y, z = generate_terrain((0.0, 4.0, 0.0, 6.5), 0.05, 0.03, 0.5, seed=1)
+    veh = Vehicle(DEMTerrain(x + 500000.0, y + 4500000.0, z))          # UTM-like: a local origin
+    with pytest.raises(PlacementError) as info:
+        veh.place(500002.0, 4500000.5, math.pi / 2)
+    msg = str(info.value)
+    assert msg.startswith("placement: no consistent placement found at P = (500002, 4500000.5)"), msg
+    assert "wheel 1 is within its outer radius (0.3 m) of the terrain's edge" in msg, msg

@@ -487,9 +487,14 @@ class Vehicle:
         resid = np.array(g_fun(sol)).ravel()
         err = float(np.max(np.abs(resid))) if np.all(np.isfinite(resid)) else float("inf")
         if not (err < 1e-9):
-            raise PlacementError(f"placement: no consistent placement found at P = ({x:g}, {y:g}), heading "
-                                 f"{heading:g} rad (Newton residual {err:.2e}); a wheel may be unable to touch "
-                                 f"the ground there")
+            # a wheel by the edge of a DEM may need ground beyond it: say so rather than guess
+            near = [i for i in range(W) if not self.terrain.contains(xy[i, 0], xy[i, 1], margin=rho)]
+            why = (f"wheel {near[0] + 1} is within its outer radius ({rho:g} m) of the terrain's edge "
+                   f"({self.terrain.describe_domain()}): start farther inside" if near else
+                   "a wheel may be unable to touch the ground there")
+            o = self.terrain.file_origin
+            raise PlacementError(f"placement: no consistent placement found at P = ({x + o[0]:.10g}, {y + o[1]:.10g}), "
+                                 f"heading {heading:g} rad (Newton residual {err:.2e}); {why}")
         qs = sol[3:].reshape(W, 5)
         for i in range(W):
             if not self.terrain.contains(qs[i, 2], qs[i, 3]):
