@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError, InputTypeError, describe, finite_number
 from ..geometry.terrain import DEMTerrain, Terrain
 from ..grids.survey import principal_curvatures
-from .obstacles import Obstacle, point_text, signed_distance
+from .obstacles import Obstacle, check_clear, point_text
 from .settings import Limits
 
 __all__ = ["KeepOut", "keepouts_from_terrain", "DEFAULT_SPACING", "MAX_SAMPLES"]
@@ -161,8 +161,8 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
                                threshold=float(threshold), peak=float(vals[k]),
                                peak_at=(float(x[i]), float(y[j]))))
     origin = getattr(terrain, "file_origin", (0.0, 0.0))  # messages give the file's coordinates
-    _check_clear(out, start, "the start", margin, 0.0, origin)
-    _check_clear(out, goal, "the goal", margin, goal_tolerance, origin)
+    check_clear(out, start, "the start", margin, 0.0, origin, label="keep-out")
+    check_clear(out, goal, "the goal", margin, goal_tolerance, origin, label="keep-out")
     return tuple(out)
 
 
@@ -359,19 +359,3 @@ def _too_many(reason: str, threshold: float, most: int, mask, x, y, reach: float
                       f"takes more convex polygons; raise `{key}`, let each polygon reach farther past the "
                       f"flagged points (`keepout_overreach`, now {reach:.3g} m), sample more coarsely "
                       f"(`keepout_spacing`), or raise `keepout_max_polygons`")
-
-
-def _check_clear(keepouts: list, point, what: str, margin: float, tolerance: float, origin=(0.0, 0.0)) -> None:
-    """Refuse a keep-out that P, inside the footprint, cannot keep ``margin`` from anywhere within
-    ``tolerance`` of ``point`` (the distance from a convex set is 1-Lipschitz)."""
-    if point is None:
-        return
-    p = np.asarray(point, float)
-    for k, o in enumerate(keepouts):
-        sd = float(signed_distance(o, p))
-        if sd + tolerance < margin:
-            where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
-            end = f" and P end within {tolerance:g} m of it" if tolerance else ""
-            raise InputError(f"planning is infeasible: keep-out {k + 1} ({o.describe(origin)}) covers {what} "
-                             f"{point_text(origin)(p[0], p[1])}: {what} is {where}, but the platform footprint must keep "
-                             f"obstacle_margin = {margin:g} m from it{end}")

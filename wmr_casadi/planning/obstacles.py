@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Obstacle", "clearance", "signed_distance", "point_text"]
+__all__ = ["Obstacle", "clearance", "signed_distance", "point_text", "check_clear"]
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,44 @@ def point_text(origin):
     def text(v):
         return np.format_float_positional(round(v, 4), trim="-")
     return lambda a, b: f"({text(a + ox)}, {text(b + oy)})"
+
+
+def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0.0, origin=(0.0, 0.0),
+                label: str = "obstacle") -> None:
+    """Refuse an obstacle that P, inside the footprint, cannot keep ``margin`` from anywhere within
+    ``tolerance`` of ``point`` (2,) (the distance from a convex set is 1-Lipschitz: within the
+    tolerance it is at most the distance plus the tolerance).
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    point : array_like, shape (2,), or None
+        P at the start or the goal (m, the terrain's coordinates); None: nothing to check.
+    what : str
+        Its name in the message ('the goal').
+    margin, tolerance : float
+        ``obstacle_margin`` and the point's tolerance (m).
+    origin : array_like, shape (2,)
+        The terrain's origin in the file's coordinates: the message gives the file's numbers.
+    label : str
+        What the message calls an obstacle ('obstacle', 'keep-out').
+
+    Raises
+    ------
+    InputError
+        Naming the first obstacle that covers the point.
+    """
+    if point is None:
+        return
+    p = np.asarray(point, float)
+    for k, o in enumerate(obstacles):
+        sd = float(signed_distance(o, p))
+        if sd + tolerance < margin:
+            where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
+            end = f" and P end within {tolerance:g} m of it" if tolerance else ""
+            raise InputError(f"planning is infeasible: {label} {k + 1} ({o.describe(origin)}) covers {what} "
+                             f"{point_text(origin)(p[0], p[1])}: {what} is {where}, but the platform footprint "
+                             f"must keep obstacle_margin = {margin:g} m from it{end}")
 
 
 def signed_distance(obstacle: Obstacle, points) -> np.ndarray:

@@ -60,7 +60,7 @@ from ..models.vehicle import Placement, Vehicle
 from ..simulation.vehicle import VehicleSimulator
 from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_interval, lagrange_weights
 from .keepouts import keepouts_from_terrain
-from .obstacles import Obstacle, clearance, point_text, signed_distance
+from .obstacles import Obstacle, check_clear, clearance, point_text
 from .settings import Goal, Limits, PlannerSettings
 
 #: The NLP's parameters: the goal's x, y and the cosine and sine of its heading.
@@ -273,17 +273,7 @@ class Planner:
         file_goal = point_text(origin)(goal.x - origin[0], goal.y - origin[1])  # the goal as given
         if origin[0] or origin[1]:
             goal = replace(goal, x=goal.x - float(origin[0]), y=goal.y - float(origin[1]))
-        margin, tol = self.limits.obstacle_margin, goal.tolerance
-        for j, o in enumerate(self.obstacles):
-            sd = float(signed_distance(o, [goal.x, goal.y]))
-            # the distance from a convex obstacle is 1-Lipschitz: within the tolerance of the goal it is at
-            # most sd + tol, and P (inside the footprint) must keep the margin
-            if sd + tol < margin:
-                where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
-                raise InputError(f"planning is infeasible: obstacle {j + 1} ({o.describe(origin)}) covers the goal "
-                                 f"{file_goal}: the goal is {where}, but the platform "
-                                 f"footprint must keep obstacle_margin = {margin:g} m from it and P end within "
-                                 f"{tol:g} m of the goal")
+        check_clear(self.obstacles, (goal.x, goal.y), "the goal", self.limits.obstacle_margin, goal.tolerance, origin)
         terr = self.vehicle.terrain
         if not terr.contains(goal.x, goal.y):
             raise InputError(f"goal {file_goal} is outside the terrain ({terr.describe_domain()})")
