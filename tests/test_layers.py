@@ -12,6 +12,9 @@ imports included) is resolved to the module it names, and the rules of README "L
   nothing imports ``tomllib`` (only scenarios and apps read scenario files).
 * Tests import only ``wmr_casadi``, third-party packages and ``helpers`` (no test module imports
   another).
+* No module is longer than MAX_LINES (about 600 lines: a room a reader takes in at one sitting; a
+  module that grows past it holds more than one idea and is split along its seams), and none in
+  ``planning/`` longer than MAX_PLANNING_LINES.
 * README "Layout" names every module file of the package, and only existing ones.
 
 Each check collects every violation with its ``file:line`` and reports them all at once.
@@ -30,7 +33,7 @@ TESTS = ROOT / "tests"
 
 # bottom to top; a name is a base module (errors.py) or a subpackage (grids/)
 LAYERS = {
-    "errors": 0, "progress": 0, "layout": 0, "fields": 0, "resources": 0, "interrupts": 0,
+    "errors": 0, "progress": 0, "layout": 0, "fields": 0, "resources": 0, "interrupts": 0, "status": 0,
     "grids": 1, "viz": 1,
     "geometry": 2, "results": 2,
     "models": 3,
@@ -45,6 +48,9 @@ SCENARIOS = LAYERS["scenarios"]     # the lowest layer that may read scenario (T
 FORBIDDEN_CALLS = {"print", "exit", "quit", "input", "sys.exit", "os._exit",
                    "sys.stdout.write", "sys.stderr.write"}
 TOML_READERS = {"tomllib", "tomli"}
+# the size of a room: "about 600 lines" allows a few lines over, never a second idea
+MAX_LINES = 620
+MAX_PLANNING_LINES = 520
 
 
 # --------------------------------------------------------------------------------------------
@@ -221,6 +227,11 @@ def check_package(root: Path, package: str = PACKAGE, layers: dict[str, int] = L
                 how = "the same layer" if their_rank == my_rank else "a higher layer"
                 problems.append(f"{where(path, line)}: {name} imports {target}, from {how} "
                                 f"({_layer_key(target, package) or 'the facade'})")
+        n_lines = len(path.read_text().splitlines())
+        limit = MAX_PLANNING_LINES if _layer_key(name, package) == "planning" else MAX_LINES
+        if n_lines > limit:
+            problems.append(f"{where(path, n_lines)}: {name} has {n_lines} lines, more than {limit}: "
+                            "split it along its seams")
         if my_rank < layers["apps"]:
             for line, call in calls_of(path):
                 if call in FORBIDDEN_CALLS or call == "raise SystemExit":
@@ -264,6 +275,9 @@ FAKE = {
     "models/signals.py": "from .vehicle import thing\nimport sys\ndef f():\n    sys.exit(2)\n",
     "apps/__init__.py": "",
     "apps/main.py": "import tomllib\nimport sys\ndef run():\n    print('ok')\n    sys.exit(0)\n",
+    "apps/big.py": "x = 1\n" * (MAX_LINES + 1),
+    "planning/__init__.py": "",
+    "planning/solver.py": "y = 2\n" * (MAX_PLANNING_LINES + 1),
 }
 
 
@@ -286,9 +300,11 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
                     f("fakepkg.models.vehicle -> fakepkg.models.signals (fakepkg/models/vehicle.py:1)")), problems
     assert reported(f("fakepkg/models/vehicle.py:2:"), "calls print"), problems
     assert reported(f("fakepkg/models/signals.py:4:"), "calls sys.exit"), problems
+    assert reported(f("fakepkg/apps/big.py:"), f"{MAX_LINES + 1} lines, more than {MAX_LINES}"), problems
+    assert reported(f("fakepkg/planning/solver.py:"), f"more than {MAX_PLANNING_LINES}"), problems
     # the apps and the facade may print, exit, read TOML and import anything
     assert "apps/main.py" not in problems and "fakepkg/__init__.py" not in problems, problems
-    assert len(problems.splitlines()) == 7, problems
+    assert len(problems.splitlines()) == 9, problems
 
 
 def test_tests_import_no_other_test_module():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wmr_casadi import FlatTerrain, Vehicle, VehicleDescription, VehicleParams, VehicleSimulator, Wheel
-from wmr_casadi.apps.sweep import trajectory_figures
+from wmr_casadi.apps.sweep import row_metrics as trajectory_figures
 from wmr_casadi.layout import StateLayout
 
 PAPER_3DOF = ("theta1", "theta2", "theta3", "delta1", "delta2", "phi3")

@@ -25,7 +25,8 @@ import pytest
 from wmr_casadi.errors import InputError
 from wmr_casadi.scenarios.loader import load_scenario
 from helpers import run_cli, write_toml
-from wmr_casadi.apps.sweep import FIGURES, Sweep, parse_set, parse_value, run_sweep, split_values
+from wmr_casadi.apps.overrides import parse_set, parse_value, split_values
+from wmr_casadi.apps.sweep import COLUMNS as FIGURES, Sweep, run_sweep
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 T_END = 1.0

@@ -47,18 +47,18 @@ class DesignRun:
 
 
 def _figures(traj: Trajectory, desc: VehicleDescription) -> dict:
-    t = traj.t
-    slip = traj.slip_speed if traj.slip_speed is not None else np.zeros((len(t), desc.n_wheels))
-    dist = float(np.sum(np.linalg.norm(np.diff(traj.platform_p, axis=0), axis=1)))
-    slipped = float(np.sum(np.trapezoid(slip, t, axis=0))) if len(t) > 1 else 0.0
-    fig = {"max_slip_speed": float(np.max(slip)) if slip.size else 0.0,
-           "slip_per_metre": slipped / dist if dist > 0 else float("nan"),
-           "max_slip_speed_per_wheel": [float(v) for v in np.max(slip, axis=0)] if slip.size else [],
-           "distance": dist, "t_final": float(t[-1]) if len(t) else 0.0,
-           "dof": desc.gruebler()["dof"], "inputs": list(desc.input_names),
-           "transfers": 0 if traj.contact_events is None else int(len(traj.contact_events))}
-    if len(t) >= 5:
-        fig["max_relative_slip_audit"] = float(traj.audit().max_relative_slip)
+    m = traj.metrics(dense=False)
+    per_wheel = m.model_slip_speed_per_wheel
+    if per_wheel is None:  # a design that reports no slip speed rolls without slip
+        per_wheel = (0.0,) * desc.n_wheels if len(traj.t) else ()
+    fig = {"max_slip_speed": max(per_wheel) if per_wheel else 0.0,
+           "slip_per_metre": m.slip_per_metre if m.slip_per_metre is not None else
+           (0.0 if m.distance else float("nan")),
+           "max_slip_speed_per_wheel": list(per_wheel),
+           "distance": m.distance if m.distance is not None else 0.0, "t_final": m.t_final or 0.0,
+           "dof": desc.gruebler()["dof"], "inputs": list(desc.input_names), "transfers": m.transfers}
+    if m.max_relative_slip is not None:
+        fig["max_relative_slip_audit"] = m.max_relative_slip
     if "s1" in desc.joint_names:
         lengths = np.linalg.norm(traj.wheel_center[:, 0] - traj.wheel_center[:, 1], axis=1)
         fig["axle_length_min"], fig["axle_length_max"] = float(lengths.min()), float(lengths.max())

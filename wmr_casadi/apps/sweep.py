@@ -16,35 +16,31 @@ radius, a rate that is a string) becomes that run's error row without a run.
 """
 from __future__ import annotations
 
-import copy
 import csv
 import itertools
-import math
 import os
-import re
 import signal
 import time
 import tempfile
-import tomllib
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, WmrError, describe
+from ..errors import InputError, WmrError, describe
 from ..scenarios.plan import PlanScenario
 from ..scenarios.schema import UnknownKeyError, read_toml
 from ..scenarios.loader import scenario_from_dict
+from .overrides import apply_overrides, key_parts, parse_set, value_text
 
-__all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "parse_set", "split_values", "parse_value",
-           "run_case", "run_pngs", "FIGURES", "PNGS"]
+__all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "run_case", "run_pngs", "row_metrics", "COLUMNS", "PNGS"]
 
-#: Columns of every row after the run number and the swept keys, in order.
-FIGURES = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "audit_resolved", "max_slip_speed",
+#: Columns of every row after the run number and the swept keys, in order (the run's numbers, :func:`row_metrics`).
+COLUMNS = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_slip", "audit_resolved", "max_slip_speed",
            "max_contact_residual", "max_closure_residual", "max_tilt", "final_x", "final_y", "final_z",
            "final_heading", "transfers")
 
@@ -54,169 +50,6 @@ PNGS = "_pngs"
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT = 10.0
 
-_KEY_PART = re.compile(r"[A-Za-z0-9_-]+")
-# a value that is not a TOML literal but looks like a plain word or file name is taken as a string
-_BARE_WORD = re.compile(r"[A-Za-z0-9_.+\-/~:]+")
-
-
-# --set parsing ---------------------------------------------------------------------------------
-def split_values(text: str) -> list[str]:
-    """Split a list of TOML literals on the commas that are not inside brackets, braces or quotes.
-
-    Parameters
-    ----------
-    text : str
-        For example ``'0.1, [1, 2], {poly = [0, 1]}, "a,b"'``.
-
-    Returns
-    -------
-    list of str
-        The pieces, stripped (``['0.1', '[1, 2]', '{poly = [0, 1]}', '"a,b"']``).
-
-    Raises
-    ------
-    InputError
-        On an unclosed or unbalanced bracket, brace or quote.
-    """
-    pieces, depth, quote, start, k = [], [], None, 0, 0
-    closing = {"]": "[", "}": "{"}
-    while k < len(text):
-        c = text[k]
-        if quote is not None:
-            if quote == '"' and c == "\\":
-                k += 2  # an escaped character inside a basic string
-                continue
-            if c == quote:
-                quote = None
-        elif c in "\"'":
-            quote = c
-        elif c in "[{":
-            depth.append(c)
-        elif c in "]}":
-            if not depth or depth.pop() != closing[c]:
-                raise InputError(f"unbalanced {c!r} at character {k + 1} of {text!r}")
-        elif c == "," and not depth:
-            pieces.append(text[start:k].strip())
-            start = k + 1
-        k += 1
-    if quote is not None:
-        raise InputError(f"unclosed quote {quote} in {text!r}")
-    if depth:
-        raise InputError(f"unclosed {depth[-1]!r} in {text!r}")
-    pieces.append(text[start:].strip())
-    return pieces
-
-
-def parse_value(text: str) -> Any:
-    """One value of a ``--set`` list: a TOML literal, or a plain word taken as a string.
-
-    ``0.05`` is a float, ``3`` an int, ``true`` a bool, ``"x"`` a string,
-    ``[1, 2]`` an array, ``{poly = [0, 1]}`` an inline table; a word made of
-    letters, digits and ``._-/+:~``, with a letter or ``/`` in it, that is not a
-    literal (``coordinated``, ``a.npz``, ``dem/100x100.npz``) is the string itself.
-
-    Raises
-    ------
-    InputError
-        If the text is empty or neither a literal nor a plain word.
-    """
-    if not text:
-        raise InputError("empty value (two commas in a row, or a trailing comma?)")
-    if "\n" in text or "\r" in text:
-        raise InputError(f"value {text!r} spans several lines")
-    try:
-        doc = tomllib.loads(f"v = {text}")
-    except tomllib.TOMLDecodeError as exc:
-        if _BARE_WORD.fullmatch(text) and re.search(r"[A-Za-z/]", text):
-            return text
-        raise InputError(f"value {text!r} is not a TOML literal ({exc}); quote strings that are not "
-                         f"plain words, e.g. '\"a b\"'") from None
-    if set(doc) != {"v"}:  # e.g. a comment or a second assignment smuggled into the value
-        raise InputError(f"value {text!r} is not a single TOML literal")
-    return doc["v"]
-
-
-def parse_set(spec: str) -> tuple[str, list]:
-    """Parse one ``--set KEY=V1,V2,...``.
-
-    Parameters
-    ----------
-    spec : str
-        A dotted key path of the scenario file (``vehicle.r1``,
-        ``inputs.theta2_dot``, ``terrain``), ``=``, and a comma-separated
-        list of values (see :func:`split_values`, :func:`parse_value`).
-
-    Returns
-    -------
-    key : str
-    values : list
-        At least one value.
-
-    Raises
-    ------
-    InputError
-        Naming the ``--set`` argument and what is wrong with it.
-    """
-    if not isinstance(spec, str):
-        raise InputTypeError(f"--set must be a string KEY=V1,V2,..., got {describe(spec)}")
-    if "=" not in spec:
-        raise InputError(f"--set {spec!r}: expected KEY=V1,V2,... (e.g. vehicle.r1=0.03,0.05)")
-    key, _, text = spec.partition("=")
-    key = key.strip()
-    try:
-        _key_parts(key)
-        values = [parse_value(v) for v in split_values(text)]
-    except InputError as exc:
-        raise InputError(f"--set {spec!r}: {exc}") from None
-    return key, values
-
-
-def _key_parts(key: str) -> tuple[str, ...]:
-    parts = tuple(key.split("."))
-    if not key or not all(_KEY_PART.fullmatch(p) for p in parts):
-        raise InputError(f"key {key!r} must be a dotted path of names (letters, digits, _ and -), "
-                         f"e.g. vehicle.r1")
-    return parts
-
-
-def apply_overrides(data: dict, overrides: Iterable[tuple[str, Any]], source: str = "scenario") -> dict:
-    """A deep copy of a scenario dictionary with ``key.path = value`` overrides applied.
-
-    Missing tables on the way are created (so ``simulation.t_end`` works in a
-    file without ``[simulation]``); a key on the way that is not a table is an
-    :class:`~wmr_casadi.scenario.UnknownKeyError` (the path does not exist in any scenario).
-    """
-    out = copy.deepcopy(data)
-    for key, value in overrides:
-        parts = _key_parts(key)
-        node = out
-        for depth, part in enumerate(parts[:-1]):
-            node = node.setdefault(part, {})
-            if not isinstance(node, dict):
-                raise UnknownKeyError(f"{source}: cannot set `{key}`: `{'.'.join(parts[:depth + 1])}` is "
-                                 f"{describe(node)}, not a table")
-        node[parts[-1]] = copy.deepcopy(value)
-    return out
-
-
-def _text(value: Any) -> str:
-    """A value as written in the table: strings bare, the rest as TOML."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
-    return str(value)
-
-
-def _toml(value: Any) -> str:
-    return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"' if isinstance(value, str) else _text(value)
-
 
 # one run -----------------------------------------------------------------------------------------
 def _one_line(exc: BaseException) -> str:
@@ -224,40 +57,28 @@ def _one_line(exc: BaseException) -> str:
     return text if isinstance(exc, (WmrError, ValueError, TypeError, OSError)) else f"{type(exc).__name__}: {text}"
 
 
-def trajectory_figures(traj) -> dict:
-    """The summary figures of a (possibly partial) trajectory, as in a sweep row.
+def row_metrics(traj) -> dict:
+    """The columns of a sweep row from a (possibly partial) trajectory's :meth:`~Trajectory.metrics`.
 
-    ``max_slip`` is the largest relative slip of any wheel from the independent
-    audit of the exported poses (None, with ``audit_resolved`` False, where the
-    samples are too coarse to resolve the motion: see :attr:`SlipAudit.resolved`), ``max_tilt`` the largest ``|delta_i|`` of any tilt joint
-    of a vehicle or ``|u - pi/2|`` of a single wheel (its lean against the
-    ground normal), the final pose that of P (vehicle) or of the wheel centre,
-    ``final_heading`` the vehicle's heading (rad; none for a single wheel), ``transfers`` the
-    contact transfers (:mod:`wmr_casadi.simulation.events`).
+    ``max_slip`` and ``max_slip_speed`` are the audit's largest relative slip and slip speed (None,
+    with ``audit_resolved`` False, where the samples are too coarse to resolve the motion: the slip
+    is then the sampling's, not the motion's); ``max_tilt`` the largest ``|delta_i|`` of any tilt joint
+    of a vehicle or ``|u - pi/2|`` of a single wheel; ``final_x, final_y, final_z`` P (vehicle) or
+    the wheel centre in the file's coordinates; ``final_heading`` the vehicle's heading (rad; none for
+    a single wheel); ``transfers`` the contact transfers.
     """
-    n = len(traj.t)
-    fig = {"t_final": float(traj.t[-1]) if n else None, "samples": n,
-           "steps": int(traj.stats.get("steps", -1)) if traj.stats.get("steps", -1) >= 0 else None,
-           "transfers": 0 if traj.contact_events is None else int(len(traj.contact_events))}
-    if n >= 5:  # the audit's finite differences need five samples
-        a = traj.audit()
-        # slip the samples cannot resolve is the sampling's, not the motion's: no figure then
-        fig.update(max_slip=a.max_relative_slip if a.resolved else None, audit_resolved=a.resolved,
-                   max_slip_speed=a.max_slip_speed if a.resolved else None,
-                   max_contact_residual=a.max_contact_residual)
-    if traj.closure is not None and n:
-        fig["max_closure_residual"] = traj.max_closure_residual()
-    if n and traj.joints is not None:
-        fig["max_tilt"] = traj.max_tilt()
-        P, fwd = traj.platform_p[-1], traj.platform_R[-1][:, 1]
-        o = traj.origin  # the file's coordinates, as everything a run writes
-        fig.update(final_x=float(P[0] + o[0]), final_y=float(P[1] + o[1]), final_z=float(P[2]),
-                   final_heading=float(np.arctan2(fwd[1], fwd[0])))
-    elif n:
-        fig["max_tilt"] = float(np.max(np.abs(traj.contact_coords[:, 0, 0] - math.pi / 2)))
-        c = traj.wheel_center[-1, 0]
-        fig.update(final_x=float(c[0] + traj.origin[0]), final_y=float(c[1] + traj.origin[1]), final_z=float(c[2]))
-    return fig
+    m = traj.metrics(dense=False)
+    resolved = bool(m.audit_resolved)
+    row = {"t_final": m.t_final, "samples": m.samples, "steps": m.steps, "transfers": m.transfers,
+           "max_closure_residual": m.max_closure_residual, "max_tilt": m.max_tilt,
+           "final_heading": m.final_heading}
+    if m.audit_resolved is not None:
+        row.update(max_slip=m.max_relative_slip if resolved else None, audit_resolved=resolved,
+                   max_slip_speed=m.max_slip_speed if resolved else None,
+                   max_contact_residual=m.max_contact_residual)
+    if m.final_position is not None:
+        row.update(zip(("final_x", "final_y", "final_z"), m.final_position))
+    return {k: v for k, v in row.items() if v is not None}
 
 
 def run_pngs(traj) -> dict:
@@ -291,17 +112,17 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]], figure
     Returns
     -------
     dict
-        The keys of :data:`FIGURES` (None where a figure does not apply).
+        The keys of :data:`COLUMNS` (None where a figure does not apply).
     """
-    row = dict.fromkeys(FIGURES)
+    row = dict.fromkeys(COLUMNS)
     tic = time.perf_counter()
     try:
         scen = scenario_from_dict(apply_overrides(data, overrides, path), path)
         if isinstance(scen, PlanScenario):
             raise InputError(f"{path}: a planning problem ([goal] section); sweeps run simulations only")
         traj = scen.run()
-        # a run that stops early is a failed row with its partial figures and the stop's message
-        row.update(trajectory_figures(traj), success=traj.success,
+        # a run that stops early is a failed row with its partial numbers and the stop's message
+        row.update(row_metrics(traj), success=traj.success,
                    error="" if traj.success else " ".join(traj.message.split()))
         if figures and len(traj.t) >= 5:
             row[PNGS] = run_pngs(traj)
@@ -329,7 +150,7 @@ class Axis:
 
     def __post_init__(self):
         if not self.labels:
-            self.labels = [_text(v) for v in self.values]
+            self.labels = [value_text(v) for v in self.values]
 
 
 @dataclass
@@ -340,7 +161,7 @@ class SweepResult:
     ----------
     rows : list of dict
         One per finished run, sorted by ``run``: ``run``, the swept keys
-        (numbers as numbers, other values as written), then :data:`FIGURES`.
+        (numbers as numbers, other values as written), then :data:`COLUMNS`.
     columns : list of str
     axes : list of Axis
     n_runs : int
@@ -361,7 +182,7 @@ class SweepResult:
         return [r for r in self.rows if not r["success"]]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the rows to ``path`` (CSV, one header line; empty cells for figures that do not apply)."""
+        """Write the rows to ``path`` (CSV, one header line; empty cells for numbers that do not apply)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
@@ -422,7 +243,7 @@ class Sweep:
         items = list(sets.items()) if isinstance(sets, Mapping) else [parse_set(s) for s in sets]
         self.axes: list[Axis] = []
         for key, values in items:
-            _key_parts(key)
+            key_parts(key)
             if isinstance(values, np.ndarray):
                 values = values.tolist()  # plain Python numbers, as TOML would give
             if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not len(values):
@@ -442,7 +263,7 @@ class Sweep:
 
     @property
     def columns(self) -> list:
-        return ["run"] + [a.key for a in self.axes] + list(FIGURES)
+        return ["run"] + [a.key for a in self.axes] + list(COLUMNS)
 
     def cases(self) -> list[tuple[list, dict]]:
         """Every combination: ``(overrides, labels)``; ``labels`` are the row's swept columns (numbers as
@@ -530,10 +351,10 @@ class Sweep:
 
         width = len(str(len(cases) - 1))
 
-        def finish(i: int, figures: dict) -> None:
-            for name, png in (figures.pop(PNGS, None) or {}).items():
+        def finish(i: int, numbers: dict) -> None:
+            for name, png in (numbers.pop(PNGS, None) or {}).items():
                 (out / f"run{i:0{width}d}_{name}.png").write_bytes(png)
-            row = {"run": i, **cases[i][1], **figures}
+            row = {"run": i, **cases[i][1], **numbers}
             result.rows.append(row)
             if writer is not None:
                 writer.writerow(row)
@@ -544,7 +365,7 @@ class Sweep:
         todo = [i for i in range(len(cases)) if i not in build_errors]
         try:
             for i, msg in build_errors.items():
-                finish(i, {**dict.fromkeys(FIGURES), "success": False, "error": msg})
+                finish(i, {**dict.fromkeys(COLUMNS), "success": False, "error": msg})
             if dask is not None:
                 self._run_dask(dask[0], todo, cases, finish, figures)
             elif todo:
@@ -573,11 +394,11 @@ class Sweep:
             futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0], figures): i for i in todo}
             for fut in as_completed(futures):
                 try:
-                    figures = fut.result()
+                    result = fut.result()
                 except BrokenProcessPool as exc:
-                    figures = {**dict.fromkeys(FIGURES), "success": False,
+                    result = {**dict.fromkeys(COLUMNS), "success": False,
                                "error": f"worker process died ({exc})"}
-                finish(futures[fut], figures)
+                finish(futures[fut], result)
         except BaseException:
             # stop now: the pool's own thread drops the queued runs (cancelling futures here races with it
             # in Python 3.11), and the running ones are ended (no public API for that before 3.14)
@@ -615,10 +436,10 @@ class Sweep:
                                      key=f"wmr-sweep-{tag}-{i}"): i for i in todo}
             for fut in dask_completed(list(futures)):
                 try:
-                    figures = fut.result()
+                    result = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a lost worker fails that run, not the sweep
-                    figures = {**dict.fromkeys(FIGURES), "success": False, "error": f"dask: {_one_line(exc)}"}
-                finish(futures[fut], figures)
+                    result = {**dict.fromkeys(COLUMNS), "success": False, "error": f"dask: {_one_line(exc)}"}
+                finish(futures[fut], result)
         except BaseException:
             client.cancel(list(futures))
             raise

@@ -24,7 +24,7 @@ import numpy as np
 
 from .contact import ContactModel
 from .surfaces import Torus
-from .terrain import Terrain
+from .terrain import JetTerrain, Terrain
 
 __all__ = ["Clearance", "Candidate", "SpanBounds", "torus_points", "local_minima", "contact_for_pose",
            "ground_height"]
@@ -455,7 +455,7 @@ def ground_height(terrain: Terrain, x, y, chunk: int = 200_000) -> np.ndarray:
     -------
     ndarray, shape of ``x``
     """
-    if not hasattr(terrain, "span_arrays"):
+    if not isinstance(terrain, JetTerrain):
         return terrain.height(x, y)
     x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
     d = terrain.span_arrays()

@@ -13,6 +13,8 @@ Kinds: :class:`FlatTerrain`, :class:`InclinedPlane`, :class:`RampTerrain`
 """
 from __future__ import annotations
 
+import abc
+
 import ast
 import math
 from pathlib import Path
@@ -29,7 +31,7 @@ from ..grids.splines import (bspline_basis, check_axis_values, diff_coeffs, fit_
 from ..progress import as_progress
 from ..resources import check_memory
 
-__all__ = ["local_origin", "Terrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
+__all__ = ["local_origin", "Terrain", "JetTerrain", "FlatTerrain", "InclinedPlane", "RampTerrain", "BicubicPatch",
            "DEMTerrain", "ExpressionTerrain", "load_dem", "bspline_basis"]
 
 INF = float("inf")
@@ -50,6 +52,13 @@ def _vector(value, n: int, name: str) -> np.ndarray:
 
 #: Grids whose corners are all within this distance (m) of (0, 0) keep their coordinates.
 LOCAL_EXTENT = 1.0e4
+
+
+def _shift(value, offset: float):
+    """``value + offset``, a float for a scalar ``value`` (x + (-o) is x - o exactly in IEEE arithmetic)."""
+    if np.ndim(value) == 0:
+        return float(value) + float(offset)
+    return np.asarray(value, dtype=float) + float(offset)
 
 
 def local_origin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -115,6 +124,36 @@ class Terrain(Surface):
         (x0, x1), (y0, y1) = self.domain
         x, y = np.asarray(x), np.asarray(y)
         return (x >= x0 + margin) & (x <= x1 - margin) & (y >= y0 + margin) & (y <= y1 - margin)
+
+    def to_local(self, x, y) -> tuple:
+        """The terrain's coordinates of points given in its file's: ``(x, y) - file_origin``.
+
+        Parameters
+        ----------
+        x, y : float or array_like
+            File coordinates (m; UTM metres for a DEM in UTM), broadcast together.
+
+        Returns
+        -------
+        tuple of (float, float) or (ndarray, ndarray)
+            Floats for scalar input, else arrays of the broadcast shape.
+        """
+        return _shift(x, -self.file_origin[0]), _shift(y, -self.file_origin[1])
+
+    def to_file(self, x, y) -> tuple:
+        """The file's coordinates of points given in the terrain's: ``(x, y) + file_origin``
+        (the inverse of :meth:`to_local`; messages and files give these).
+
+        Parameters
+        ----------
+        x, y : float or array_like
+            Terrain coordinates (m), broadcast together.
+
+        Returns
+        -------
+        tuple of (float, float) or (ndarray, ndarray)
+        """
+        return _shift(x, self.file_origin[0]), _shift(y, self.file_origin[1])
 
     def bounded(self) -> bool:
         """True if the domain is finite."""
@@ -306,7 +345,46 @@ def _jet_all_outputs(dv) -> list:
     return [ca.vertcat(*[dv(a, b) for a, b in jet]), ca.vertcat(*D), ca.vertcat(*E)]
 
 
-class DEMTerrain(Terrain):
+class JetTerrain(Terrain, abc.ABC):
+    """A terrain whose height and derivatives come from a spline *jet* Function, with span tables for
+    compiled models: the capability the collocation, the compiled simulators and the clearance
+    bounds ask for by type (``isinstance(terrain, JetTerrain)``).  :class:`DEMTerrain` is one.
+    """
+
+    @abc.abstractmethod
+    def jet_derivatives(self) -> ca.Function:
+        """``q (2,) -> (jet (6,), D (12,), E (18,))``: the jet ``(h, hx, hy, hxx, hxy, hyy)`` and its first and second derivatives in ``q``."""
+
+    @abc.abstractmethod
+    def parametric_jet(self) -> ca.Function:
+        """``(q (2,), c (n,)) -> jet (6,)``: the jet with the spline coefficients an input, differentiable twice in ``q``."""
+
+    @abc.abstractmethod
+    def parametric_jet_derivatives(self) -> ca.Function:
+        """:meth:`jet_derivatives` with the coefficients as an input ``c``."""
+
+    @abc.abstractmethod
+    def spline_coefficients(self) -> np.ndarray:
+        """The spline coefficients, shape (n,): the ``c`` of the parametric jets."""
+
+    @abc.abstractmethod
+    def same_grid(self, other) -> bool:
+        """Whether ``other`` is on this grid (points, degree, origin), so that its coefficients fit the parametric jets."""
+
+    @abc.abstractmethod
+    def span_arrays(self) -> dict:
+        """The span table and how a point finds its span, as arrays (for compiled lookups)."""
+
+    @abc.abstractmethod
+    def span_rows(self) -> ca.Function:
+        """``rows(k) -> c``: the polynomial coefficients of span number ``k``."""
+
+    @abc.abstractmethod
+    def span_jet(self, q, c):
+        """The jet at ``q`` (2,) from its span's coefficients ``c``, as an expression (SX works)."""
+
+
+class DEMTerrain(JetTerrain):
     """Terrain from a digital elevation model, interpolated by a tensor B-spline.
 
     ``z[i, j]`` is the height at ``(x[i], y[j])``.  The spline (degree 3 by

@@ -60,8 +60,9 @@ from ..geometry.clearance import Clearance, contact_for_pose
 from ..geometry.contact import ContactModel
 from .description import VehicleDescription, Wheel
 from ..errors import InputError, PlacementError, SimulationError, echo
+from ..status import Status
 from ..geometry.surfaces import Torus
-from ..geometry.terrain import Terrain
+from ..geometry.terrain import JetTerrain, Terrain
 
 __all__ = ["VehicleParams", "Vehicle", "Placement", "JOINT_NAMES", "INPUT_NAMES", "steering_for_rates"]
 
@@ -260,7 +261,7 @@ class Vehicle:
         zero = ca.DM.zeros(self.nz)
         jac = ca.Function("j", [x, z, u], [ca.jacobian(e["alg"], ca.vertcat(z, u))])
         G = jac(x, zero, u)
-        if not hasattr(self.terrain, "jet_derivatives"):
+        if not isinstance(self.terrain, JetTerrain):
             self.velocity_system = ca.Function("vehicle_velocity_system", [x, u],
                                                [G[:, :self.nz], -self.alg(x, zero, u)], ["x", "u"], ["A", "b"])
         else:
@@ -434,7 +435,7 @@ class Vehicle:
                 raise InputError(f"placement: vehicle '{desc.name}' has no joint `{key}` to set; "
                                  f"its settable joints: {settable}")
         tic = time.perf_counter()
-        x, y = x - float(self.terrain.file_origin[0]), y - float(self.terrain.file_origin[1])  # file -> terrain
+        x, y = self.terrain.to_local(x, y)
         W = self.nw
         jval = np.array([float(given.get(n, 0.0)) if kind != "spin" else 0.0 for n, kind, _, _ in desc.joints])
         per = desc.per_wheel(jval)
@@ -492,8 +493,8 @@ class Vehicle:
             why = (f"wheel {near[0] + 1} is within its outer radius ({rho:g} m) of the terrain's edge "
                    f"({self.terrain.describe_domain()}): start farther inside" if near else
                    "a wheel may be unable to touch the ground there")
-            o = self.terrain.file_origin
-            raise PlacementError(f"placement: no consistent placement found at P = ({x + o[0]:.10g}, {y + o[1]:.10g}), "
+            fx, fy = self.terrain.to_file(x, y)
+            raise PlacementError(f"placement: no consistent placement found at P = ({fx:.10g}, {fy:.10g}), "
                                  f"heading {heading:g} rad (Newton residual {err:.2e}); {why}")
         qs = sol[3:].reshape(W, 5)
         for i in range(W):
@@ -558,7 +559,7 @@ class Vehicle:
         if s[-1] <= 1e-10 * s[0]:
             raise SimulationError(f"the velocity equations are singular at t = {t:.4g} s (smallest singular "
                                   f"value {s[-1]:.2e} of {s[0]:.2e}): the inputs do not determine the motion",
-                                  t=t, cause="singular_velocity")
+                                  t=t, cause=Status.SINGULAR_VELOCITY)
         return np.linalg.solve(A, b)
 
 

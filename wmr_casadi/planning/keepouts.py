@@ -63,17 +63,17 @@ class KeepOut(Obstacle):
     peak: float = 0.0
     peak_at: tuple = (0.0, 0.0)
 
-    def shifted(self, dx: float, dy: float) -> "KeepOut":
-        """The same keep-out moved by ``(dx, dy)`` (m), its peak too."""
-        return replace(super().shifted(dx, dy), peak_at=(self.peak_at[0] + dx, self.peak_at[1] + dy))
+    def mapped(self, to) -> "KeepOut":
+        """The same keep-out with every point moved by ``to(x, y) -> (x, y)``, its peak too."""
+        return replace(super().mapped(to), peak_at=to(*self.peak_at))
 
-    def describe(self, origin=(0.0, 0.0)) -> str:
-        """Why and where, coordinates plus ``origin`` (see :meth:`Obstacle.describe`)."""
+    def describe(self, terrain: Terrain | None = None) -> str:
+        """Why and where; with ``terrain``, in its file's coordinates (see :meth:`Obstacle.describe`)."""
         key, name, unit = _WHAT[self.reason]
-        at = (f"({self.peak_at[0]:.4g}, {self.peak_at[1]:.4g})" if not (origin[0] or origin[1])
-              else point_text(origin)(*self.peak_at))
+        at = (f"({self.peak_at[0]:.4g}, {self.peak_at[1]:.4g})" if terrain is None or not np.any(terrain.file_origin)
+              else point_text(terrain)(*self.peak_at))
         return (f"{self.reason} keep-out: {name} up to {self.peak:.3g}{unit} at {at}, "
-                f"above {key} = {self.threshold:g}{unit}; {super().describe(origin)}")
+                f"above {key} = {self.threshold:g}{unit}; {super().describe(terrain)}")
 
 
 def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = None,
@@ -160,9 +160,9 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
             out.append(KeepOut(vertices=poly, reason=reason,
                                threshold=float(threshold), peak=float(vals[k]),
                                peak_at=(float(x[i]), float(y[j]))))
-    origin = getattr(terrain, "file_origin", (0.0, 0.0))  # messages give the file's coordinates
-    check_clear(out, start, "the start", margin, 0.0, origin, label="keep-out")
-    check_clear(out, goal, "the goal", margin, goal_tolerance, origin, label="keep-out")
+    # messages give the file's coordinates
+    check_clear(out, start, "the start", margin, 0.0, terrain, label="keep-out")
+    check_clear(out, goal, "the goal", margin, goal_tolerance, terrain, label="keep-out")
     return tuple(out)
 
 

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.terrain import Terrain
 
 __all__ = ["Obstacle", "clearance", "signed_distance", "point_text", "check_clear"]
 
@@ -81,35 +83,44 @@ class Obstacle:
         """The numbers the transcription reads: ``(cx, cy, r)`` or the vertices ``(x1, y1, x2, ...)``."""
         return np.array([*self.center, self.radius]) if self.vertices is None else np.ravel(self.vertices)
 
+    def mapped(self, to: Callable) -> "Obstacle":
+        """The same obstacle with every point moved by ``to(x, y) -> (x, y)``, of the same class
+        (``terrain.to_local`` takes a file's obstacle into the terrain's coordinates)."""
+        if self.vertices is None:
+            return replace(self, center=to(*self.center))
+        return replace(self, vertices=tuple(to(a, b) for a, b in self.vertices))
+
     def shifted(self, dx: float, dy: float) -> "Obstacle":
         """The same obstacle moved by ``(dx, dy)`` (m), of the same class."""
-        if self.vertices is None:
-            return replace(self, center=(self.center[0] + dx, self.center[1] + dy))
-        return replace(self, vertices=tuple((a + dx, b + dy) for a, b in self.vertices))
+        return self.mapped(lambda a, b: (a + dx, b + dy))
 
-    def describe(self, origin=(0.0, 0.0)) -> str:
-        """The obstacle in words, its coordinates plus ``origin`` (2,): the terrain's local origin in
-        the file's coordinates, so that a message gives the numbers of the file."""
-        xy = point_text(origin)
+    def describe(self, terrain: Terrain | None = None) -> str:
+        """The obstacle in words; with ``terrain``, in its file's coordinates (:meth:`Terrain.to_file`),
+        so that a message gives the numbers of the file."""
+        xy = point_text(terrain)
         if self.vertices is None:
             return f"disc at {xy(*self.center)}, radius {self.radius:g} m"
         return "polygon " + ", ".join(xy(a, b) for a, b in self.vertices)
 
 
-def point_text(origin):
-    """``(x, y) -> '(x + ox, y + oy)'``: 6 significant digits without an origin, else to 0.1 mm (UTM
+def point_text(terrain: Terrain | None = None) -> Callable:
+    """``(x, y) -> '(x, y)'`` for a point in the terrain's coordinates, written in its file's
+    (:meth:`Terrain.to_file`): 6 significant digits where the two agree, else to 0.1 mm (UTM
     coordinates have 7 digits before the point)."""
-    ox, oy = float(origin[0]), float(origin[1])
-    if not (ox or oy):
+    if terrain is None or not np.any(terrain.file_origin):
         return lambda a, b: f"({a:g}, {b:g})"
 
     def text(v):
         return np.format_float_positional(round(v, 4), trim="-")
-    return lambda a, b: f"({text(a + ox)}, {text(b + oy)})"
+
+    def point(a, b):
+        fx, fy = terrain.to_file(a, b)
+        return f"({text(fx)}, {text(fy)})"
+    return point
 
 
-def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0.0, origin=(0.0, 0.0),
-                label: str = "obstacle") -> None:
+def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0.0,
+                terrain: Terrain | None = None, label: str = "obstacle") -> None:
     """Refuse an obstacle that P, inside the footprint, cannot keep ``margin`` from anywhere within
     ``tolerance`` of ``point`` (2,) (the distance from a convex set is 1-Lipschitz: within the
     tolerance it is at most the distance plus the tolerance).
@@ -123,8 +134,8 @@ def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0
         Its name in the message ('the goal').
     margin, tolerance : float
         ``obstacle_margin`` and the point's tolerance (m).
-    origin : array_like, shape (2,)
-        The terrain's origin in the file's coordinates: the message gives the file's numbers.
+    terrain : Terrain, optional
+        The terrain of the coordinates: the message gives its file's numbers.
     label : str
         What the message calls an obstacle ('obstacle', 'keep-out').
 
@@ -141,8 +152,8 @@ def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0
         if sd + tolerance < margin:
             where = f"{-sd:.4g} m inside it" if sd < 0 else f"{sd:.4g} m from it"
             end = f" and P end within {tolerance:g} m of it" if tolerance else ""
-            raise InputError(f"planning is infeasible: {label} {k + 1} ({o.describe(origin)}) covers {what} "
-                             f"{point_text(origin)(p[0], p[1])}: {what} is {where}, but the platform footprint "
+            raise InputError(f"planning is infeasible: {label} {k + 1} ({o.describe(terrain)}) covers {what} "
+                             f"{point_text(terrain)(p[0], p[1])}: {what} is {where}, but the platform footprint "
                              f"must keep obstacle_margin = {margin:g} m from it{end}")
 
 

@@ -8,8 +8,10 @@ from typing import Any, Optional
 import numpy as np
 
 from .audit import SlipAudit, audit_poses, clearance_check
+from .metrics import RunMetrics, run_metrics
 from ..errors import InputError, not_a_file
 from ..layout import StateLayout
+from ..status import Status, status_of
 
 __all__ = ["Trajectory"]
 
@@ -73,11 +75,10 @@ class Trajectory:
         False if the run stopped before ``t_end`` (the arrays end at the last good sample).
     message : str
         ``'completed'``, or one line naming the time and the cause of the stop.
-    status : str
-        ``'completed'`` for a full run, else the cause of the stop: ``'domain'``
-        (a wheel left the terrain), ``'singular_contact'``, ``'singular_velocity'``,
-        ``'wedged'`` (a wheel touches the ground at two points and the motion closes both)
-        or ``'integrator'``.
+    status : Status
+        :attr:`Status.COMPLETED` for a full run, else the cause of the stop (the table of
+        :class:`wmr_casadi.status.Status`, each with its meaning); a ``str``, so ``'wedged'``
+        compares equal to ``Status.WEDGED``.
     platform_R, platform_p, joints, joint_names, closure, closure_names, inputs, input_names
         Vehicle runs only: platform rotation (N, 3, 3), point P (N, 3), the
         free joints (N, nj) (for the 3-DOF vehicle theta1, theta2, theta3,
@@ -115,7 +116,7 @@ class Trajectory:
     kmin: np.ndarray
     success: bool = True
     message: str = "completed"
-    status: str = "completed"
+    status: Status = Status.COMPLETED
     terrain: Any = None
     platform_R: Optional[np.ndarray] = None
     platform_p: Optional[np.ndarray] = None
@@ -137,6 +138,7 @@ class Trajectory:
     _audit: Optional[SlipAudit] = field(default=None, repr=False)
 
     def __post_init__(self):
+        self.status = status_of(self.status, "`status`")
         # the terrain's local origin and CRS travel with the run (positions here are relative to it)
         if self.origin is None:
             self.origin = np.array(getattr(self.terrain, "file_origin", np.zeros(2)), dtype=float)
@@ -227,51 +229,60 @@ class Trajectory:
             return 0.0
         return float(np.max(np.abs(self.closure)))
 
+    def metrics(self, dense: bool = True) -> RunMetrics:
+        """The numbers this run is judged by, computed once for the summary, a sweep row and
+        ``compare.json`` (see :class:`~wmr_casadi.results.metrics.RunMetrics`).
+
+        Parameters
+        ----------
+        dense : bool
+            Whether a run with contact transfers also gets ``max_penetration`` from the dense
+            clearance check.
+
+        Returns
+        -------
+        RunMetrics
+        """
+        return run_metrics(self, dense=dense)
+
     def summary(self) -> str:
-        """A few lines: samples, time span, slip, contact and closure residuals."""
-        lines = [f"{'completed' if self.success else 'STOPPED'}: {len(self.t)} samples, "
-                 f"t = {self.t[0]:g} .. {self.t[-1]:g} s"]
-        if len(self.t) >= 5:
-            a = self.audit()
+        """A few lines: samples, time span, slip, contact and closure residuals (from :meth:`metrics`)."""
+        m = self.metrics()
+        lines = [f"{'completed' if self.success else 'STOPPED'}: {m.samples} samples, "
+                 f"t = {self.t[0]:g} .. {m.t_final:g} s"]
+        if m.audit_resolved is not None:
             if self.n_wheels == 1:
-                lines.append(f"max relative slip {a.max_relative_slip:.2e} "
-                             f"(slip speed {a.max_slip_speed:.2e} m/s), "
-                             f"max contact residual {a.max_contact_residual:.2e} m")
+                lines.append(f"max relative slip {m.max_relative_slip:.2e} "
+                             f"(slip speed {m.max_slip_speed:.2e} m/s), "
+                             f"max contact residual {m.max_contact_residual:.2e} m")
             else:
-                for i, row in a.per_wheel().items():
-                    lines.append(f"wheel {i}: max relative slip {row['relative_slip']:.2e}, "
-                                 f"contact residual {max(row['torus_distance'], row.get('terrain_distance', 0)):.2e} m")
-            if not a.resolved:  # the slip above is then partly the sampling's, not the motion's
-                lines.append(a.resolution_note())
-        ev = self.contact_events
-        if ev is not None and len(ev):
-            per = np.bincount(ev[:, 1].astype(int), minlength=self.n_wheels)
-            lines.append(f"contact transfers: {len(ev)} (" + ", ".join(f"wheel {i + 1} {n}" for i, n in enumerate(per))
-                         + ")")
-            if len(self.t) >= 5 and self.terrain is not None:
+                for i, (slip, res) in enumerate(zip(m.relative_slip_per_wheel, m.contact_residual_per_wheel)):
+                    lines.append(f"wheel {i + 1}: max relative slip {slip:.2e}, contact residual {res:.2e} m")
+            if not m.audit_resolved:  # the slip above is then partly the sampling's, not the motion's
+                lines.append(self.audit().resolution_note())
+        if m.transfers:
+            lines.append(f"contact transfers: {m.transfers} ("
+                         + ", ".join(f"wheel {i + 1} {n}" for i, n in enumerate(m.transfers_per_wheel)) + ")")
+            if m.max_penetration is not None:
                 lines.append(f"deepest torus point below the terrain (dense check every 5 mm): "
-                             f"{self.audit().max_penetration:.2e} m")
+                             f"{m.max_penetration:.2e} m")
         if self.closure is not None:
             lines.append(f"max closure residual {self.max_closure_residual():.2e}")
-        if self.slip_speed is not None and np.max(self.slip_speed, initial=0.0) > 0 and len(self.t):
+        if (m.max_model_slip_speed or 0.0) > 0:
             lines.append("model slip speed (max, m/s): " + ", ".join(
-                f"wheel {i + 1} {v:.2e}" for i, v in enumerate(np.max(self.slip_speed, axis=0))))
+                f"wheel {i + 1} {v:.2e}" for i, v in enumerate(m.model_slip_speed_per_wheel)))
         if self.joints is not None:
-            tilts = self.layout.joint_columns("tilt")
-            if tilts:
-                lines.append("max |tilt| " + ", ".join(f"{self.joint_names[k]} {np.max(np.abs(self.joints[:, k])):.4f}"
-                                                       for k in tilts) + " rad")
-            P = self.platform_p[-1] + np.r_[self.origin, 0.0]  # in the file's coordinates
-            y = self.platform_R[-1][:, 1]
-            steer = ", ".join(f"{self.joint_names[k]} {self.joints[-1, k]:.4f}"
-                              for k in self.layout.joint_columns("steer"))
+            if m.max_joint:
+                lines.append("max |tilt| " + ", ".join(f"{name} {v:.4f}" for name, v in m.max_joint.items()) + " rad")
+            P = m.final_position
+            steer = ", ".join(f"{name} {v:.4f}" for name, v in m.final_steer.items())
             lines.append(f"final pose: P = ({P[0]:.4f}, {P[1]:.4f}, {P[2]:.4f}) m, "
-                         f"heading {np.degrees(np.arctan2(y[1], y[0])):.2f} deg" + (f", {steer} rad" if steer else ""))
-        if "wall_time" in self.stats:
-            extra = f", integrator steps {self.stats['steps']}" if self.stats.get("steps", -1) >= 0 else ""
-            lines.append(f"wall time {1e3 * self.stats['wall_time']:.1f} ms{extra}")
+                         f"heading {np.degrees(m.final_heading):.2f} deg" + (f", {steer} rad" if steer else ""))
+        if m.wall_time is not None:
+            extra = f", integrator steps {m.steps}" if m.steps is not None else ""
+            lines.append(f"wall time {1e3 * m.wall_time:.1f} ms{extra}")
         if not self.success:
-            lines.append(self.message)
+            lines.append(f"{self.message} [{self.status}: {self.status.meaning}]")
         return "\n".join(lines)
 
     # output ------------------------------------------------------------
@@ -415,7 +426,9 @@ class Trajectory:
                 kw[key] = tuple(float(v) for v in val)
             elif key == "success":
                 kw[key] = bool(val)
-            elif key in ("status", "message", "crs"):
+            elif key == "status":
+                kw[key] = status_of(str(val), f"trajectory file {str(path)!r}: `status`")
+            elif key in ("message", "crs"):
                 kw[key] = str(val)
             else:
                 kw[key] = val

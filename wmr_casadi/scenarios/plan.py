@@ -99,10 +99,9 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     compare = p.signals("compare_inputs", desc.input_names)
     p.done()
     # [initial], [goal] and [[obstacles]] are in the file's coordinates, the model in the terrain's
-    # (a UTM DEM's local origin: terrain.file_origin)
-    o = terrain.file_origin
-    obstacles = tuple(ob.shifted(-float(o[0]), -float(o[1])) for ob in _obstacles(data.get("obstacles", []), src))
-    if not terrain.contains(goal.x - o[0], goal.y - o[1]):
+    # (a UTM DEM's local origin)
+    obstacles = tuple(ob.mapped(terrain.to_local) for ob in _obstacles(data.get("obstacles", []), src))
+    if not terrain.contains(*terrain.to_local(goal.x, goal.y)):
         raise InputError(f"{src}: [goal] ({goal.x:.10g}, {goal.y:.10g}) is outside the terrain "
                          f"({terrain.describe_domain()})")
     if limits.avoid_slope_above is not None or limits.avoid_curvature_above is not None:
@@ -114,11 +113,11 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
 def _keepouts(terrain, initial: dict, goal: Goal, limits: Limits, src: str) -> tuple:
     """The keep-outs of ``[limits] avoid_slope_above`` / ``avoid_curvature_above`` (and the ``keepout_*``
     settings), refused where one covers the start or the goal; errors name the file and the section."""
-    o = terrain.file_origin   # the file's coordinates; the keep-outs are in the terrain's, as obstacles are
-    start = (initial["x"] - o[0], initial["y"] - o[1]) if "x" in initial and "y" in initial else None
+    # the file's coordinates; the keep-outs are in the terrain's, as obstacles are
+    start = terrain.to_local(initial["x"], initial["y"]) if "x" in initial and "y" in initial else None
     try:
         return keepouts_from_terrain(terrain, **limits.keepout_settings(), start=start,
-                                     goal=(goal.x - o[0], goal.y - o[1]), margin=limits.obstacle_margin,
+                                     goal=terrain.to_local(goal.x, goal.y), margin=limits.obstacle_margin,
                                      goal_tolerance=goal.tolerance)
     except WmrError as exc:
         raise type(exc)(f"{src}: [limits] {exc}") from None

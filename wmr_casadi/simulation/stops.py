@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 from ..errors import InputError, SimulationError, echo
 from ..interrupts import Interrupted
+from ..status import Status
 from ..results.trajectory import Trajectory
 from ..geometry.terrain import Terrain
 
@@ -63,10 +64,10 @@ def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_
     i = int(np.argmax(bad[k]))
     if bad_dom[k, i]:
         x, y = contact_xy[k, i]
-        return k, "domain", (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
+        return k, Status.DOMAIN, (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
                              f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
     note = "" if contacts is None else "; " + curvature_note(contacts[i], coords[k, i], checks.kmin_floor)
-    return k, "singular_contact", (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
+    return k, Status.SINGULAR_CONTACT, (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
                                    f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
                                    f"the wheel's, and Montana's equations do not hold there{note}")
 
@@ -108,7 +109,7 @@ def interrupted_run(exc: Interrupted, trajectory) -> Interrupted:
     traj = None
     if run is not None and not isinstance(run, tuple) and len(run.t):
         traj = trajectory(run)
-        traj.success, traj.status = False, "interrupted"
+        traj.success, traj.status = False, Status.INTERRUPTED
         traj.message = f"interrupted at t = {traj.t[-1]:.4g} s"
     exc.partial = traj
     return exc
@@ -181,7 +182,7 @@ def becoming_singular(kmin: np.ndarray, coords: np.ndarray, contacts, labels, ch
         return None
     i = int(np.argmin(np.where(falling, kmin[-1] / kmin[0], np.inf)))
     note = curvature_note(contacts[i], coords[i], checks.kmin_floor)
-    return "singular_contact", (f"{labels[i]}'s contact is becoming singular (K1 + K* smallest eigenvalue "
+    return Status.SINGULAR_CONTACT, (f"{labels[i]}'s contact is becoming singular (K1 + K* smallest eigenvalue "
                                 f"{kmin[-1, i]:.3g} 1/m at t = {t_last:.6g} s, the latest time reached, "
                                 f"{kmin[0, i]:.3g} 1/m at the start): {note}")
 
@@ -192,7 +193,7 @@ def leaving(terrain: Terrain, ground: np.ndarray, rates: np.ndarray, dt: float, 
     nxt = np.asarray(ground) + 2 * dt * np.asarray(rates)
     for i, (x, y) in enumerate(nxt):
         if not terrain.contains(x, y):
-            return "domain", (f"{labels[i]} is about to leave the terrain {terrain.describe_domain()}: its "
+            return Status.DOMAIN, (f"{labels[i]} is about to leave the terrain {terrain.describe_domain()}: its "
                               f"contact at (x, y) = ({ground[i][0]:.4g}, {ground[i][1]:.4g}) heads out of it")
     return None
 

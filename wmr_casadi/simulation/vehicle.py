@@ -12,10 +12,11 @@ from ..errors import InputError, InputTypeError, describe
 from .integrators import IntegratorOptions, eliminate_linear, spline_dae
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
-from ..geometry.terrain import Terrain
+from ..geometry.terrain import JetTerrain, Terrain
 from .stops import (StopChecks, becoming_singular, first_stop, interrupted_run, leaving, output_grid, stop_run,
                     unidentified)
 from ..interrupts import Interrupted
+from ..status import Status
 from ..models.vehicle import Placement, Vehicle, VehicleParams
 from .jit import compiled
 from .events import EventModel, EventSettings, run_with_events, with_events
@@ -42,7 +43,7 @@ class VehicleSimulator:
         self.inputs = [as_signal(s, n) for s, n in zip(inputs, names)]
         self.options = options or IntegratorOptions()
         self.options.validate()
-        if hasattr(vehicle.terrain, "span_jet"):
+        if isinstance(vehicle.terrain, JetTerrain):
             self.options = dataclasses.replace(self.options, expand=False)
         self.form = self.options.form
         self._problems: dict = {}
@@ -70,7 +71,7 @@ class VehicleSimulator:
         t = ca.SX.sym("t")
         t0 = ca.SX.sym("t0")
         u = ca.vertcat(*[s.expr(t + t0) for s in self.inputs])
-        if hasattr(veh.terrain, "span_jet"):
+        if isinstance(veh.terrain, JetTerrain):
             prob = self._spline_dae(x, z, t, t0, form == "ode")
         elif form == "ode":
             us = ca.SX.sym("u", veh.nu)
@@ -272,7 +273,7 @@ class VehicleSimulator:
         if not bad.any():
             return None
         k = int(np.argmax(bad))
-        return k, "singular_velocity", (f"the velocity equations are singular at t = {t[k]:.4g} s (singular value "
+        return k, Status.SINGULAR_VELOCITY, (f"the velocity equations are singular at t = {t[k]:.4g} s (singular value "
                                         f"ratio {ratio[k]:.2e}): the inputs no longer determine the motion")
 
     def _explain(self, traj, run, times):
@@ -290,11 +291,11 @@ class VehicleSimulator:
         ratios = [self._conditioning(run.x[0], traj.t[0]), self._conditioning(run.x[-1], traj.t[-1])]
         # the conditioning fell by orders of magnitude on the way to the failure
         if ratios[1] < 1e-6 or (ratios[1] < 1e-3 and ratios[1] < 0.1 * ratios[0]):
-            return "singular_velocity", (f"the velocity equations are becoming singular (singular value ratio "
+            return Status.SINGULAR_VELOCITY, (f"the velocity equations are becoming singular (singular value ratio "
                                          f"{ratios[1]:.1e}, {ratios[0]:.1e} at the start)")
         runaway = self._runaway_rates(run, traj)
         if runaway is not None:
-            return "singular_velocity", runaway
+            return Status.SINGULAR_VELOCITY, runaway
         if k + 1 < len(times):
             xd = np.array(veh.ode(run.x[-1], run.z[-1], self.u_at(traj.t[-1])[0])).ravel()
             sites = [veh.layout.ground_point(i) for i in range(veh.nw)]
@@ -302,7 +303,7 @@ class VehicleSimulator:
                             times[k + 1] - times[k], labels)
             if cause is not None:
                 return cause
-        return "integrator", unidentified(t_last, traj.t[-1])
+        return Status.INTEGRATOR, unidentified(t_last, traj.t[-1])
 
     def _conditioning(self, x, t: float) -> float:
         """Singular value ratio ``s_min / s_max`` of the velocity equations at state ``x`` and time ``t``."""
@@ -352,7 +353,7 @@ class VehicleSimulator:
         veh, W = self.vehicle, self.vehicle.nw
         x, z, u = ca.SX.sym("x", veh.nx), ca.SX.sym("z", veh.nz), ca.SX.sym("u", veh.nu)
         span = None
-        if self.options.jit and hasattr(veh.terrain, "span_jet") and hasattr(veh, "outputs_jets"):
+        if self.options.jit and isinstance(veh.terrain, JetTerrain) and hasattr(veh, "outputs_jets"):
             C = ca.SX.sym("C", veh.terrain.span_arrays()["table"].shape[1], W)
             sites = veh.layout.contact_sites
             jets = ca.horzcat(*[veh.terrain.span_jet(x[k:k + 2], C[:, i]) for i, k in enumerate(sites)])

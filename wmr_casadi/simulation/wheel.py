@@ -23,10 +23,11 @@ from .integrators import IntegratorOptions, spline_dae
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.surfaces import Torus
-from ..geometry.terrain import Terrain
+from ..geometry.terrain import JetTerrain, Terrain
 from .stops import (StopChecks, becoming_singular, first_stop, interrupted_run, leaving, output_grid, stop_run,
                     unidentified)
 from ..interrupts import Interrupted
+from ..status import Status
 from .events import EventModel, EventSettings, run_with_events, with_events
 
 __all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
@@ -69,7 +70,7 @@ class WheelSimulator:
         qdot, kmin = self.contact.rates(q, w, ca.DM.zeros(3))
         self._diag = ca.Function("wheel_diag", [q], [kmin])
         self._rhs = ca.Function("wheel_rhs", [q, t0, t], [qdot])
-        if hasattr(terrain, "span_jet"):
+        if isinstance(terrain, JetTerrain):
             # spline terrain: same equations, Jacobian through the height jet given explicitly
             jet = ca.SX.sym("jet", 6, 1)
             ws = ca.SX.sym("w", 3)
@@ -136,7 +137,7 @@ class WheelSimulator:
             raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {echo(q0)}") from None
         if q0.shape != (5,) or not np.all(np.isfinite(q0)):
             raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {echo(q0.tolist())}")
-        q0 = q0 - np.r_[0.0, 0.0, self.terrain.file_origin, 0.0]  # file -> terrain coordinates
+        q0 = np.r_[q0[:2], self.terrain.to_local(q0[2], q0[3]), q0[4:]]  # a copy: the caller's q0 stays
         if not self.terrain.contains(q0[2], q0[3]):
             raise InputError(f"initial contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain's "
                              f"domain {self.terrain.describe_domain()}")
@@ -211,7 +212,7 @@ class WheelSimulator:
             cause = leaving(self.terrain, [run.x[-1][2:4]], [qdot[2:4]], times[k + 1] - times[k], ["the wheel"])
             if cause is not None:
                 return cause
-        return "integrator", unidentified(t_last, traj.t[-1])
+        return Status.INTEGRATOR, unidentified(t_last, traj.t[-1])
 
     def _trajectory(self, t, Q) -> Trajectory:
         N = len(t)
