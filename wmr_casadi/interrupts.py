@@ -7,6 +7,9 @@ retried or reported as an infeasible problem.  :func:`watch` counts the
 signals that arrive while it is active, so that the code around a solver call
 can tell an interrupt from a failure and raise :class:`Interrupted`, a
 ``KeyboardInterrupt`` that carries what was computed up to there.
+:func:`stop_on_signals` makes SIGTERM stop a command as Ctrl-C does, and ends
+the process (through a callback of the caller's) when a signal is not taken up
+because the main thread is inside a long call into C.
 
 This is the base layer: it imports nothing of the package.
 """
@@ -14,13 +17,20 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
+import select
 import signal
 import threading
+import time
 from typing import Any, Callable, Iterator
 
-__all__ = ["Interrupted", "Watch", "watch", "on_signal", "received", "swallowed", "interruptible"]
+__all__ = ["Interrupted", "Watch", "watch", "on_signal", "received", "swallowed", "interruptible",
+           "stop_on_signals", "SIGNAL_GRACE"]
 
 _received = 0  # signals seen by on_signal since the process started
+
+#: Seconds the main thread has to take up a signal before :func:`stop_on_signals` gives up on it.
+SIGNAL_GRACE = 0.35
 
 
 class Interrupted(KeyboardInterrupt):
@@ -123,3 +133,70 @@ def interruptible(func: Callable) -> Callable:
         return result
 
     return wrapper
+
+
+@contextlib.contextmanager
+def stop_on_signals(on_stuck: Callable[[], None], grace: float = SIGNAL_GRACE) -> Iterator[None]:
+    """SIGTERM (and SIGINT) stop the block as Ctrl-C does, and a signal not taken up in time calls ``on_stuck``.
+
+    Both signals are counted by :func:`on_signal` (so that the solvers tell an interrupt from a
+    failure) while the block runs, and the previous handlers are put back after it (a command may
+    run in-process).  Python runs a signal handler only between bytecodes, so a signal that
+    arrives during a long call into C (CasADi building a model graph, LAPACK fitting a large DEM)
+    would wait for the call to return.  The C-level handler still writes the signal to a wakeup
+    pipe at once: a watchdog thread reads it and, if the handler has not run within ``grace``
+    seconds, calls ``on_stuck`` from that thread.  Outside the main thread (where no handler can
+    be set) the block runs unguarded.
+
+    Parameters
+    ----------
+    on_stuck : callable
+        Called without arguments in the watchdog thread; it is meant to end the process (the
+        application's to choose how: the temporary files it removes, what it says, the exit
+        status).  If it returns, the watchdog waits for the next signal.
+    grace : float, optional
+        Seconds the main thread has to take up a signal (default :data:`SIGNAL_GRACE`).
+
+    Yields
+    ------
+    None
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    stop = threading.Event()
+    base = received()
+
+    def watchdog() -> None:
+        arrived = 0
+        while not stop.is_set():
+            if not select.select([r], [], [], 0.1)[0]:
+                continue
+            try:
+                arrived += len(os.read(r, 64))
+            except OSError:
+                return
+            deadline = time.monotonic() + grace
+            while received() - base < arrived and time.monotonic() < deadline and not stop.is_set():
+                time.sleep(0.01)
+            if received() - base < arrived and not stop.is_set():
+                on_stuck()
+
+    guard = threading.Thread(target=watchdog, name="wmr-signal-watchdog", daemon=True)
+    guard.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        with contextlib.suppress(OSError):  # wakes the watchdog's select (else the block's end waits up to 0.1 s)
+            os.write(w, b"\0")
+        guard.join()
+        signal.set_wakeup_fd(old_fd)
+        os.close(r)
+        os.close(w)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)

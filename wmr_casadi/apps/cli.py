@@ -7,31 +7,21 @@ exit status and no traceback; ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import math
 import os
-import select
-import shutil
-import signal
 import sys
-import threading
 import time
-import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
-
 from ..errors import InputError, SimulationError, WmrError
+from ..interrupts import Interrupted, stop_on_signals
 from ..progress import Progress
 from ..results.trajectory import Trajectory
 from ..scenarios.loader import load_scenario
 from ..scenarios.vehicle import VehicleScenario
 from ..scenarios.wheel import WheelScenario
-from ..simulation.vehicle import VehicleSimulator
-from ..interrupts import Interrupted, on_signal, received
-from .outputs import OWNS, PENDING, OutputFolder, os_reason, replace_file, write_json
+from .console import exit_stuck, say_error, terminal
+from .outputs import OWNS, OutputFolder, os_reason, replace_file, write_json
 from .terrain import add_terrain_commands, write_path_outputs
 # Each command imports what only it needs (the planner, sweeps, the designs, the terrain generator)
 # in its function: `wmr simulate` loads neither the planner nor matplotlib.
@@ -42,12 +32,15 @@ __all__ = ["main", "DEFAULT_OUT"]
 
 #: The output folder of a command without --out.
 DEFAULT_OUT = "out"
-#: The package's folder: warnings raised from files below it are the library's own.
-PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
-def _say_error(msg: str) -> None:
-    print(f"wmr: error: {' '.join(str(msg).split())}", file=sys.stderr)
+def __getattr__(name: str):
+    # `cli.comparison_drive` (tests/test_faults.py) is the one of apps/compare.py, loaded on use so that
+    # `wmr simulate` does not import the comparisons
+    if name == "comparison_drive":
+        from .compare import comparison_drive
+        return comparison_drive
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _progress(args):
@@ -73,11 +66,11 @@ def _interrupted(partial, folder: OutputFolder, out: Path) -> int:
     elif partial is not None and not isinstance(partial, Trajectory):
         name, what = "plan.npz", "interrupted: the last iterate of the planner"
     else:
-        _say_error("interrupted before anything was computed to keep: nothing written")
+        say_error("interrupted before anything was computed to keep: nothing written")
         return 130
     partial.to_npz(folder / name)
     folder.commit()
-    _say_error(f"{what} written to {out / name}")
+    say_error(f"{what} written to {out / name}")
     return 130
 
 
@@ -85,14 +78,14 @@ def cmd_simulate(args) -> int:
     out = _out(args)
     scen = load_scenario(args.file, progress=_progress(args))
     if not isinstance(scen, (WheelScenario, VehicleScenario)):  # the third kind: a planning problem
-        _say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
+        say_error(f"{args.file} is a planning problem ([goal] section): run `wmr plan {args.file} --out DIR`")
         return 1
     with OutputFolder(out, OWNS["simulate"]) as folder:
         tic = time.perf_counter()
         try:
             traj = scen.run(progress=_progress(args))
         except SimulationError as exc:  # the run could not start: no trajectory to write
-            _say_error(str(exc))
+            say_error(str(exc))
             return 1
         except Interrupted as exc:
             return _interrupted(exc.partial, folder, out)
@@ -106,7 +99,7 @@ def cmd_simulate(args) -> int:
     if not traj.success:
         print(traj.summary())
         print(f"partial trajectory up to t = {traj.t[-1]:.4g} s written to {out / 'trajectory.npz'}")
-        _say_error(traj.message)
+        say_error(traj.message)
         return 1
     print(f"scenario {args.file}")
     print(traj.summary())
@@ -120,42 +113,9 @@ def cmd_plan(args) -> int:
     from ..scenarios.plan import PlanScenario
     scen = load_scenario(args.file, progress=_progress(args))
     if not isinstance(scen, PlanScenario):
-        _say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
+        say_error(f"{args.file}: not a planning problem (it needs [goal], [limits] and [planner] sections)")
         return 1
     return run_plan_scenario(scen, _out(args), progress=_progress(args), where=_where(args, _out(args)))
-
-
-def comparison_drive(veh, placement, scen: PlanScenario, final_time: float,
-                     progress: Progress | None = None) -> Trajectory | None:
-    """The straight drive of ``[planner] compare_inputs`` over the plan's time.
-
-    Parameters
-    ----------
-    veh : Vehicle
-    placement : Placement
-        The plan's start.
-    scen : PlanScenario
-        Gives ``compare_inputs``, ``dt_out`` and the integrator options.
-    final_time : float
-        The plan's duration (s); a plan shorter than ``dt_out`` (a goal at the start) is compared
-        on two samples.
-    progress : Progress, optional
-
-    Returns
-    -------
-    Trajectory or None
-        None if there is nothing to compare (no ``compare_inputs``, a plan of zero length, a drive
-        that cannot start); a drive that stops early is compared up to its stop.
-    """
-    if scen.compare_inputs is None or not final_time > 0:
-        return None
-    # at least two samples, even for a plan shorter than dt_out (a goal at the start)
-    times = np.linspace(0.0, final_time, max(2, int(math.ceil(final_time / scen.dt_out - 1e-9)) + 1))
-    try:
-        return VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(placement, times=times,
-                                                                                 progress=progress)
-    except SimulationError:
-        return None
 
 
 def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None = None,
@@ -166,6 +126,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     without a re-simulation leaves no older ``trajectory.npz``.  ``where`` names ``out`` in the
     'wrote' line.
     """
+    from .compare import comparison_drive
     where = where or f"{out}/"
     with OutputFolder(out, OWNS["plan"]) as folder:
         veh = scen.vehicle()
@@ -199,7 +160,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
     print(f"wrote {', '.join(written)} and figures in {where}")
     if not plan.success:
-        _say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
+        say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
         return 1
     return 0
 
@@ -209,7 +170,7 @@ def cmd_compare(args) -> int:
     from .compare import compare_designs
     scen = load_scenario(args.file)
     if not isinstance(scen, VehicleScenario) or scen.vehicle_kind != "3dof":
-        _say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
+        say_error(f"{args.file}: `wmr compare` needs a 3dof vehicle simulation file ([vehicle], [inputs])")
         return 1
     out = _out(args)
     tic = time.perf_counter()
@@ -279,7 +240,7 @@ def _add_terrain_parser(sub) -> None:
 def cmd_sweep(args) -> int:
     from .sweep import Sweep
     if args.workers is not None and args.workers < 1:
-        _say_error(f"--workers must be >= 1, got {args.workers}")
+        say_error(f"--workers must be >= 1, got {args.workers}")
         return 1
     sweep = Sweep(args.file, args.set or [], args.terrain or [])
     out = _out(args)
@@ -300,13 +261,13 @@ def cmd_sweep(args) -> int:
                         figures=args.figures)
         folder.commit()
     if res.interrupted:
-        _say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
+        say_error(f"interrupted: kept the {len(res.rows)} of {res.n_runs} runs that finished in {out / 'sweep.csv'}")
         return 130
     runs = ", each run's figures (runN_NAME.png)" if args.figures else ""
     print(f"wrote {out / 'sweep.csv'}{runs} and {out / 'sweep.png'} ({res.n_runs} run{'s' if res.n_runs != 1 else ''}, "
           f"{len(res.failed)} failed) in {_where(args, out)}")
     if res.failed:
-        _say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
+        say_error(f"{len(res.failed)} of {res.n_runs} runs failed (see the error column of {out / 'sweep.csv'})")
         return 1
     return 0
 
@@ -320,105 +281,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
-
-
-#: Seconds the main thread has to take up a signal before the watchdog ends the process.
-SIGNAL_GRACE = 0.35
-
-
-@contextlib.contextmanager
-def _signals():
-    """SIGTERM (and SIGINT) stop a command as Ctrl-C does: counted for the solvers (see
-    :mod:`wmr_casadi.interrupts`), then the previous handlers back (``main`` may run in-process).
-
-    Python runs a signal handler only between bytecodes, so a signal that arrives during a long
-    call into C (CasADi building a model graph, LAPACK fitting a large DEM) would wait for it to
-    return.  The C-level handler still writes the signal to a wakeup pipe at once: a watchdog
-    thread reads it and, if the handler has not run within :data:`SIGNAL_GRACE`, ends the process
-    with exit status 130 (nothing is computed to keep inside such a call; the temporary output
-    folders are removed, the earlier output files stay)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    r, w = os.pipe()
-    os.set_blocking(w, False)
-    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
-    stop = threading.Event()
-    base = received()
-
-    def watchdog():
-        arrived = 0
-        while not stop.is_set():
-            if not select.select([r], [], [], 0.1)[0]:
-                continue
-            try:
-                arrived += len(os.read(r, 64))
-            except OSError:
-                return
-            deadline = time.monotonic() + SIGNAL_GRACE
-            while received() - base < arrived and time.monotonic() < deadline and not stop.is_set():
-                time.sleep(0.01)
-            if received() - base < arrived and not stop.is_set():
-                for tmp in list(PENDING):
-                    shutil.rmtree(tmp, ignore_errors=True)
-                os.write(2, b"wmr: error: interrupted during a long computation step (nothing computed yet "
-                            b"to keep; no output written)\n")
-                os._exit(130)
-
-    guard = threading.Thread(target=watchdog, name="wmr-signal-watchdog", daemon=True)
-    guard.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        with contextlib.suppress(OSError):  # wakes the watchdog's select (else the command waits up to 0.1 s)
-            os.write(w, b"\0")
-        guard.join()
-        signal.set_wakeup_fd(old_fd)
-        os.close(r)
-        os.close(w)
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """The library's warnings as one ``wmr: warning:`` line each; other packages' warnings (and numpy's
-    floating-point RuntimeWarnings, whatever line raised them) are not shown (``--debug`` shows them)."""
-    if issubclass(category, UserWarning) and Path(filename).resolve().is_relative_to(PACKAGE_DIR):
-        print(f"wmr: warning: {' '.join(str(message).split())}", file=sys.stderr)
-
-
-class _QuietCasadi:
-    """sys.stderr without CasADi's own warning lines (``CasADi - ... WARNING(...)``): the library reports
-    the failures they are about itself, in its one error line."""
-
-    def __init__(self, stream):
-        self._stream = stream
-        self._line = ""  # CasADi writes a warning in pieces: held until its line ends
-
-    def write(self, text: str) -> int:
-        if not self._line and not "CasADi - ".startswith(text[:9]):
-            return self._stream.write(text)
-        self._line += text
-        if "\n" in self._line or len(self._line) >= 9 and not self._line.startswith("CasADi - "):
-            line, self._line = self._line, ""
-            head, sep, rest = line.partition("\n")
-            if not (head.startswith("CasADi - ") and "WARNING(" in head):
-                self._stream.write(head + sep)
-            if rest:
-                self.write(rest)
-        return len(text)
-
-    def flush(self) -> None:
-        if self._line:
-            line, self._line = self._line, ""
-            if not (line.startswith("CasADi - ") and "WARNING(" in line):
-                self._stream.write(line)
-        self._stream.flush()
-
-    def __getattr__(self, name):
-        return getattr(self._stream, name)
 
 
 def main(argv=None) -> int:
@@ -473,7 +335,7 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
-        _say_error(str(exc))
+        say_error(str(exc))
         return 1
     code = _run(args)
     if argv is None and code == 130:
@@ -487,31 +349,28 @@ def main(argv=None) -> int:
 
 def _run(args) -> int:
     """Run the command of ``args``: errors as one line and an exit status (see :func:`main`)."""
-    quiet = contextlib.nullcontext() if args.debug else contextlib.redirect_stderr(_QuietCasadi(sys.stderr))
-    with _signals(), warnings.catch_warnings(), quiet:
-        if not args.debug:
-            warnings.showwarning = _show_warning
-            warnings.simplefilter("always")
+    # a signal during a long call into C ends the process (exit_stuck), see stop_on_signals
+    with stop_on_signals(exit_stuck), terminal(args.debug):
         try:
             return args.func(args)
         except OSError as exc:  # the reason in words and the file, not errno's numbers
             if args.debug:
                 raise
             where = f" ({exc.filename})" if exc.filename else ""
-            _say_error(f"{os_reason(exc)}{where}")
+            say_error(f"{os_reason(exc)}{where}")
             return 1
         except (WmrError, ValueError, TypeError) as exc:
             if args.debug:
                 raise
-            _say_error(str(exc))
+            say_error(str(exc))
             return 1
         except KeyboardInterrupt:  # before anything was computed to keep: the output folder is unchanged
-            _say_error("interrupted (no output written)")
+            say_error("interrupted (no output written)")
             return 130
         except Exception as exc:  # noqa: BLE001 - the CLI promises one line, never a traceback
             if args.debug:
                 raise
-            _say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
+            say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
             return 3
 
 

@@ -1,20 +1,25 @@
-"""The design comparison (`wmr compare`): five designs on one terrain with the same inputs and placement."""
+"""Comparisons: the design comparison (`wmr compare`), five designs on one terrain with the same inputs
+and placement; the straight drive that `wmr plan` compares a plan with (:func:`comparison_drive`)."""
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 import numpy as np
 from ..models.description import VehicleDescription
 from ..errors import InputError, SimulationError, WmrError
+from ..progress import Progress
 from ..simulation.integrators import IntegratorOptions
 from ..results.trajectory import Trajectory
 from ..geometry.terrain import Terrain
-from ..models.vehicle import Vehicle, VehicleParams
+from ..models.vehicle import Placement, Vehicle, VehicleParams
 from ..simulation.vehicle import VehicleSimulator
 from ..models.designs import DESIGNS, design
 from .outputs import write_json
+if TYPE_CHECKING:  # the planning files' module loads the planner, which `wmr compare` does not need
+    from ..scenarios.plan import PlanScenario
 
 
 @dataclass
@@ -161,3 +166,36 @@ def compare_designs(terrain: Terrain, inputs: Sequence, initial: dict, t_end: fl
         figs["wall_time"] = time.perf_counter() - tic
         runs[name] = DesignRun(name, traj, ok, msg, figs)
     return Comparison(runs)
+
+
+def comparison_drive(veh: Vehicle, placement: Placement, scen: PlanScenario, final_time: float,
+                     progress: Progress | None = None) -> Trajectory | None:
+    """The straight drive of ``[planner] compare_inputs`` over the plan's time.
+
+    Parameters
+    ----------
+    veh : Vehicle
+    placement : Placement
+        The plan's start.
+    scen : PlanScenario
+        Gives ``compare_inputs``, ``dt_out`` and the integrator options.
+    final_time : float
+        The plan's duration (s); a plan shorter than ``dt_out`` (a goal at the start) is compared
+        on two samples.
+    progress : Progress, optional
+
+    Returns
+    -------
+    Trajectory or None
+        None if there is nothing to compare (no ``compare_inputs``, a plan of zero length, a drive
+        that cannot start); a drive that stops early is compared up to its stop.
+    """
+    if scen.compare_inputs is None or not final_time > 0:
+        return None
+    # at least two samples, even for a plan shorter than dt_out (a goal at the start)
+    times = np.linspace(0.0, final_time, max(2, int(math.ceil(final_time / scen.dt_out - 1e-9)) + 1))
+    try:
+        return VehicleSimulator(veh, scen.compare_inputs, scen.options).simulate(placement, times=times,
+                                                                                 progress=progress)
+    except SimulationError:
+        return None

@@ -22,7 +22,7 @@ from ..errors import InputError, WmrError
 __all__ = ["OutputFolder", "OWNS", "PENDING", "strict", "write_json", "replace_file", "os_reason"]
 
 #: The temporary folders of the output folders not yet committed or discarded (the CLI removes them
-#: when it must exit from inside a computation that does not return, see ``apps/cli.py``).
+#: when it must exit from inside a computation that does not return, see ``apps/console.py``).
 PENDING: set = set()
 
 #: The figures of ``wmr plan`` (named, not ``plan_*.png``: a run's ``plan_view.png`` is the simulation's).
