@@ -112,12 +112,15 @@ def _fmt(v):
 
 
 def dump_toml(data: dict) -> str:
-    """TOML text of ``{section: {key: value}}`` (numbers, strings, booleans and lists of them)."""
+    """TOML text of ``{section: {key: value}}`` (numbers, strings, booleans and lists of them); a
+    section that is a list of tables is written as an array of tables (``[[obstacles]]``)."""
     out = []
     for section, table in data.items():
-        out.append(f"[{section}]")
-        out += [f"{k} = {_fmt(v)}" for k, v in table.items()]
-        out.append("")
+        for t, header in ([(t, f"[[{section}]]") for t in table] if isinstance(table, list)
+                          else [(table, f"[{section}]")]):
+            out.append(header)
+            out += [f"{k} = {_fmt(v)}" for k, v in t.items()]
+            out.append("")
     return "\n".join(out)
 
 

@@ -20,6 +20,7 @@ import pytest
 from helpers import assert_one_error_line, run_cli
 from wmr_casadi import FlatTerrain, Plan, Torus, Vehicle, VehicleSimulator, WheelSimulator, load_scenario
 from wmr_casadi.apps import cli
+from wmr_casadi.apps.compare import comparison_drive
 from wmr_casadi.apps.outputs import OutputFolder, strict
 from wmr_casadi.apps.sweep import run_sweep
 from wmr_casadi.errors import InputError, InputTypeError, describe, echo, finite_number
@@ -352,9 +353,9 @@ def test_the_comparison_drive_of_a_plan_shorter_than_dt_out_runs(tmp_path):
     scen = load_scenario(scenario_copy(tmp_path, "plan_bumps_tilt.toml", ("y = 3.5", "y = -0.5")))
     veh = scen.vehicle()
     placement = veh.place(**scen.initial)
-    drive = cli.comparison_drive(veh, placement, scen, 0.00999999090909091)
+    drive = comparison_drive(veh, placement, scen, 0.00999999090909091)
     assert drive.success and len(drive.t) == 2 and drive.t[-1] == pytest.approx(0.00999999090909091, rel=1e-15)
-    assert cli.comparison_drive(veh, placement, scen, 0.0) is None
+    assert comparison_drive(veh, placement, scen, 0.0) is None
 
 
 # ----------------------------------------------------------------------------------------------

@@ -34,15 +34,6 @@ __all__ = ["main", "DEFAULT_OUT"]
 DEFAULT_OUT = "out"
 
 
-def __getattr__(name: str):
-    # `cli.comparison_drive` (tests/test_faults.py) is the one of apps/compare.py, loaded on use so that
-    # `wmr simulate` does not import the comparisons
-    if name == "comparison_drive":
-        from .compare import comparison_drive
-        return comparison_drive
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def _progress(args):
     """The progress reporter of a command: on stderr if it is a terminal, off with ``--quiet``."""
     return Progress(label=f"wmr {args.command}", quiet=getattr(args, "quiet", False))
