@@ -89,7 +89,7 @@ def test_placement_outside_is_still_refused_in_file_coordinates():
 def test_a_plan_file_holds_the_file_coordinates(tmp_path):
     """plan.npz, like trajectory.npz, holds the file's coordinates: the contact points' ug, vg and P's x, y
     are the plan's local values plus the origin; the other states are unchanged."""
-    from wmr_casadi.planning.planner import Plan
+    from wmr_casadi.planning.plan import Plan
     from wmr_casadi.planning.settings import Goal, Limits
     rng = np.random.default_rng(0)
     names = ("u1", "v1", "ug1", "vg1", "psi1", "theta1")

@@ -1,7 +1,7 @@
 """Radau collocation of the vehicle's kinematics: one interval's blocks and the NLP's variable layout.
 
 :class:`IntervalBlock` collocates one interval of the planner's transcription (see
-:mod:`wmr_casadi.planning.planner`) on its local variables and builds, once, the Functions of its
+:mod:`wmr_casadi.planning.transcription`) on its local variables and builds, once, the Functions of its
 residual and of its exact first and second derivatives; the NLP's are block copies of these.
 :class:`VariableLayout` says where every block of the NLP's variable vector ``V`` sits, and which
 entries of ``V`` are an interval's local variables.
