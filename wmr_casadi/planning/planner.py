@@ -138,6 +138,7 @@ class Planner:
         return joint_bounds(self.vehicle, self.limits, self.joint_limits, kind)
 
     def _joint_bounds(self) -> dict:
+        """:meth:`joint_bounds` of 'tilt' and 'steer', by kind."""
         return {kind: self.joint_bounds(kind) for kind in ("tilt", "steer")}
 
     # the NLP -----------------------------------------------------------------
