@@ -112,8 +112,47 @@ def test_messages_name_the_files_numbers(tmp_path):
         load_scenario(path)
     msg = str(info.value)
     assert "keep-out 1 (slope keep-out" in msg and "covers the start (500004.3, 4500003)" in msg, msg
-    # a placement that fails by the terrain's edge (a rear wheel 1 m west of P is off the grid)
-    path = _plan_file(tmp_path, start=(0.5, 3.0), obstacles=False)
-    scen = load_scenario(path)
-    with pytest.raises(PlacementError, match=r"P = \(500000\.5, 4500003\)"):
+    # a placement with a rear wheel (1 m west of P) off the grid, and one with P off it
+    scen = load_scenario(_plan_file(tmp_path, start=(0.5, 3.0), obstacles=False))
+    with pytest.raises(PlacementError, match=r"wheel 2 at \(499999\.5, 4500002\.5\) would be off the terrain "
+                       r"\(x in \[500000, 500005\], y in \[4500000, 4500007\] \(the file's coordinates\)\)"):
         scen.placement(scen.vehicle())
+    veh = scen.vehicle()
+    with pytest.raises(PlacementError, match=r"P = \(500007, 4500003\) is outside the terrain"):
+        veh.place(X0 + 7.0, Y0 + 3.0, math.pi / 2)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    """``wmr plan`` on the UTM file, with its obstacles and the slope keep-out."""
+    tmp = tmp_path_factory.mktemp("utm_plan")
+    out = tmp / "out"
+    code = main(["plan", str(_plan_file(tmp)), "--out", str(out), "--quiet"])
+    return code, out
+
+
+def test_a_utm_plan_writes_every_output_in_the_files_coordinates(planned, capsys):
+    code, out = planned
+    assert code == 0
+    goal = np.array(_utm(GOAL))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] and summary["contact_transfers_simulation"] == 0
+    # the re-simulation's last P, as written in the files, is within the tolerance of the file's goal
+    traj = np.load(out / "trajectory.npz")
+    P = traj["platform_p"][-1]
+    # the files' numbers carry the round-off of UTM coordinates: a few ulps of 4.5e6 m (9e-10 m each)
+    ulps = 4 * np.spacing(Y0)
+    assert np.hypot(*(P[:2] - goal)) == pytest.approx(summary["goal_error_simulation"], rel=0, abs=ulps)
+    assert summary["goal_error_simulation"] <= 0.03
+    np.testing.assert_array_equal(traj["origin"], (X0, Y0))
+    assert np.all(traj["contact_point"][..., 0] > X0) and np.all(traj["contact_point"][..., 1] > Y0)
+    plan = np.load(out / "plan.npz")
+    assert np.hypot(*(plan["platform_p"][-1, :2] - goal)) == pytest.approx(summary["goal_error_plan"], rel=0, abs=ulps)
+    # the footprint kept the file's obstacles: every contact is clear of the disc (in UTM numbers)
+    d = np.hypot(traj["contact_point"][..., 0] - _utm(DISC[0])[0], traj["contact_point"][..., 1] - _utm(DISC[0])[1])
+    assert d.min() >= DISC[1]
+    # path.geojson: the file's CRS and numbers
+    geo = json.loads((out / "path.geojson").read_text())
+    assert "32633" in json.dumps(geo.get("crs", {}))
+    coords = np.array(geo["features"][0]["geometry"]["coordinates"])
+    np.testing.assert_allclose(coords[-1][:2], P[:2], rtol=0, atol=1e-6)

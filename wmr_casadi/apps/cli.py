@@ -132,20 +132,21 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
         if plan.simulation is not None:
             plan.simulation.to_npz(folder / "trajectory.npz")
             write_path_outputs(plan.simulation, folder.dir, "plan_map.png")
-        summary = plan.summary_dict()
+        summary = plan.metrics()
         if compare is not None:
             summary["compare_max_tilt"] = compare.max_tilt()
         write_json(folder / "summary.json", summary)
         plan.plot(folder.dir, compare)
         folder.commit()
     print(f"scenario {scen.path}")
-    print(f"{plan.message}")
-    print(f"solver: {plan.status}, {plan.iterations} iterations, {plan.solve_time:.2f} s; final time "
-          f"{plan.final_time:.4g} s; objective {plan.objective:.6g}")
+    m = summary
+    print(f"{m['message']}")
+    print(f"solver: {m['solver_status']}, {m['iterations']} iterations, {m['solve_time']:.2f} s; final time "
+          f"{m['final_time']:.4g} s; objective {m['objective']:.6g}")
     if plan.simulation is not None:
-        print(f"goal error: plan {plan.goal_error_plan:.2e} m, re-simulation {plan.goal_error_sim:.2e} m "
-              f"(tolerance {plan.goal.tolerance:g}); largest tilt {plan.max_tilt_sim:.4g} rad "
-              f"(limit {plan.limits.tilt:g}); plan/simulation deviation {plan.deviation:.2e} m")
+        print(f"goal error: plan {m['goal_error_plan']:.2e} m, re-simulation {m['goal_error_simulation']:.2e} m "
+              f"(tolerance {m['goal_tolerance']:g}); largest tilt {m['max_tilt_simulation']:.4g} rad "
+              f"(limit {m['tilt_limit']:g}); plan/simulation deviation {m['plan_simulation_deviation']:.2e} m")
     if compare is not None:
         print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
     written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]

@@ -61,6 +61,11 @@ def _shift(value, offset: float):
     return np.asarray(value, dtype=float) + float(offset)
 
 
+def _coordinate(v: float) -> str:
+    """A file coordinate to 0.1 mm, without trailing zeros (``500002.5``)."""
+    return np.format_float_positional(round(float(v), 4), trim="-")
+
+
 def local_origin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The origin (2,) that a grid's coordinates are taken relative to, for the integrators' sake.
 
@@ -160,12 +165,33 @@ class Terrain(Surface):
         return all(np.isfinite(self.domain).ravel())
 
     def describe_domain(self) -> str:
+        """The domain in words, in the file's coordinates (as every message gives points)."""
         (x0, x1), (y0, y1) = self.domain
-        text = f"x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}]"
-        o = self.file_origin
-        if np.any(o):  # messages about the model's coordinates: say how they map to the file's
-            text += f", relative to the origin ({o[0]:.10g}, {o[1]:.10g}) of the file's coordinates"
-        return text
+        if not np.any(self.file_origin):
+            return f"x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}]"
+        (fx0, fx1), (fy0, fy1) = self.to_file(np.array([x0, x1]), np.array([y0, y1]))
+        return (f"x in [{_coordinate(fx0)}, {_coordinate(fx1)}], y in [{_coordinate(fy0)}, {_coordinate(fy1)}] "
+                f"(the file's coordinates)")
+
+    def describe_point(self, x: float, y: float, fmt: str = "g") -> str:
+        """``'(x, y)'`` for a point in the terrain's coordinates, written in its file's: with ``fmt``
+        where the two agree, else to 0.1 mm (UTM coordinates have 7 digits before the point).
+
+        Parameters
+        ----------
+        x, y : float
+            The point (m, the terrain's coordinates).
+        fmt : str
+            Format of each number where the file's coordinates are the terrain's (``'g'``, ``'.4g'``).
+
+        Returns
+        -------
+        str
+        """
+        if not np.any(self.file_origin):
+            return f"({x:{fmt}}, {y:{fmt}})"
+        fx, fy = self.to_file(x, y)
+        return f"({_coordinate(fx)}, {_coordinate(fy)})"
 
     def plot_extent(self, points: np.ndarray | None = None, pad: float = 0.5):
         """A finite rectangle for plotting: the domain, or the points plus ``pad``."""

@@ -447,11 +447,11 @@ class Vehicle:
         xy = np.array([x, y]) + (Rz0 @ mounts.T).T[:, :2]
         inside = self.terrain.contains(xy[:, 0], xy[:, 1])
         if not self.terrain.contains(x, y):
-            raise PlacementError(f"placement: P = ({x:g}, {y:g}) is outside the terrain "
+            raise PlacementError(f"placement: P = {self.terrain.describe_point(x, y)} is outside the terrain "
                                  f"({self.terrain.describe_domain()})")
         for i in range(W):
             if not inside[i]:
-                raise PlacementError(f"placement: wheel {i + 1} at ({xy[i, 0]:.4g}, {xy[i, 1]:.4g}) would be off "
+                raise PlacementError(f"placement: wheel {i + 1} at {self.terrain.describe_point(*xy[i], '.4g')} would be off "
                                      f"the terrain ({self.terrain.describe_domain()})")
         # unknowns w = [zP, pitch, roll, q1, ..., qW]
         w = ca.SX.sym("w", 3 + 5 * W)
@@ -499,7 +499,7 @@ class Vehicle:
         qs = sol[3:].reshape(W, 5)
         for i in range(W):
             if not self.terrain.contains(qs[i, 2], qs[i, 3]):
-                raise PlacementError(f"placement: wheel {i + 1}'s contact ({qs[i, 2]:.4g}, {qs[i, 3]:.4g}) is off "
+                raise PlacementError(f"placement: wheel {i + 1}'s contact {self.terrain.describe_point(qs[i, 2], qs[i, 3], '.4g')} is off "
                                      f"the terrain ({self.terrain.describe_domain()})")
             if not 0 < qs[i, 0] < math.pi:
                 raise PlacementError(f"placement: wheel {i + 1} touches the ground with the inner side of the "

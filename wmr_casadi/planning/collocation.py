@@ -16,6 +16,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..geometry.terrain import JetTerrain
 from ..simulation import jit
 
 __all__ = ["INTERVAL_VARIABLES", "JET_SIZE", "IntervalBlock", "VariableLayout", "compiled_interval",
@@ -111,7 +112,7 @@ class IntervalBlock:
         w = ca.vertcat(*parts.values())
         self.n_vars = int(w.numel())
 
-        self.uses_jets = hasattr(vehicle.terrain, "jet_derivatives")
+        self.uses_jets = isinstance(vehicle.terrain, JetTerrain)
         n_wheels = lay.n_wheels
         points = [self.offsets["Xc"] + j * nx for j in range(d)] + [self.offsets["Xk1"]]
         self.sites = [p + k for p in points for k in lay.contact_sites] if self.uses_jets else []
@@ -295,7 +296,7 @@ def compiled_interval(vehicle, degree: int, check_points: int, obstacles: tuple 
     -------
     IntervalBlock
     """
-    if not (hasattr(vehicle.terrain, "jet_derivatives") and jit.jit_enabled()):
+    if not (isinstance(vehicle.terrain, JetTerrain) and jit.jit_enabled()):
         return IntervalBlock(vehicle, degree, check_points, obstacles)
     meta = jit.cache_dir() / "planner" / f"{_block_key(vehicle, degree, check_points, obstacles)}.npz"
     names = ("interval_residual", "interval_jacobian", "interval_hessian")

@@ -70,8 +70,8 @@ class KeepOut(Obstacle):
     def describe(self, terrain: Terrain | None = None) -> str:
         """Why and where; with ``terrain``, in its file's coordinates (see :meth:`Obstacle.describe`)."""
         key, name, unit = _WHAT[self.reason]
-        at = (f"({self.peak_at[0]:.4g}, {self.peak_at[1]:.4g})" if terrain is None or not np.any(terrain.file_origin)
-              else point_text(terrain)(*self.peak_at))
+        at = (f"({self.peak_at[0]:.4g}, {self.peak_at[1]:.4g})" if terrain is None
+              else terrain.describe_point(*self.peak_at, fmt=".4g"))
         return (f"{self.reason} keep-out: {name} up to {self.peak:.3g}{unit} at {at}, "
                 f"above {key} = {self.threshold:g}{unit}; {super().describe(terrain)}")
 

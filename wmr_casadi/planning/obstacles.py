@@ -105,18 +105,10 @@ class Obstacle:
 
 def point_text(terrain: Terrain | None = None) -> Callable:
     """``(x, y) -> '(x, y)'`` for a point in the terrain's coordinates, written in its file's
-    (:meth:`Terrain.to_file`): 6 significant digits where the two agree, else to 0.1 mm (UTM
-    coordinates have 7 digits before the point)."""
-    if terrain is None or not np.any(terrain.file_origin):
+    (:meth:`Terrain.describe_point`); without a terrain, as given."""
+    if terrain is None:
         return lambda a, b: f"({a:g}, {b:g})"
-
-    def text(v):
-        return np.format_float_positional(round(v, 4), trim="-")
-
-    def point(a, b):
-        fx, fy = terrain.to_file(a, b)
-        return f"({text(fx)}, {text(fy)})"
-    return point
+    return terrain.describe_point
 
 
 def check_clear(obstacles, point, what: str, margin: float, tolerance: float = 0.0,

@@ -125,11 +125,27 @@ class Plan:
         return [Signal("table", tuple(self.inputs[:, k]), tuple(self.t)) for k in range(self.inputs.shape[1])]
 
     def summary_dict(self) -> dict:
-        """The plan's numbers and verdict as plain Python values (the ``summary.json`` of ``wmr plan``).
+        """The plan's numbers and verdict as plain Python values: :meth:`metrics`.
 
         Returns
         -------
         dict
+        """
+        return self.metrics()
+
+    def metrics(self) -> dict:
+        """The numbers this plan is judged by, computed once for ``summary.json`` and the lines that
+        ``wmr plan`` prints: plain Python values, distances in m, angles in rad.
+
+        Returns
+        -------
+        dict
+            ``success``, ``message``, ``solver_status``, ``solver_converged``, ``iterations``,
+            ``solve_time``, ``final_time``, ``objective``, ``goal_error_plan``,
+            ``goal_error_simulation``, ``goal_tolerance``, ``max_tilt_simulation``, ``tilt_limit``,
+            ``plan_simulation_deviation``, ``max_joint_simulation`` and ``joint_limits`` (by joint
+            name), ``obstacle_clearance_simulation`` (by obstacle number), ``constraint_violations``
+            (by constraint group) and ``contact_transfers_simulation``.
         """
         return {"success": bool(self.success), "message": self.message, "solver_status": self.status,
                 "solver_converged": bool(self.solver_converged), "iterations": int(self.iterations),

@@ -25,6 +25,7 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.terrain import JetTerrain
 from ..interrupts import interruptible
 from ..models.vehicle import Placement, Vehicle
 from ..progress import as_progress
@@ -110,12 +111,12 @@ class Planner:
         if not isinstance(goal, Goal):
             raise InputError(f"`goal` must be a Goal, got {type(goal).__name__}")
         goal.validate()
-        origin = self.vehicle.terrain.file_origin  # the goal is in the file's coordinates, the model in the terrain's
-        file_goal = point_text(origin)(goal.x - origin[0], goal.y - origin[1])  # the goal as given
-        if origin[0] or origin[1]:
-            goal = replace(goal, x=goal.x - float(origin[0]), y=goal.y - float(origin[1]))
-        check_clear(self.obstacles, (goal.x, goal.y), "the goal", self.limits.obstacle_margin, goal.tolerance, origin)
-        terr = self.vehicle.terrain
+        terr = self.vehicle.terrain   # the goal is in the file's coordinates, the model in the terrain's
+        if np.any(terr.file_origin):
+            x, y = terr.to_local(goal.x, goal.y)
+            goal = replace(goal, x=x, y=y)
+        file_goal = point_text(terr)(goal.x, goal.y)  # the goal as given
+        check_clear(self.obstacles, (goal.x, goal.y), "the goal", self.limits.obstacle_margin, goal.tolerance, terr)
         if not terr.contains(goal.x, goal.y):
             raise InputError(f"goal {file_goal} is outside the terrain ({terr.describe_domain()})")
         return goal
@@ -216,7 +217,7 @@ class Planner:
             (``DEMTerrain(x, y, new_heights)`` with the old ``x`` and ``y``).
         """
         old = self.vehicle.terrain
-        if not hasattr(old, "same_grid"):
+        if not isinstance(old, JetTerrain):
             raise InputError(f"`terrain`: this planner's terrain is a {type(old).__name__}, not a DEMTerrain; "
                              f"only a DEM's heights can change, other terrains need a new Planner")
         if not old.same_grid(terrain):
@@ -443,10 +444,9 @@ def check_start(vehicle: Vehicle, placement: Placement, obstacles: Sequence[Obst
     for j, o in enumerate(obstacles):
         gap = float(clearance(o, footprint)[0])
         if gap < margin:
-            o_ = veh.terrain.file_origin
-            where = ", ".join(f"({px + o_[0]:.4g}, {py + o_[1]:.4g})" for px, py in footprint[0])
+            where = ", ".join(point_text(veh.terrain)(px, py) for px, py in footprint[0])
             raise InputError(f"planning: the start is infeasible: its footprint (the contacts at {where}) is "
-                             f"{gap:.4g} m from obstacle {j + 1} ({o.describe(o_)}), within obstacle_margin = "
+                             f"{gap:.4g} m from obstacle {j + 1} ({o.describe(veh.terrain)}), within obstacle_margin = "
                              f"{margin:g} m")
     A, _ = veh.velocity_system(placement.x0, np.zeros(veh.nu))
     _, sv, Vt = np.linalg.svd(np.array(A))

@@ -242,9 +242,9 @@ def plan_of_solution(transcription, sol: dict, st: dict, lbx: np.ndarray, ubx: n
                 solve_time=solve_time, goal=goal, limits=tr.limits, goal_error_plan=goal_err,
                 violations=viol, solver_converged=converged, input_names=veh.input_names,
                 state_names=veh.layout.state_names,
-                origin=np.array(getattr(veh.terrain, "file_origin", np.zeros(2)), dtype=float),
+                origin=np.array(veh.terrain.file_origin, dtype=float),
                 obstacles=tr.obstacles,
-                crs=getattr(veh.terrain, "crs", None),
+                crs=veh.terrain.crs,
                 warm_start={"x": v, "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()})
     if not converged:
         worst = max(viol, key=viol.get)

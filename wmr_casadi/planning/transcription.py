@@ -39,6 +39,7 @@ from typing import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from ..geometry.terrain import JetTerrain
 from ..models.vehicle import Placement, Vehicle
 from .collocation import JET_SIZE, IntervalBlock, VariableLayout, compiled_interval
 from .obstacles import Obstacle
@@ -194,7 +195,7 @@ class Transcription:
         # on a DEM the spline coefficients can be parameters too (set_terrain): the goal's come first
         terrain = veh.terrain
         self.terrain_parametric = (s.terrain_parameters and self.interval.uses_jets
-                                   and hasattr(terrain, "parametric_jet_derivatives"))
+                                   and isinstance(terrain, JetTerrain))
         self.terrain_c = terrain.spline_coefficients() if self.terrain_parametric else np.zeros(0)
         goal_block, objective = self._goal_block(goal), self._objective_block()
         self.lbg, self.ubg, self.g_groups = self._constraint_bounds(goal_block)

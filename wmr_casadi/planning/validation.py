@@ -102,7 +102,7 @@ def validate(plan: Plan, placement: Placement, *, vehicle: Vehicle, goal: Goal, 
         plan.clearance_sim[j + 1] = gap = float(np.min(clearance(o, traj.contact_point[:, :, :2])))
         if gap < margin - 1e-9 * max(1.0, margin):
             problems.append(f"the re-simulated footprint comes within {gap:.4g} m of obstacle {j + 1} "
-                            f"({o.describe(vehicle.terrain.file_origin)}; obstacle_margin {margin:g} m)")
+                            f"({o.describe(vehicle.terrain)}; obstacle_margin {margin:g} m)")
     plan.success = not problems
     plan.message = ("plan reaches the goal within every limit in re-simulation" if plan.success
                     else "plan rejected: " + "; ".join(problems))

@@ -60,7 +60,7 @@ def wheel_scenario(data: dict, path: Path) -> WheelScenario:
                    ini.number("vg", 0.0), ini.number("psi", -math.pi)])
     ini.done()
     t_end, dt_out, opts = simulation_section(data, src, 10.0)
-    if not terrain.contains(q0[2], q0[3]):
-        raise InputError(f"{src}: [initial] contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain "
+    if not terrain.contains(*terrain.to_local(q0[2], q0[3])):   # [initial] is in the file's coordinates
+        raise InputError(f"{src}: [initial] contact (ug, vg) = ({q0[2]:.10g}, {q0[3]:.10g}) is outside the terrain "
                          f"({terrain.describe_domain()})")
     return WheelScenario(path, wheel, terrain, omega, q0, t_end, dt_out, opts)

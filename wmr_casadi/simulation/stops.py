@@ -65,7 +65,7 @@ def first_stop(t, contact_xy, kmin, terrain: Terrain, checks: StopChecks, wheel_
     if bad_dom[k, i]:
         x, y = contact_xy[k, i]
         return k, Status.DOMAIN, (f"{wheel_labels[i]} left the terrain at t = {t[k]:.4g} s: contact "
-                             f"(x, y) = ({x:.4g}, {y:.4g}) is outside {terrain.describe_domain()}")
+                             f"(x, y) = {terrain.describe_point(x, y, '.4g')} is outside {terrain.describe_domain()}")
     note = "" if contacts is None else "; " + curvature_note(contacts[i], coords[k, i], checks.kmin_floor)
     return k, Status.SINGULAR_CONTACT, (f"{wheel_labels[i]}: K1 + K* is singular at t = {t[k]:.4g} s (smallest "
                                    f"eigenvalue {kmin[k, i]:.3g} 1/m): the terrain's concave curvature matches "
@@ -194,7 +194,7 @@ def leaving(terrain: Terrain, ground: np.ndarray, rates: np.ndarray, dt: float, 
     for i, (x, y) in enumerate(nxt):
         if not terrain.contains(x, y):
             return Status.DOMAIN, (f"{labels[i]} is about to leave the terrain {terrain.describe_domain()}: its "
-                              f"contact at (x, y) = ({ground[i][0]:.4g}, {ground[i][1]:.4g}) heads out of it")
+                              f"contact at (x, y) = {terrain.describe_point(ground[i][0], ground[i][1], '.4g')} heads out of it")
     return None
 
 

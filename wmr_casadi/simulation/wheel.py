@@ -139,7 +139,7 @@ class WheelSimulator:
             raise InputError(f"`q0` must be 5 finite numbers (u, v, ug, vg, psi), got {echo(q0.tolist())}")
         q0 = np.r_[q0[:2], self.terrain.to_local(q0[2], q0[3]), q0[4:]]  # a copy: the caller's q0 stays
         if not self.terrain.contains(q0[2], q0[3]):
-            raise InputError(f"initial contact (ug, vg) = ({q0[2]:g}, {q0[3]:g}) is outside the terrain's "
+            raise InputError(f"initial contact (ug, vg) = {self.terrain.describe_point(q0[2], q0[3])} is outside the terrain's "
                              f"domain {self.terrain.describe_domain()}")
         times = output_grid(t_end, dt_out, t0)
         tic = time.perf_counter()
