@@ -26,7 +26,7 @@ from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..fields import Settings, setting
 from ..geometry.clearance import Clearance, SpanBounds, contact_for_pose, local_minima, torus_points
-from .integrators import GridRun, IntegratorOptions, run_grid
+from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
 
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
            "CHUNK", "OPENING"]
@@ -215,7 +215,7 @@ class _Loop:
         second = None if first is None else self.state_at(first[0], first[1], mid, t, False)
         if second is None:
             return None
-        return second[0], second[1], -1 if min(first[2], second[2]) < 0 else first[2] + second[2]
+        return second[0], second[1], add_steps(first[2], second[2])
 
     # the check at the samples -------------------------------------------------------------------
     def first_hit(self, X: np.ndarray, start: int, end: int):
@@ -454,8 +454,7 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
                 xs.extend(part.x[1:])
                 zs.extend(part.z[1:] if part.z.size else [np.zeros(0)] * (len(part.t) - 1))
             raise
-        st = run.stats.get("steps", -1)
-        steps = -1 if steps < 0 or st < 0 else steps + st
+        steps = add_steps(steps, run.stats.get("steps", -1))
         n = len(run.t)
         end = n
         hit = None
@@ -478,7 +477,7 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
             if through is not None:     # integrated in parts: the run goes on from the interval's end
                 xs.append(through[0])
                 zs.append(through[1])
-                steps = -1 if steps < 0 or through[2] < 0 else steps + through[2]
+                steps = add_steps(steps, through[2])
                 failed, k0 = None, k0 + 1
             if failed is not None or end < n or k0 >= len(times) - 1:
                 break
@@ -503,7 +502,7 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
                                   f"ground); the run stops at t = {ta:.6g} s")
             break
         t_star, xe, ze, cd, st = found
-        steps = -1 if steps < 0 or st < 0 else steps + st
+        steps = add_steps(steps, st)
         if len(events) >= s.max_events:
             stop = ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by t = {t_star:.6g} s")
             break
@@ -609,7 +608,7 @@ def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: 
             if step < part / 2 ** halvings:
                 return None
             continue
-        steps = -1 if steps < 0 or st[2] < 0 else steps + st[2]
+        steps = add_steps(steps, st[2])
         hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2) if look else None
         if hit is not None:
             # every sample of the run is kept; the crossing is inside the failing interval

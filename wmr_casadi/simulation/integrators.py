@@ -25,7 +25,8 @@ from ..fields import Settings, setting
 from .jit import compiled, compiled_on_demand
 from ..progress import as_progress
 
-__all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "spline_dae", "eliminate_linear"]
+__all__ = ["IntegratorOptions", "METHODS", "FORMS", "GridRun", "run_grid", "add_steps", "spline_dae",
+           "eliminate_linear"]
 
 #: Integrator methods: name -> (CasADi plugin, handles algebraic states).
 METHODS = {"idas": ("idas", True), "cvodes": ("cvodes", False)}
@@ -336,8 +337,7 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
             if algebraic:
                 args["z0"] = zs[-1]
             cx, cz, chunk_stats, message = _call(F, args, [])
-            k_steps = _steps(chunk_stats)
-            steps = -1 if steps < 0 or k_steps < 0 else steps + k_steps
+            steps = add_steps(steps, _steps(chunk_stats))
             if message is not None and STEP_BY_STEP_ON_FAILURE:
                 rest = _step_by_step(dae, xs[-1], zs[-1], chunk, opts, p_rest, algebraic)
                 cx, cz, message, steps = rest.x[1:], rest.z[1:], rest.failed, -1
@@ -359,6 +359,22 @@ def _run_chunks(dae, x0, z0, times, opts, p_rest, algebraic, cache, progress) ->
     finally:
         progress.finish()
     return GridRun(times, np.array(xs), np.array(zs).reshape(n + 1, -1), None, {"steps": steps})
+
+
+def add_steps(total: int, more: int) -> int:
+    """The integrator steps of two runs (or pieces of one) together.
+
+    Parameters
+    ----------
+    total, more : int
+        Step counts; -1 where a run did not report its steps.
+
+    Returns
+    -------
+    int
+        ``total + more``, or -1 if either count is not known (a sum would look like a real count).
+    """
+    return -1 if total < 0 or more < 0 else total + more
 
 
 def _steps(stats: dict) -> int:
@@ -392,7 +408,7 @@ def _step_by_step(dae, x0, z0, times, opts, p_rest, algebraic) -> GridRun:
             break
         xs.append(x.ravel())
         zs.append(z.ravel())
-        steps = -1 if steps < 0 or _steps(st) < 0 else steps + _steps(st)
+        steps = add_steps(steps, _steps(st))
     n = len(xs)
     return GridRun(times[:n], np.array(xs), np.array(zs).reshape(n, -1), failed, {"steps": steps})
 
