@@ -31,6 +31,13 @@ from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
            "CHUNK", "OPENING"]
 
+#: Least opening rate of the old point per m/s of centre speed (1/s): far below a real lift-off, above round-off
+OPENING = 1e-6
+#: Samples per integrator call after a transfer: a missed contact costs one piece again, each call a restart
+CHUNK = 25
+#: Steps per output interval on rough ground, 100x the ~20 one takes: bounds a failure's cost (hard ones are split)
+ROUGH_STEPS = 2000
+
 
 @dataclass
 class EventSettings(Settings):
@@ -546,21 +553,6 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
     Z = np.array(zs).reshape(len(xs), -1)
     reached = loop.reached if failed is not None and loop.reached is not None and loop.reached[0] > t[-1] else None
     return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop, reached)
-
-
-#: After a transfer the old point must open faster than this fraction of the wheel centre's speed (1/s);
-#: slower, the wheel would roll on two points at once (or would chatter between them).
-OPENING = 1e-6
-
-#: Samples per integrator call after the first transfer (each call restarts the integrator).
-CHUNK = 25
-
-#: Integrator steps allowed per output interval in the pieces on rough ground and in the root finding
-#: (a sample interval there takes about 20).  A piece that runs past a missed contact into the singular
-#: contact beyond it burns the whole budget before it fails, and the default 20000 made those failures
-#: most of a rough run's time; an interval that needs more than this is integrated in parts instead
-#: (:func:`_search_failed_interval`), so the budget bounds the cost of a failure, not the motion.
-ROUGH_STEPS = 2000
 
 
 def _pt(p) -> str:
