@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import casadi as ca
 import numpy as np
@@ -25,7 +25,8 @@ import numpy as np
 from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..fields import Settings, setting
-from ..geometry.clearance import Clearance, SpanBounds, contact_for_pose, local_minima, torus_points
+from ..geometry.clearance import (Candidate, Clearance, SpanBounds, contact_for_pose, local_minima,
+                                  torus_points)
 from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
 
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
@@ -130,6 +131,76 @@ class EventRun(GridRun):
     reached: tuple | None = None
 
 
+class _Sample(NamedTuple):
+    """The state ``x``, ``z`` (``z`` empty for an ODE) at time ``t`` (s)."""
+
+    t: float
+    x: np.ndarray
+    z: np.ndarray
+
+
+class _Integrated(NamedTuple):
+    """The state an integration reached and the integrator steps it took (-1: not known)."""
+
+    x: np.ndarray
+    z: np.ndarray
+    steps: int
+
+
+class _WheelCandidate(NamedTuple):
+    """A second contact of wheel ``wheel`` (0-based)."""
+
+    wheel: int
+    candidate: Candidate
+
+
+class _SampleHit(NamedTuple):
+    """The first sample ``k`` where a wheel has a candidate below the ground, with every such candidate there."""
+
+    k: int
+    candidates: list[_WheelCandidate]
+
+
+class _Hit(NamedTuple):
+    """Second contacts to locate: they crossed the ground in ``(start.t, tb]``; the run's first ``keep``
+    samples are kept, and ``before`` holds its states before ``start``, latest first (for a candidate seen late)."""
+
+    keep: int
+    candidates: list[_WheelCandidate]
+    start: _Sample
+    tb: float
+    before: list[_Sample]
+
+
+class _Through(NamedTuple):
+    """A failing interval integrated to its end in parts without a second contact (it was only too hard for
+    one call): the state at its end and the steps."""
+
+    x: np.ndarray
+    z: np.ndarray
+    steps: int
+
+
+class _Crossing(NamedTuple):
+    """Where a candidate's clearance crosses zero: time, state, the candidate there, steps from the bracket's start."""
+
+    t: float
+    x: np.ndarray
+    z: np.ndarray
+    candidate: Candidate
+    steps: int
+
+
+class _Trial(NamedTuple):
+    """A trial time of the root finding: the candidate's clearance there (None where its basin is not apart
+    from the contact), the state (None where the integrator failed) and the candidate."""
+
+    t: float
+    clearance: float | None
+    state: _Integrated | None
+    candidate: Candidate | None
+
+
 def _scaled(dae: dict) -> dict:
     """The DAE on ``tau`` in [0, 1] for a step of length ``s`` from ``t_a``: ``p = (0, t_a, s, p...)``.
 
@@ -167,7 +238,7 @@ class _Loop:
         self.rough_options = dataclasses.replace(model.options,
                                                  max_num_steps=min(model.options.max_num_steps, ROUGH_STEPS))
         self.scaled_integrators: dict = {}
-        #: the latest state an integration reached past a failure, ``(t, x, z)`` (see _search_failed_interval)
+        #: the latest state an integration reached past a failure, a _Sample (see _search_failed_interval)
         self.reached = None
 
     @property
@@ -203,31 +274,30 @@ class _Loop:
         return bool(np.max(lam, initial=-np.inf) >= min(self.kappa))
 
     # where is the state at time t (from a known sample) ----------------------------------------
-    def state_at(self, x, z, ta: float, t: float, split: bool = True):
-        """``(x, z, steps)`` at ``t`` integrated from ``(x, z)`` at ``ta``, or None if the integrator fails.
+    def state_at(self, a: _Sample, t: float, split: bool = True) -> _Integrated | None:
+        """The state at ``t`` integrated from ``a``, or None if the integrator fails.
 
         On the step budget of the rough pieces (:data:`ROUGH_STEPS`); a span the budget does not cover
         is tried once more in two halves (``split``)."""
-        if t <= ta:
-            return x, z, 0
-        p_rest = [ta, t - ta]
-        run = run_grid(self.scaled, x, z if z.size else None, np.array([0.0, 1.0]), self.rough_options,
+        if t <= a.t:
+            return _Integrated(a.x, a.z, 0)
+        p_rest = [a.t, t - a.t]
+        run = run_grid(self.scaled, a.x, a.z if a.z.size else None, np.array([0.0, 1.0]), self.rough_options,
                        p_extra=p_rest, cache=self.scaled_integrators)
         if run.failed is None and len(run.t) == 2:
-            return run.x[-1], run.z[-1], run.stats.get("steps", -1)
+            return _Integrated(run.x[-1], run.z[-1], run.stats.get("steps", -1))
         if not split:
             return None
-        mid = 0.5 * (ta + t)
-        first = self.state_at(x, z, ta, mid, False)
-        second = None if first is None else self.state_at(first[0], first[1], mid, t, False)
+        mid = 0.5 * (a.t + t)
+        first = self.state_at(a, mid, False)
+        second = None if first is None else self.state_at(_Sample(mid, first.x, first.z), t, False)
         if second is None:
             return None
-        return second[0], second[1], add_steps(first[2], second[2])
+        return _Integrated(second.x, second.z, add_steps(first.steps, second.steps))
 
     # the check at the samples -------------------------------------------------------------------
-    def first_hit(self, X: np.ndarray, start: int, end: int):
-        """First sample ``k`` in ``[start, end)`` where a wheel has a candidate below the ground:
-        ``(k, [(wheel, candidate), ...])`` with every such candidate there, or None."""
+    def first_hit(self, X: np.ndarray, start: int, end: int) -> _SampleHit | None:
+        """The first sample in ``[start, end)`` where a wheel has a candidate below the ground, or None."""
         W = len(self.clear)
         chunk = 128
         for a in range(start, end, chunk):
@@ -266,67 +336,67 @@ class _Loop:
                         starts[m] = np.concatenate([starts[m], extra])
                 for m in (m for m in range(len(rows)) if len(starts[m])):
                     r = rows[m]
-                    if best is not None and a + r > best[0]:
+                    if best is not None and a + r > best.k:
                         break
                     starts_m = starts[m]
                     cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts_m)
                     neg = [cd for cd in cands if cd.clearance < -self.s.clearance_tol]
                     if neg:   # every wheel's every candidate below the ground at the first such sample
-                        if best is None or a + r < best[0]:
-                            best = (a + r, [(i, cd) for cd in neg])
+                        if best is None or a + r < best.k:
+                            best = _SampleHit(a + r, [_WheelCandidate(i, cd) for cd in neg])
                         else:
-                            best[1].extend((i, cd) for cd in neg)
+                            best.candidates.extend(_WheelCandidate(i, cd) for cd in neg)
                         break
             if best is not None:
                 return best
         return None
 
     # the crossing between two samples ------------------------------------------------------------
-    def locate(self, x_a, z_a, ta: float, tb: float, wheel: int, cand, before=()):
-        """Time in ``(ta, tb]`` where ``cand``'s clearance crosses zero, with the state there, the
-        candidate at that time and the integrator steps from ``ta``: ``(t, x, z, candidate, steps)``,
-        or None if the integrator fails on the way.
+    def locate(self, hit: _Hit, wheel: int, cand: Candidate) -> _Crossing | None:
+        """Where ``cand``'s clearance crosses zero in ``(hit.start.t, hit.tb]``, or None if the integrator
+        fails on the way.
 
-        Regula falsi with the Illinois rule (bisection while the clearance at ``ta`` is not known),
-        on the clearance of the candidate's minimum, followed by Newton at each trial time.  If the
-        candidate is below the ground at ``ta`` already (it was seen late), the bracket moves back to
-        the earlier states ``before`` (``(t, x, z)``, latest first) until it is above the ground or not
-        yet formed; the time found is then before ``ta``.
+        Regula falsi with the Illinois rule (bisection while the clearance at the bracket's start is not
+        known), on the clearance of the candidate's minimum, followed by Newton at each trial time.  If the
+        candidate is below the ground at the start already (it was seen late), the bracket moves back to
+        the earlier states ``hit.before`` until it is above the ground or not yet formed; the time found is
+        then before ``hit.start.t``.
         """
         cl = self.clear[wheel]
         uv = cand.uv
+        a, tb = hit.start, hit.tb
 
-        def g(t):
-            """(t, clearance, state, candidate); clearance None where the candidate's basin does not exist
-            apart from the contact (not yet formed, or merged with it): it does not touch there."""
-            st = self.state_at(x_a, z_a, ta, t)
+        def g(t) -> _Trial | None:
+            """The trial at ``t``; its clearance None where the candidate's basin does not exist apart from
+            the contact (not yet formed, or merged with it): it does not touch there."""
+            st = self.state_at(a, t)
             if st is None:
                 return None
-            R, c, _ = self.m.poses(st[0][None])
+            R, c, _ = self.m.poses(st.x[None])
             cd = cl.minimise(uv, R[0, wheel], c[0, wheel])
-            uvc = st[0][self.m.slices[wheel]][0:2]
+            uvc = st.x[self.m.slices[wheel]][0:2]
             if cd is None or np.linalg.norm(torus_points(cl.wheel.r1, cl.wheel.r2, *cd.uv)[0]
                                             - torus_points(cl.wheel.r1, cl.wheel.r2, *uvc)[0]) < cl.apart:
-                return (t, None, st, cd)
-            return (t, cd.clearance, st, cd)
+                return _Trial(t, None, st, cd)
+            return _Trial(t, cd.clearance, st, cd)
 
         hi = g(tb)
-        if hi is None or hi[1] is None or hi[1] >= 0:
-            hi = (tb, cand.clearance, self.state_at(x_a, z_a, ta, tb), cand)
-            if hi[2] is None:
+        if hi is None or hi.clearance is None or hi.clearance >= 0:
+            hi = _Trial(tb, cand.clearance, self.state_at(a, tb), cand)
+            if hi.state is None:
                 return None
-        lo = g(ta)
-        back = list(before)
-        while lo is not None and lo[1] is not None and lo[1] < -self.s.clearance_tol and back:
-            hi, tb = lo, ta        # the crossing is before ta: bracket from the state before
-            uv = lo[3].uv
-            ta, x_a, z_a = back.pop(0)
-            lo = g(ta)
-        glo = None if lo is None or lo[1] is None or lo[1] <= 0 else lo[1]
-        tlo, thi, ghi = ta, tb, hi[1]
+        lo = g(a.t)
+        back = list(hit.before)
+        while lo is not None and lo.clearance is not None and lo.clearance < -self.s.clearance_tol and back:
+            hi, tb = lo, a.t       # the crossing is before a: bracket from the state before
+            uv = lo.candidate.uv
+            a = back.pop(0)
+            lo = g(a.t)
+        glo = None if lo is None or lo.clearance is None or lo.clearance <= 0 else lo.clearance
+        tlo, thi, ghi = a.t, tb, hi.clearance
         best, side = hi, 0
         for _ in range(200):
-            if abs(best[1]) <= self.s.clearance_tol or thi - tlo <= 1e-15 * max(1.0, abs(thi)):
+            if abs(best.clearance) <= self.s.clearance_tol or thi - tlo <= 1e-15 * max(1.0, abs(thi)):
                 break
             tm = 0.5 * (tlo + thi) if glo is None else thi - ghi * (thi - tlo) / (ghi - glo)
             if not tlo < tm < thi:
@@ -334,26 +404,25 @@ class _Loop:
             res = g(tm)
             if res is None:
                 return None
-            if res[1] is None:           # no separate minimum yet: the crossing is later
+            if res.clearance is None:    # no separate minimum yet: the crossing is later
                 tlo, glo, side = tm, None, 0
                 continue
-            uv = res[3].uv
-            if res[1] < 0:
-                thi, ghi = tm, res[1]
+            uv = res.candidate.uv
+            if res.clearance < 0:
+                thi, ghi = tm, res.clearance
                 if side == -1 and glo is not None:
                     glo *= 0.5
                 side = -1
             else:
-                tlo, glo = tm, res[1]
+                tlo, glo = tm, res.clearance
                 if side == 1:
                     ghi *= 0.5
                 side = 1
-            if abs(res[1]) < abs(best[1]):
+            if abs(res.clearance) < abs(best.clearance):
                 best = res
-        t, gbest, st, cd = best
-        if abs(gbest) > 10 * self.s.clearance_tol:
+        if abs(best.clearance) > 10 * self.s.clearance_tol:
             return None                  # not converged: say so rather than transfer to a wrong point
-        return t, st[0], st[1], cd, st[2]
+        return _Crossing(best.t, best.state.x, best.state.z, best.candidate, best.state.steps)
 
     def opening(self, x, z, t, wheel, old_uv, new_point):
         """Normal rate (m/s) of the torus's material point at ``old_uv`` under the motion of ``(x, z)``."""
@@ -401,118 +470,168 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
     times = np.asarray(times, float)
     x0 = np.asarray(x0, float).ravel()
     z0 = np.zeros(0) if z0 is None else np.asarray(z0, float).ravel()
-    key = ("events", repr(s))
     if not s.enabled:
         run = run_grid(model.dae, x0, z0 if z0.size else None, times, model.options, cache=model.cache,
                        progress=progress)
         reached = None
         if run.failed is not None and len(run.t) < len(times):   # how close to the failure it gets, to name it
-            if key not in model.cache:
-                model.cache[key] = _Loop(model, s)
-            loop = model.cache[key]
-            loop.reached = None
+            loop = _loop(model, s)
             _search_failed_interval(loop, run, times, look=False)
-            reached = loop.reached if loop.reached[0] > run.t[-1] else None
+            reached = loop.reached if loop.reached.t > run.t[-1] else None
         return EventRun(run.t, run.x, run.z, run.failed, run.stats, reached=reached)
-    if key not in model.cache:      # the screen, the clearance graphs and the integrators, built once
-        model.cache[key] = _Loop(model, s)
-    loop = model.cache[key]
-    loop.reached = None
+    loop = _loop(model, s)
     if loop.may_touch(x0[None]):
-        start = loop.first_hit(x0[None], 0, 1)
-        if start is not None:   # the placement puts a wheel into the ground somewhere else than its contact
-            i, cd = start[1][0]
+        inside = loop.first_hit(x0[None], 0, 1)
+        if inside is not None:   # the placement puts a wheel into the ground somewhere else than its contact
+            i, cd = inside.candidates[0]
             raise SimulationError(f"wheel {i + 1} is inside the ground at the start (t = {times[0]:.6g} s): its torus "
                                   f"point {_pt(cd.point)} is {-cd.clearance:.3g} m below the terrain; place the "
                                   f"vehicle where each wheel touches the ground at one point only",
                                   t=float(times[0]), cause="placement")
-    xs, zs = [x0], [z0]
-    events: list = []
-    x, z, t_start = x0, z0, times[0]
     # one integrator call over the whole grid where no second contact can occur; else (and after a
     # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
     smooth = loop.bounds is None or not loop.may_touch(x0[None])
-    chunk = None if smooth else CHUNK
+    pieces = _Pieces(model, loop, s, times, progress, [x0], [z0])
     try:
-        return _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress)
-    except Interrupted as exc:  # Ctrl-C: the samples kept so far (xs, zs), with the transfers before them
-        exc.partial = EventRun(times[:len(xs)], np.array(xs), np.array(zs).reshape(len(xs), -1), None,
-                               {"steps": -1, "events": len(events)}, events, None)
+        return pieces.integrate(_Sample(times[0], x0, z0), None if smooth else CHUNK)
+    except Interrupted as exc:  # Ctrl-C: the samples kept so far, with the transfers before them
+        exc.partial = pieces.result(None, -1)
         raise
 
 
-def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress) -> EventRun:
-    """The piecewise integration of :func:`run_with_events` (``xs``, ``zs`` and ``events`` grow in place)."""
-    steps = 0
-    k0 = 0                       # index in times of the last kept sample
-    failed = None
-    stop = None
-    while True:
-        grid = np.r_[t_start, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
-        try:
-            run = run_grid(model.dae, x, z if z.size else None, grid,
-                           model.options if chunk is None else loop.rough_options, cache=model.cache,
-                           progress=progress)
-        except Interrupted as exc:
-            # keep the samples the piece had reached (its first is the piece's start, kept already);
-            # a root finder's re-integration (below) adds none: its grid is not the output grid
-            part = exc.partial
-            if isinstance(part, GridRun) and len(part.t) > 1:
-                xs.extend(part.x[1:])
-                zs.extend(part.z[1:] if part.z.size else [np.zeros(0)] * (len(part.t) - 1))
-            raise
-        steps = add_steps(steps, run.stats.get("steps", -1))
-        n = len(run.t)
-        end = n
-        hit = None
-        if n > 1 and loop.may_touch(run.x):
-            if model.stop_index is not None:
-                ks = model.stop_index(run.t[1:], run.x[1:])
-                if ks is not None:
-                    end = ks + 2          # the stop sample is kept; the simulator stops there
-            hit = loop.first_hit(run.x, 1, end)
-        through = None
-        if hit is None and run.failed is not None and end == n and n < len(grid):
-            hit = _search_failed_interval(loop, run, grid)
-            if hit is not None and hit[0] == "through":    # no second contact: the interval was only hard
-                through, hit = hit[1:], None
-        if hit is None:
-            xs.extend(run.x[1:])
-            zs.extend(run.z[1:] if run.z.size else [np.zeros(0)] * (n - 1))
-            failed = run.failed
-            k0 += n - 1
-            if through is not None:     # integrated in parts: the run goes on from the interval's end
-                xs.append(through[0])
-                zs.append(through[1])
-                steps = add_steps(steps, through[2])
-                failed, k0 = None, k0 + 1
-            if failed is not None or end < n or k0 >= len(times) - 1:
+def _loop(model: EventModel, s: EventSettings) -> _Loop:
+    """The :class:`_Loop` for ``s`` on ``model``, cleared for a new run; the screen, the clearance graphs
+    and the integrators are built once (kept in ``model.cache``)."""
+    key = ("events", repr(s))
+    if key not in model.cache:
+        model.cache[key] = _Loop(model, s)
+    loop = model.cache[key]
+    loop.reached = None
+    return loop
+
+
+@dataclass
+class _Pieces:
+    """The piecewise integration of :func:`run_with_events`: what it integrates, and the samples on the
+    output grid (``xs``, ``zs``, from its start) and the transfers kept so far, which grow as it goes."""
+
+    model: EventModel
+    loop: _Loop
+    settings: EventSettings
+    times: np.ndarray
+    progress: object
+    xs: list
+    zs: list
+    events: list = field(default_factory=list)
+
+    def keep(self, run: GridRun, stop: int) -> None:
+        """Keep ``run``'s samples before ``stop`` (its first is the piece's start, kept already)."""
+        self.xs.extend(run.x[1:stop])
+        self.zs.extend(run.z[1:stop] if run.z.size else [np.zeros(0)] * (stop - 1))
+
+    def result(self, failed: str | None, steps: int, stop: tuple | None = None,
+               reached: _Sample | None = None) -> EventRun:
+        """The run made of the samples and transfers kept so far."""
+        n = len(self.xs)
+        return EventRun(self.times[:n], np.array(self.xs), np.array(self.zs).reshape(n, -1), failed,
+                        {"steps": steps, "events": len(self.events)}, self.events, stop, reached)
+
+    def integrate(self, start: _Sample, chunk: int | None) -> EventRun:
+        """The run from ``start``, at the grid's first time, in pieces of ``chunk`` samples (None: one piece
+        up to a first transfer)."""
+        model, loop, times = self.model, self.loop, self.times
+        steps = 0
+        k0 = 0                       # index in times of the last kept sample
+        failed = None
+        stop = None
+        while True:
+            grid = np.r_[start.t, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
+            try:
+                run = run_grid(model.dae, start.x, start.z if start.z.size else None, grid,
+                               model.options if chunk is None else loop.rough_options, cache=model.cache,
+                               progress=self.progress)
+            except Interrupted as exc:
+                # keep the samples the piece had reached; a root finder's re-integration (below) adds
+                # none: its grid is not the output grid
+                part = exc.partial
+                if isinstance(part, GridRun) and len(part.t) > 1:
+                    self.keep(part, len(part.t))
+                raise
+            steps = add_steps(steps, run.stats.get("steps", -1))
+            n = len(run.t)
+            end = n
+            hit = None
+            if n > 1 and loop.may_touch(run.x):
+                if model.stop_index is not None:
+                    ks = model.stop_index(run.t[1:], run.x[1:])
+                    if ks is not None:
+                        end = ks + 2          # the stop sample is kept; the simulator stops there
+                at = loop.first_hit(run.x, 1, end)
+                hit = None if at is None else _hit_at(at, run)
+            through = None
+            if hit is None and run.failed is not None and end == n and n < len(grid):
+                hit = _search_failed_interval(loop, run, grid)
+                if isinstance(hit, _Through):    # no second contact: the interval was only hard
+                    through, hit = hit, None
+            if hit is None:
+                self.keep(run, n)
+                failed = run.failed
+                k0 += n - 1
+                if through is not None:     # integrated in parts: the run goes on from the interval's end
+                    self.xs.append(through.x)
+                    self.zs.append(through.z)
+                    steps = add_steps(steps, through.steps)
+                    failed, k0 = None, k0 + 1
+                if failed is not None or end < n or k0 >= len(times) - 1:
+                    break
+                start = _Sample(times[k0], self.xs[-1], self.zs[-1])
+                continue
+            # the first crossing of all the candidates below the ground at the sample (not the deepest's)
+            found, (wheel, cand) = None, hit.candidates[0]
+            for wi, ci in hit.candidates:
+                f = loop.locate(hit, wi, ci)
+                if f is not None and (found is None or f.t < found.t):
+                    found, wheel, cand = f, wi, ci
+            k = hit.keep
+            if found is not None:   # a crossing before the bracket (a candidate seen late): the samples after it go
+                k = min(k, int(np.searchsorted(run.t, found.t)))
+            self.keep(run, k)       # the samples before the crossing
+            if found is None:
+                ta, tb = hit.start.t, hit.tb
+                stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} "
+                                      f"between t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be "
+                                      f"located (the integrator failed on the way, or the second contact forms below "
+                                      f"the ground); the run stops at t = {ta:.6g} s")
                 break
-            x, z, t_start = xs[-1], zs[-1], times[k0]
-            continue
-        k, pairs, ta, xa, za, tb, before = _unpack(hit, run)
-        # the first crossing of all the candidates below the ground at the sample (not the deepest's)
-        found, (wheel, cand) = None, pairs[0]
-        for wi, ci in pairs:
-            f = loop.locate(xa, za, ta, tb, wi, ci, before)
-            if f is not None and (found is None or f[0] < found[0]):
-                found, wheel, cand = f, wi, ci
-        if found is not None:   # a crossing before ta (a candidate seen late): the samples after it go
-            k = min(k, int(np.searchsorted(run.t, found[0])))
-        # keep the samples before the crossing (the run's first k)
-        xs.extend(run.x[1:k])
-        zs.extend(run.z[1:k] if run.z.size else [np.zeros(0)] * (k - 1))
-        if found is None:
-            stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} between "
-                                  f"t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be located "
-                                  f"(the integrator failed on the way, or the second contact forms below the "
-                                  f"ground); the run stops at t = {ta:.6g} s")
-            break
-        t_star, xe, ze, cd, st = found
-        steps = add_steps(steps, st)
-        if len(events) >= s.max_events:
-            stop = ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by t = {t_star:.6g} s")
-            break
+            steps = add_steps(steps, found.steps)
+            new, stop = self.transfer(wheel, found)
+            if stop is not None:
+                break
+            k0 += k - 1
+            # restart from the transfer; samples from times[k0 + 1] on come from the new piece
+            start = new
+            # a piece that ran into a missed contact integrates on past it (often into a failure that
+            # burns the step budget): from now on the pieces are short
+            chunk = CHUNK
+            if new.t >= times[k0 + 1] - 1e-14:
+                # the crossing is (to round-off) at the sample itself: keep that sample with the new contact
+                k0 += 1
+                self.xs.append(new.x)
+                self.zs.append(new.z)
+                if k0 >= len(times) - 1:
+                    break
+        r = loop.reached
+        reached = r if failed is not None and r is not None and r.t > times[len(self.xs) - 1] else None
+        return self.result(failed, steps, stop, reached)
+
+    def transfer(self, wheel: int, found: _Crossing) -> tuple[_Sample | None, tuple | None]:
+        """Move ``wheel``'s contact to the crossing ``found``: ``(state with the new contact, None)``, the
+        transfer added to ``events``, or ``(None, (status, message))`` where the run stops instead."""
+        model, s = self.model, self.settings
+        t_star, xe, cd = found.t, found.x, found.candidate
+        if len(self.events) >= s.max_events:
+            return None, ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by "
+                                    f"t = {t_star:.6g} s")
         old_q = xe[model.slices[wheel]].copy()
         R, c, normal = model.poses(xe[None])
         old_point = np.array(model.contacts[wheel].pose(ca.DM(old_q))[2]).ravel()
@@ -522,95 +641,73 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
         try:
             z_new = np.asarray(model.velocities(x_new, t_star), float).ravel()
         except Exception as exc:  # the velocity system singular at the new contact: a stop, named
-            stop = ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} at "
-                                         f"t = {t_star:.6g} s: {exc}")
-            break
-        rate, _ = loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
+            return None, ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} "
+                                               f"at t = {t_star:.6g} s: {exc}")
+        rate, _ = self.loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
         speed = float(np.linalg.norm(model.twists(x_new, z_new, t_star)[1][wheel]))
         if rate <= OPENING * max(speed, 1e-3):
             how = (f"the old point would go {-rate:.3g} m/s into the ground" if rate < 0 else
                    f"the old point does not lift off (it opens at {rate:.2g} m/s): the wheel would roll on both")
-            stop = ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
-                              f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
-                              f"a rigid wheel with one contact point has no motion here")
-            break
-        events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),
-                                   c[0, wheel].copy()))
-        k0 += k - 1
-        # restart from the transfer; samples from times[k0 + 1] on come from the new piece
-        x, z, t_start = x_new, z_new, t_star
-        # a piece that ran into a missed contact integrates on past it (often into a failure that
-        # burns the step budget): from now on the pieces are short
-        chunk = CHUNK
-        if t_star >= times[k0 + 1] - 1e-14:
-            # the crossing is (to round-off) at the sample itself: keep that sample with the new contact
-            k0 += 1
-            xs.append(x_new)
-            zs.append(z_new)
-            if k0 >= len(times) - 1:
-                break
-    t = times[:len(xs)]
-    Z = np.array(zs).reshape(len(xs), -1)
-    reached = loop.reached if failed is not None and loop.reached is not None and loop.reached[0] > t[-1] else None
-    return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop, reached)
+            return None, ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
+                                    f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
+                                    f"a rigid wheel with one contact point has no motion here")
+        self.events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),
+                                        c[0, wheel].copy()))
+        return _Sample(t_star, x_new, z_new), None
 
 
 def _pt(p) -> str:
     return "(" + ", ".join(f"{v:.4f}" for v in p) + ")"
 
 
-def _unpack(hit, run):
-    """``(k, pairs, ta, xa, za, tb, before)``: keep the run's first ``k`` samples, the crossings are in
-    (ta, tb]; ``before`` the run's states before ``ta``, latest first (for a candidate seen late)."""
-    if len(hit) == 7:  # from a failed interval: the bracket is inside it
-        return hit
-    k, pairs = hit
-    return (k, pairs, run.t[k - 1], run.x[k - 1], _z(run, k - 1), run.t[k],
-            [(run.t[j], run.x[j], _z(run, j)) for j in range(k - 2, -1, -1)])
+def _sample(run: GridRun, j: int) -> _Sample:
+    """Sample ``j`` of ``run``."""
+    return _Sample(run.t[j], run.x[j], run.z[j] if run.z.size else np.zeros(0))
 
 
-def _z(run, j):
-    return run.z[j] if run.z.size else np.zeros(0)
+def _hit_at(at: _SampleHit, run: GridRun) -> _Hit:
+    """The hit at sample ``at.k`` of ``run``: the crossings are after the sample before it, whose run is kept."""
+    k = at.k
+    return _Hit(k, at.candidates, _sample(run, k - 1), run.t[k], [_sample(run, j) for j in range(k - 2, -1, -1)])
 
 
 def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: int = 16, halvings: int = 12,
-                            look: bool = True):
+                            look: bool = True) -> _Hit | _Through | None:
     """The integrator failed after the last sample: step through the failing interval in ``parts`` and
     look for a second contact there (a missed one is what makes a contact singular).  Where a part cannot
     be integrated, the step is halved toward the failure, at most ``halvings`` times: on ground that
     nearly conforms to the wheel the second contact crosses zero only shortly before the contact becomes
     singular.
 
-    Returns the hit as :func:`_unpack` reads it, ``("through", x, z, steps)`` if the parts reach the
-    interval's end without a second contact (the interval was only too hard for one call), or None if
-    they cannot.  With ``look`` False no second contact is looked for (only how far the integrator gets).
-    The latest state reached is kept as ``loop.reached`` ``(t, x, z)``, for the diagnosis of the failure."""
+    Returns the :class:`_Hit` (every sample of the run kept, the crossing inside the interval), a
+    :class:`_Through` if the parts reach the interval's end without a second contact, or None if they
+    cannot.  With ``look`` False no second contact is looked for (only how far the integrator gets).
+    The latest state reached is kept as ``loop.reached``, for the diagnosis of the failure."""
     ta, tb = run.t[-1], grid[len(run.t)]
-    prev = (ta, run.x[-1], _z(run, len(run.t) - 1))
-    earlier = [(run.t[j], run.x[j], _z(run, j)) for j in range(len(run.t) - 2, -1, -1)]
+    prev = _sample(run, len(run.t) - 1)
+    earlier = [_sample(run, j) for j in range(len(run.t) - 2, -1, -1)]
     loop.reached = prev
     part = (tb - ta) / parts
     targets = list(np.linspace(ta, tb, parts + 1)[1:])
     step, steps = part, 0
     while targets:
-        t_new = min(prev[0] + step, targets[0])
-        st = loop.state_at(prev[1], prev[2], prev[0], t_new, split=False)   # the halving here is the split
+        t_new = min(prev.t + step, targets[0])
+        st = loop.state_at(prev, t_new, split=False)   # the halving here is the split
         if st is None:
-            step = 0.5 * (t_new - prev[0])
+            step = 0.5 * (t_new - prev.t)
             if step < part / 2 ** halvings:
                 return None
             continue
-        steps = add_steps(steps, st[2])
-        hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2) if look else None
+        steps = add_steps(steps, st.steps)
+        hit = loop.first_hit(np.array([prev.x, st.x]), 1, 2) if look else None
         if hit is not None:
-            # every sample of the run is kept; the crossing is inside the failing interval
-            return len(run.t), hit[1], prev[0], prev[1], prev[2], t_new, earlier
+            return _Hit(len(run.t), hit.candidates, prev, t_new, earlier)
         earlier.insert(0, prev)
-        prev = loop.reached = (t_new, st[0], st[1])
+        prev = loop.reached = _Sample(t_new, st.x, st.z)
         if t_new >= targets[0]:
             targets.pop(0)
         step = min(part, 2 * step)      # past a hard stretch the parts grow back
-    return "through", prev[1], prev[2], steps
+    return _Through(prev.x, prev.z, steps)
 
 
 def with_events(traj, events: Sequence[ContactEvent], input_breakpoints: Sequence[float] = ()):
