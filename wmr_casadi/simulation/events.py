@@ -4,11 +4,11 @@ Montana's equations follow one contact point that moves smoothly.  Where the gro
 concave than the wheel, or a stone rises ahead of it, the wheel meets the ground at a second
 point first (physics-notes section 6).  The loop here keeps the fast path (one integrator call
 over the output grid, :func:`~wmr_casadi.simulation.integrators.run_grid`), then checks each
-sample for a second contact: the local minima of the wheel's clearance above the terrain
-(:class:`~wmr_casadi.geometry.clearance.Clearance`) other than the current contact.  At the
-first sample where one is below the ground, the crossing is located between that sample and the
-one before, by integrating again from there and root finding to :attr:`EventSettings.clearance_tol`
-in clearance.  There the wheel's contact coordinates jump to the new point (the wheel pose, the
+sample for a second contact (:mod:`~wmr_casadi.simulation.second_contacts`): the local minima of
+the wheel's clearance above the terrain other than the current contact.  At the first sample where
+one is below the ground, the crossing is located between that sample and the one before, by
+integrating again from there and root finding to :attr:`EventSettings.clearance_tol` in
+clearance.  There the wheel's contact coordinates jump to the new point (the wheel pose, the
 platform and the joints do not change; ``psi`` follows from ``R12(psi) = F2^T R_0w F1``), the
 velocities are solved again, and the integration restarts on the rest of the grid.  The old point
 must open under the new motion; if it would close as well the wheel is wedged, and the run stops.
@@ -25,9 +25,10 @@ import numpy as np
 from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..fields import Settings, setting
-from ..geometry.clearance import (Candidate, Clearance, SpanBounds, contact_for_pose, local_minima,
-                                  torus_points)
+from ..geometry.clearance import Candidate, contact_for_pose, torus_points
+from .dae import scaled_dae
 from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
+from .second_contacts import SampleHit, SecondContacts, WheelCandidate
 
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
            "CHUNK", "OPENING"]
@@ -147,26 +148,12 @@ class _Integrated(NamedTuple):
     steps: int
 
 
-class _WheelCandidate(NamedTuple):
-    """A second contact of wheel ``wheel`` (0-based)."""
-
-    wheel: int
-    candidate: Candidate
-
-
-class _SampleHit(NamedTuple):
-    """The first sample ``k`` where a wheel has a candidate below the ground, with every such candidate there."""
-
-    k: int
-    candidates: list[_WheelCandidate]
-
-
 class _Hit(NamedTuple):
     """Second contacts to locate: they crossed the ground in ``(start.t, tb]``; the run's first ``keep``
     samples are kept, and ``before`` holds its states before ``start``, latest first (for a candidate seen late)."""
 
     keep: int
-    candidates: list[_WheelCandidate]
+    candidates: list[WheelCandidate]
     start: _Sample
     tb: float
     before: list[_Sample]
@@ -201,77 +188,18 @@ class _Trial(NamedTuple):
     candidate: Candidate | None
 
 
-def _scaled(dae: dict) -> dict:
-    """The DAE on ``tau`` in [0, 1] for a step of length ``s`` from ``t_a``: ``p = (0, t_a, s, p...)``.
-
-    One integrator over the grid [0, 1] then serves every step of the root finding.
-    """
-    x, p, t = dae["x"], dae["p"], dae["t"]
-    z = dae.get("z", ca.MX(0, 1) if isinstance(x, ca.MX) else ca.SX(0, 1))
-    alg = dae.get("alg", type(x)(0, 1))
-    f = ca.Function("dae_scaled_inner", [x, z, p, t], [dae["ode"], alg])
-    sym = type(x)
-    xs, zs, ts = sym.sym("x", x.numel()), sym.sym("z", z.numel()), sym.sym("tau")
-    ps = sym.sym("p", p.numel() + 2)
-    ode, al = f(xs, zs, ca.vertcat(ps[1], ps[3:]), ts * ps[2])
-    out = {"x": xs, "p": ps, "t": ts, "ode": ps[2] * ode}
-    if z.numel():
-        out.update(z=zs, alg=al)
-    return out
-
-
 class _Loop:
-    """State of one run with events (see :func:`run_with_events`)."""
+    """What runs with events on one model reuse (the search, the integrators), and how far the latest got."""
 
     def __init__(self, model: EventModel, settings: EventSettings):
         self.m, self.s = model, settings
-        self._clear = None
-        terrain = model.contacts[0].ground
-        # the screen: no search where the ground is less concave than the wheel (a circle of radius R
-        # touches a profile with h'' < 1/R at one point only; half that for the torus's flanks).  On
-        # spline terrains from bounds of the span polynomials, on others from samples of the Hessian
-        self.bounds = SpanBounds(terrain) if hasattr(terrain, "span_arrays") else None
-        self.kappa = [0.5 / (c.wheel.r1 + c.wheel.r2) for c in model.contacts]
-        self.reach = max(c.wheel.r1 + c.wheel.r2 for c in model.contacts)
-        self._hess = None
-        self.scaled = _scaled(model.dae)
+        self.search = SecondContacts(model.contacts, model.slices, model.poses, settings)
+        self.scaled = scaled_dae(model.dae)
         self.rough_options = dataclasses.replace(model.options,
                                                  max_num_steps=min(model.options.max_num_steps, ROUGH_STEPS))
         self.scaled_integrators: dict = {}
         #: the latest state an integration reached past a failure, a _Sample (see _search_failed_interval)
         self.reached = None
-
-    @property
-    def clear(self) -> list:
-        """One :class:`Clearance` per wheel (built when first needed: a smooth run never needs them)."""
-        if self._clear is None:
-            self._clear = [Clearance(c.wheel, c.ground, self.s.grid_u, self.s.grid_v) for c in self.m.contacts]
-        return self._clear
-
-    def may_touch(self, X: np.ndarray) -> bool:
-        """Whether a second contact is possible anywhere near the wheels' contacts in the samples ``X``."""
-        if self.bounds is not None:
-            return float(self.bounds.kmax.max()) >= min(self.kappa)
-        terrain = self.m.contacts[0].ground
-        xy = np.concatenate([X[:, sl][:, 2:4] for sl in self.m.slices])
-        (x0, x1), (y0, y1) = terrain.domain
-        lo = np.maximum(xy.min(axis=0) - self.reach, (x0, y0))
-        hi = np.minimum(xy.max(axis=0) + self.reach, (x1, y1))
-        # sampled every centimetre (coarser on a large area: at most 250 000 points)
-        step = max(0.01, float(np.sqrt(np.prod(hi - lo) / 2.5e5)))
-        gx, gy = (np.linspace(a, b, max(2, int(np.ceil((b - a) / step)) + 1)) for a, b in zip(lo, hi))
-        if self._hess is None:
-            q = ca.SX.sym("q", 2)
-            H = ca.hessian(terrain.point(q)[2], q)[0]
-            lam = 0.5 * (H[0, 0] + H[1, 1]) + ca.sqrt(0.25 * (H[0, 0] - H[1, 1]) ** 2 + H[0, 1] ** 2)
-            self._hess = ca.Function("terrain_concavity", [q], [lam])
-            # a plane or an incline: the same curvature everywhere, one evaluation says it all
-            self._hess_const = not ca.depends_on(lam, q)
-        if self._hess_const:
-            return float(self._hess(ca.DM.zeros(2))) >= min(self.kappa)
-        G = np.stack(np.meshgrid(gx, gy, indexing="ij"), 0).reshape(2, -1)
-        lam = np.array(self._hess.map(G.shape[1])(G)).ravel()
-        return bool(np.max(lam, initial=-np.inf) >= min(self.kappa))
 
     # where is the state at time t (from a known sample) ----------------------------------------
     def state_at(self, a: _Sample, t: float, split: bool = True) -> _Integrated | None:
@@ -295,62 +223,6 @@ class _Loop:
             return None
         return _Integrated(second.x, second.z, add_steps(first.steps, second.steps))
 
-    # the check at the samples -------------------------------------------------------------------
-    def first_hit(self, X: np.ndarray, start: int, end: int) -> _SampleHit | None:
-        """The first sample in ``[start, end)`` where a wheel has a candidate below the ground, or None."""
-        W = len(self.clear)
-        chunk = 128
-        for a in range(start, end, chunk):
-            b = min(end, a + chunk)
-            R, c, _ = self.m.poses(X[a:b])
-            best = None
-            for i in range(W):
-                cl = self.clear[i]
-                rows = np.arange(b - a)
-                skip = None
-                if self.bounds is not None:
-                    hmax, kmax = self.bounds.footprint(c[:, i], cl.wheel.r1 + cl.wheel.r2)
-                    rows = rows[kmax >= self.kappa[i]]        # elsewhere the ground is less curved than the wheel
-                    if not rows.size:
-                        continue
-                    lim = hmax[rows] + self.s.refine_below
-
-                    def skip(Xg, lim=lim):   # points higher than the ground can reach there
-                        return Xg[..., 2] > lim[:, None, None]
-                G, down, U, V = cl.grid(R[rows, i], c[rows, i], skip)
-                uvc = X[a:b, self.m.slices[i]][rows, 0:2]
-                mins = local_minima(G, down) & (G < self.s.refine_below)
-                # the grid minima next to the current contact are the contact itself: not refined
-                du = np.abs(U - uvc[:, 0, None, None])
-                dv = np.abs((V - uvc[:, 1, None, None] + np.pi) % (2 * np.pi) - np.pi)
-                mins &= ~((du <= np.pi / (cl.nu - 1)) & (dv <= np.pi / (cl.nv - 1)))
-                starts = [np.stack([U[m][mins[m]], V[m][mins[m]]], -1) for m in range(len(rows))]
-                # where the ground nearly conforms to the wheel (relative curvature below half the wheel's
-                # own), a second minimum forms close to the contact, unseen by the coarse grid: a fine band
-                kap, soft, stiff = cl.softness(R[rows, i], c[rows, i], uvc)
-                gated = np.nonzero(kap < self.kappa[i])[0]
-                if gated.size:
-                    near_starts = cl.band(R[rows[gated], i], c[rows[gated], i], uvc[gated], soft[gated],
-                                          stiff[gated], below=self.s.refine_below)
-                    for m, extra in zip(gated, near_starts):
-                        starts[m] = np.concatenate([starts[m], extra])
-                for m in (m for m in range(len(rows)) if len(starts[m])):
-                    r = rows[m]
-                    if best is not None and a + r > best.k:
-                        break
-                    starts_m = starts[m]
-                    cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts_m)
-                    neg = [cd for cd in cands if cd.clearance < -self.s.clearance_tol]
-                    if neg:   # every wheel's every candidate below the ground at the first such sample
-                        if best is None or a + r < best.k:
-                            best = _SampleHit(a + r, [_WheelCandidate(i, cd) for cd in neg])
-                        else:
-                            best.candidates.extend(_WheelCandidate(i, cd) for cd in neg)
-                        break
-            if best is not None:
-                return best
-        return None
-
     # the crossing between two samples ------------------------------------------------------------
     def locate(self, hit: _Hit, wheel: int, cand: Candidate) -> _Crossing | None:
         """Where ``cand``'s clearance crosses zero in ``(hit.start.t, hit.tb]``, or None if the integrator
@@ -362,7 +234,7 @@ class _Loop:
         the earlier states ``hit.before`` until it is above the ground or not yet formed; the time found is
         then before ``hit.start.t``.
         """
-        cl = self.clear[wheel]
+        cl = self.search.clear[wheel]
         uv = cand.uv
         a, tb = hit.start, hit.tb
 
@@ -388,7 +260,7 @@ class _Loop:
         lo = g(a.t)
         back = list(hit.before)
         while lo is not None and lo.clearance is not None and lo.clearance < -self.s.clearance_tol and back:
-            hi, tb = lo, a.t       # the crossing is before a: bracket from the state before
+            hi, tb = lo, a.t       # the crossing is before a.t: bracket from the state before
             uv = lo.candidate.uv
             a = back.pop(0)
             lo = g(a.t)
@@ -480,8 +352,8 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
             reached = loop.reached if loop.reached.t > run.t[-1] else None
         return EventRun(run.t, run.x, run.z, run.failed, run.stats, reached=reached)
     loop = _loop(model, s)
-    if loop.may_touch(x0[None]):
-        inside = loop.first_hit(x0[None], 0, 1)
+    if loop.search.may_touch(x0[None]):
+        inside = loop.search.first_hit(x0[None], 0, 1)
         if inside is not None:   # the placement puts a wheel into the ground somewhere else than its contact
             i, cd = inside.candidates[0]
             raise SimulationError(f"wheel {i + 1} is inside the ground at the start (t = {times[0]:.6g} s): its torus "
@@ -490,7 +362,7 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
                                   t=float(times[0]), cause="placement")
     # one integrator call over the whole grid where no second contact can occur; else (and after a
     # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
-    smooth = loop.bounds is None or not loop.may_touch(x0[None])
+    smooth = loop.search.bounds is None or not loop.search.may_touch(x0[None])
     pieces = _Pieces(model, loop, s, times, progress, [x0], [z0])
     try:
         return pieces.integrate(_Sample(times[0], x0, z0), None if smooth else CHUNK)
@@ -561,12 +433,12 @@ class _Pieces:
             n = len(run.t)
             end = n
             hit = None
-            if n > 1 and loop.may_touch(run.x):
+            if n > 1 and loop.search.may_touch(run.x):
                 if model.stop_index is not None:
                     ks = model.stop_index(run.t[1:], run.x[1:])
                     if ks is not None:
                         end = ks + 2          # the stop sample is kept; the simulator stops there
-                at = loop.first_hit(run.x, 1, end)
+                at = loop.search.first_hit(run.x, 1, end)
                 hit = None if at is None else _hit_at(at, run)
             through = None
             if hit is None and run.failed is not None and end == n and n < len(grid):
@@ -665,8 +537,8 @@ def _sample(run: GridRun, j: int) -> _Sample:
     return _Sample(run.t[j], run.x[j], run.z[j] if run.z.size else np.zeros(0))
 
 
-def _hit_at(at: _SampleHit, run: GridRun) -> _Hit:
-    """The hit at sample ``at.k`` of ``run``: the crossings are after the sample before it, whose run is kept."""
+def _hit_at(at: SampleHit, run: GridRun) -> _Hit:
+    """The hit at sample ``k = at.k`` of ``run``: the crossings are in ``(t[k - 1], t[k]]``, the samples before kept."""
     k = at.k
     return _Hit(k, at.candidates, _sample(run, k - 1), run.t[k], [_sample(run, j) for j in range(k - 2, -1, -1)])
 
@@ -699,8 +571,8 @@ def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: 
                 return None
             continue
         steps = add_steps(steps, st.steps)
-        hit = loop.first_hit(np.array([prev.x, st.x]), 1, 2) if look else None
-        if hit is not None:
+        hit = loop.search.first_hit(np.array([prev.x, st.x]), 1, 2) if look else None
+        if hit is not None:     # every sample of the run is kept; the crossing is inside the failing interval
             return _Hit(len(run.t), hit.candidates, prev, t_new, earlier)
         earlier.insert(0, prev)
         prev = loop.reached = _Sample(t_new, st.x, st.z)

@@ -9,7 +9,8 @@ import casadi as ca
 import numpy as np
 from ..models.description import VehicleDescription
 from ..errors import InputError, InputTypeError, describe
-from .integrators import IntegratorOptions, eliminate_linear, spline_dae
+from .dae import eliminate_linear, spline_dae
+from .integrators import IntegratorOptions
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.terrain import Terrain

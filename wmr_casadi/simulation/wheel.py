@@ -19,7 +19,8 @@ import numpy as np
 
 from ..geometry.contact import ContactModel
 from ..errors import InputError, InputTypeError, describe, echo
-from .integrators import IntegratorOptions, spline_dae
+from .dae import spline_dae
+from .integrators import IntegratorOptions
 from ..results.trajectory import Trajectory
 from ..models.signals import as_signal, breakpoints
 from ..geometry.surfaces import Torus
