@@ -100,7 +100,7 @@ class SecondContacts:
         Returns
         -------
         bool
-            False where the ground is less concave than every wheel (:attr:`kappa`) around them.
+            False if the ground there is nowhere concave enough to touch a wheel twice (:attr:`kappa`).
         """
         if self.bounds is not None:
             return float(self.bounds.kmax.max()) >= min(self.kappa)
@@ -191,4 +191,3 @@ class SecondContacts:
             if best is not None:
                 return best
         return None
-
