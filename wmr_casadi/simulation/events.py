@@ -4,11 +4,11 @@ Montana's equations follow one contact point that moves smoothly.  Where the gro
 concave than the wheel, or a stone rises ahead of it, the wheel meets the ground at a second
 point first (physics-notes section 6).  The loop here keeps the fast path (one integrator call
 over the output grid, :func:`~wmr_casadi.simulation.integrators.run_grid`), then checks each
-sample for a second contact: the local minima of the wheel's clearance above the terrain
-(:class:`~wmr_casadi.geometry.clearance.Clearance`) other than the current contact.  At the
-first sample where one is below the ground, the crossing is located between that sample and the
-one before, by integrating again from there and root finding to :attr:`EventSettings.clearance_tol`
-in clearance.  There the wheel's contact coordinates jump to the new point (the wheel pose, the
+sample for a second contact (:mod:`~wmr_casadi.simulation.second_contacts`): the local minima of
+the wheel's clearance above the terrain other than the current contact.  At the first sample where
+one is below the ground, the crossing is located between that sample and the one before, by
+integrating again from there and root finding to :attr:`EventSettings.clearance_tol` in
+clearance.  There the wheel's contact coordinates jump to the new point (the wheel pose, the
 platform and the joints do not change; ``psi`` follows from ``R12(psi) = F2^T R_0w F1``), the
 velocities are solved again, and the integration restarts on the rest of the grid.  The old point
 must open under the new motion; if it would close as well the wheel is wedged, and the run stops.
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import casadi as ca
 import numpy as np
@@ -25,11 +25,20 @@ import numpy as np
 from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..fields import Settings, setting
-from ..geometry.clearance import Clearance, SpanBounds, contact_for_pose, local_minima, torus_points
-from .integrators import GridRun, IntegratorOptions, run_grid
+from ..geometry.clearance import Candidate, contact_for_pose, torus_points
+from .dae import scaled_dae
+from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
+from .second_contacts import SampleHit, SecondContacts, WheelCandidate
 
 __all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
            "CHUNK", "OPENING"]
+
+#: Least opening rate of the old point per m/s of centre speed (1/s): far below a real lift-off, above round-off
+OPENING = 1e-6
+#: Samples per integrator call after a transfer: a missed contact costs one piece again, each call a restart
+CHUNK = 25
+#: Steps per output interval on rough ground, 100x the ~20 one takes: bounds a failure's cost (hard ones are split)
+ROUGH_STEPS = 2000
 
 
 @dataclass
@@ -123,203 +132,143 @@ class EventRun(GridRun):
     reached: tuple | None = None
 
 
-def _scaled(dae: dict) -> dict:
-    """The DAE on ``tau`` in [0, 1] for a step of length ``s`` from ``t_a``: ``p = (0, t_a, s, p...)``.
+class _Sample(NamedTuple):
+    """The state ``x``, ``z`` (``z`` empty for an ODE) at time ``t`` (s)."""
 
-    One integrator over the grid [0, 1] then serves every step of the root finding.
-    """
-    x, p, t = dae["x"], dae["p"], dae["t"]
-    z = dae.get("z", ca.MX(0, 1) if isinstance(x, ca.MX) else ca.SX(0, 1))
-    alg = dae.get("alg", type(x)(0, 1))
-    f = ca.Function("dae_scaled_inner", [x, z, p, t], [dae["ode"], alg])
-    sym = type(x)
-    xs, zs, ts = sym.sym("x", x.numel()), sym.sym("z", z.numel()), sym.sym("tau")
-    ps = sym.sym("p", p.numel() + 2)
-    ode, al = f(xs, zs, ca.vertcat(ps[1], ps[3:]), ts * ps[2])
-    out = {"x": xs, "p": ps, "t": ts, "ode": ps[2] * ode}
-    if z.numel():
-        out.update(z=zs, alg=al)
-    return out
+    t: float
+    x: np.ndarray
+    z: np.ndarray
+
+
+class _Integrated(NamedTuple):
+    """The state an integration reached and the integrator steps it took (-1: not known)."""
+
+    x: np.ndarray
+    z: np.ndarray
+    steps: int
+
+
+class _Hit(NamedTuple):
+    """Second contacts to locate: they crossed the ground in ``(start.t, tb]``; the run's first ``keep``
+    samples are kept, and ``before`` holds its states before ``start``, latest first (for a candidate seen late)."""
+
+    keep: int
+    candidates: list[WheelCandidate]
+    start: _Sample
+    tb: float
+    before: list[_Sample]
+
+
+class _Through(NamedTuple):
+    """A failing interval integrated to its end in parts without a second contact (it was only too hard for
+    one call): the state at its end and the steps."""
+
+    x: np.ndarray
+    z: np.ndarray
+    steps: int
+
+
+class _Crossing(NamedTuple):
+    """Where a candidate's clearance crosses zero: time, state, the candidate there, steps from the bracket's start."""
+
+    t: float
+    x: np.ndarray
+    z: np.ndarray
+    candidate: Candidate
+    steps: int
+
+
+class _Trial(NamedTuple):
+    """A trial time of the root finding: the candidate's clearance there (None where its basin is not apart
+    from the contact), the state (None where the integrator failed) and the candidate."""
+
+    t: float
+    clearance: float | None
+    state: _Integrated | None
+    candidate: Candidate | None
 
 
 class _Loop:
-    """State of one run with events (see :func:`run_with_events`)."""
+    """What runs with events on one model reuse (the search, the integrators), and how far the latest got."""
 
     def __init__(self, model: EventModel, settings: EventSettings):
         self.m, self.s = model, settings
-        self._clear = None
-        terrain = model.contacts[0].ground
-        # the screen: no search where the ground is less concave than the wheel (a circle of radius R
-        # touches a profile with h'' < 1/R at one point only; half that for the torus's flanks).  On
-        # spline terrains from bounds of the span polynomials, on others from samples of the Hessian
-        self.bounds = SpanBounds(terrain) if hasattr(terrain, "span_arrays") else None
-        self.kappa = [0.5 / (c.wheel.r1 + c.wheel.r2) for c in model.contacts]
-        self.reach = max(c.wheel.r1 + c.wheel.r2 for c in model.contacts)
-        self._hess = None
-        self.scaled = _scaled(model.dae)
+        self.search = SecondContacts(model.contacts, model.slices, model.poses, settings)
+        self.scaled = scaled_dae(model.dae)
         self.rough_options = dataclasses.replace(model.options,
                                                  max_num_steps=min(model.options.max_num_steps, ROUGH_STEPS))
         self.scaled_integrators: dict = {}
-        #: the latest state an integration reached past a failure, ``(t, x, z)`` (see _search_failed_interval)
+        #: the latest state an integration reached past a failure, a _Sample (see _search_failed_interval)
         self.reached = None
 
-    @property
-    def clear(self) -> list:
-        """One :class:`Clearance` per wheel (built when first needed: a smooth run never needs them)."""
-        if self._clear is None:
-            self._clear = [Clearance(c.wheel, c.ground, self.s.grid_u, self.s.grid_v) for c in self.m.contacts]
-        return self._clear
-
-    def may_touch(self, X: np.ndarray) -> bool:
-        """Whether a second contact is possible anywhere near the wheels' contacts in the samples ``X``."""
-        if self.bounds is not None:
-            return float(self.bounds.kmax.max()) >= min(self.kappa)
-        terrain = self.m.contacts[0].ground
-        xy = np.concatenate([X[:, sl][:, 2:4] for sl in self.m.slices])
-        (x0, x1), (y0, y1) = terrain.domain
-        lo = np.maximum(xy.min(axis=0) - self.reach, (x0, y0))
-        hi = np.minimum(xy.max(axis=0) + self.reach, (x1, y1))
-        # sampled every centimetre (coarser on a large area: at most 250 000 points)
-        step = max(0.01, float(np.sqrt(np.prod(hi - lo) / 2.5e5)))
-        gx, gy = (np.linspace(a, b, max(2, int(np.ceil((b - a) / step)) + 1)) for a, b in zip(lo, hi))
-        if self._hess is None:
-            q = ca.SX.sym("q", 2)
-            H = ca.hessian(terrain.point(q)[2], q)[0]
-            lam = 0.5 * (H[0, 0] + H[1, 1]) + ca.sqrt(0.25 * (H[0, 0] - H[1, 1]) ** 2 + H[0, 1] ** 2)
-            self._hess = ca.Function("terrain_concavity", [q], [lam])
-            # a plane or an incline: the same curvature everywhere, one evaluation says it all
-            self._hess_const = not ca.depends_on(lam, q)
-        if self._hess_const:
-            return float(self._hess(ca.DM.zeros(2))) >= min(self.kappa)
-        G = np.stack(np.meshgrid(gx, gy, indexing="ij"), 0).reshape(2, -1)
-        lam = np.array(self._hess.map(G.shape[1])(G)).ravel()
-        return bool(np.max(lam, initial=-np.inf) >= min(self.kappa))
-
     # where is the state at time t (from a known sample) ----------------------------------------
-    def state_at(self, x, z, ta: float, t: float, split: bool = True):
-        """``(x, z, steps)`` at ``t`` integrated from ``(x, z)`` at ``ta``, or None if the integrator fails.
+    def state_at(self, a: _Sample, t: float, split: bool = True) -> _Integrated | None:
+        """The state at ``t`` integrated from ``a``, or None if the integrator fails.
 
         On the step budget of the rough pieces (:data:`ROUGH_STEPS`); a span the budget does not cover
         is tried once more in two halves (``split``)."""
-        if t <= ta:
-            return x, z, 0
-        p_rest = [ta, t - ta]
-        run = run_grid(self.scaled, x, z if z.size else None, np.array([0.0, 1.0]), self.rough_options,
+        if t <= a.t:
+            return _Integrated(a.x, a.z, 0)
+        p_rest = [a.t, t - a.t]
+        run = run_grid(self.scaled, a.x, a.z if a.z.size else None, np.array([0.0, 1.0]), self.rough_options,
                        p_extra=p_rest, cache=self.scaled_integrators)
         if run.failed is None and len(run.t) == 2:
-            return run.x[-1], run.z[-1], run.stats.get("steps", -1)
+            return _Integrated(run.x[-1], run.z[-1], run.stats.get("steps", -1))
         if not split:
             return None
-        mid = 0.5 * (ta + t)
-        first = self.state_at(x, z, ta, mid, False)
-        second = None if first is None else self.state_at(first[0], first[1], mid, t, False)
+        mid = 0.5 * (a.t + t)
+        first = self.state_at(a, mid, False)
+        second = None if first is None else self.state_at(_Sample(mid, first.x, first.z), t, False)
         if second is None:
             return None
-        return second[0], second[1], -1 if min(first[2], second[2]) < 0 else first[2] + second[2]
-
-    # the check at the samples -------------------------------------------------------------------
-    def first_hit(self, X: np.ndarray, start: int, end: int):
-        """First sample ``k`` in ``[start, end)`` where a wheel has a candidate below the ground:
-        ``(k, [(wheel, candidate), ...])`` with every such candidate there, or None."""
-        W = len(self.clear)
-        chunk = 128
-        for a in range(start, end, chunk):
-            b = min(end, a + chunk)
-            R, c, _ = self.m.poses(X[a:b])
-            best = None
-            for i in range(W):
-                cl = self.clear[i]
-                rows = np.arange(b - a)
-                skip = None
-                if self.bounds is not None:
-                    hmax, kmax = self.bounds.footprint(c[:, i], cl.wheel.r1 + cl.wheel.r2)
-                    rows = rows[kmax >= self.kappa[i]]        # elsewhere the ground is less curved than the wheel
-                    if not rows.size:
-                        continue
-                    lim = hmax[rows] + self.s.refine_below
-
-                    def skip(Xg, lim=lim):   # points higher than the ground can reach there
-                        return Xg[..., 2] > lim[:, None, None]
-                G, down, U, V = cl.grid(R[rows, i], c[rows, i], skip)
-                uvc = X[a:b, self.m.slices[i]][rows, 0:2]
-                mins = local_minima(G, down) & (G < self.s.refine_below)
-                # the grid minima next to the current contact are the contact itself: not refined
-                du = np.abs(U - uvc[:, 0, None, None])
-                dv = np.abs((V - uvc[:, 1, None, None] + np.pi) % (2 * np.pi) - np.pi)
-                mins &= ~((du <= np.pi / (cl.nu - 1)) & (dv <= np.pi / (cl.nv - 1)))
-                starts = [np.stack([U[m][mins[m]], V[m][mins[m]]], -1) for m in range(len(rows))]
-                # where the ground nearly conforms to the wheel (relative curvature below half the wheel's
-                # own), a second minimum forms close to the contact, unseen by the coarse grid: a fine band
-                kap, soft, stiff = cl.softness(R[rows, i], c[rows, i], uvc)
-                gated = np.nonzero(kap < self.kappa[i])[0]
-                if gated.size:
-                    near_starts = cl.band(R[rows[gated], i], c[rows[gated], i], uvc[gated], soft[gated],
-                                          stiff[gated], below=self.s.refine_below)
-                    for m, extra in zip(gated, near_starts):
-                        starts[m] = np.concatenate([starts[m], extra])
-                for m in (m for m in range(len(rows)) if len(starts[m])):
-                    r = rows[m]
-                    if best is not None and a + r > best[0]:
-                        break
-                    starts_m = starts[m]
-                    cands = cl.candidates(R[r, i], c[r, i], uvc[m], starts_m)
-                    neg = [cd for cd in cands if cd.clearance < -self.s.clearance_tol]
-                    if neg:   # every wheel's every candidate below the ground at the first such sample
-                        if best is None or a + r < best[0]:
-                            best = (a + r, [(i, cd) for cd in neg])
-                        else:
-                            best[1].extend((i, cd) for cd in neg)
-                        break
-            if best is not None:
-                return best
-        return None
+        return _Integrated(second.x, second.z, add_steps(first.steps, second.steps))
 
     # the crossing between two samples ------------------------------------------------------------
-    def locate(self, x_a, z_a, ta: float, tb: float, wheel: int, cand, before=()):
-        """Time in ``(ta, tb]`` where ``cand``'s clearance crosses zero, with the state there, the
-        candidate at that time and the integrator steps from ``ta``: ``(t, x, z, candidate, steps)``,
-        or None if the integrator fails on the way.
+    def locate(self, hit: _Hit, wheel: int, cand: Candidate) -> _Crossing | None:
+        """Where ``cand``'s clearance crosses zero in ``(hit.start.t, hit.tb]``, or None if the integrator
+        fails on the way.
 
-        Regula falsi with the Illinois rule (bisection while the clearance at ``ta`` is not known),
-        on the clearance of the candidate's minimum, followed by Newton at each trial time.  If the
-        candidate is below the ground at ``ta`` already (it was seen late), the bracket moves back to
-        the earlier states ``before`` (``(t, x, z)``, latest first) until it is above the ground or not
-        yet formed; the time found is then before ``ta``.
+        Regula falsi with the Illinois rule (bisection while the clearance at the bracket's start is not
+        known), on the clearance of the candidate's minimum, followed by Newton at each trial time.  If the
+        candidate is below the ground at the start already (it was seen late), the bracket moves back to
+        the earlier states ``hit.before`` until it is above the ground or not yet formed; the time found is
+        then before ``hit.start.t``.
         """
-        cl = self.clear[wheel]
+        cl = self.search.clear[wheel]
         uv = cand.uv
+        a, tb = hit.start, hit.tb
 
-        def g(t):
-            """(t, clearance, state, candidate); clearance None where the candidate's basin does not exist
-            apart from the contact (not yet formed, or merged with it): it does not touch there."""
-            st = self.state_at(x_a, z_a, ta, t)
+        def g(t) -> _Trial | None:
+            """The trial at ``t``; its clearance None where the candidate's basin does not exist apart from
+            the contact (not yet formed, or merged with it): it does not touch there."""
+            st = self.state_at(a, t)
             if st is None:
                 return None
-            R, c, _ = self.m.poses(st[0][None])
+            R, c, _ = self.m.poses(st.x[None])
             cd = cl.minimise(uv, R[0, wheel], c[0, wheel])
-            uvc = st[0][self.m.slices[wheel]][0:2]
+            uvc = st.x[self.m.slices[wheel]][0:2]
             if cd is None or np.linalg.norm(torus_points(cl.wheel.r1, cl.wheel.r2, *cd.uv)[0]
                                             - torus_points(cl.wheel.r1, cl.wheel.r2, *uvc)[0]) < cl.apart:
-                return (t, None, st, cd)
-            return (t, cd.clearance, st, cd)
+                return _Trial(t, None, st, cd)
+            return _Trial(t, cd.clearance, st, cd)
 
         hi = g(tb)
-        if hi is None or hi[1] is None or hi[1] >= 0:
-            hi = (tb, cand.clearance, self.state_at(x_a, z_a, ta, tb), cand)
-            if hi[2] is None:
+        if hi is None or hi.clearance is None or hi.clearance >= 0:
+            hi = _Trial(tb, cand.clearance, self.state_at(a, tb), cand)
+            if hi.state is None:
                 return None
-        lo = g(ta)
-        back = list(before)
-        while lo is not None and lo[1] is not None and lo[1] < -self.s.clearance_tol and back:
-            hi, tb = lo, ta        # the crossing is before ta: bracket from the state before
-            uv = lo[3].uv
-            ta, x_a, z_a = back.pop(0)
-            lo = g(ta)
-        glo = None if lo is None or lo[1] is None or lo[1] <= 0 else lo[1]
-        tlo, thi, ghi = ta, tb, hi[1]
+        lo = g(a.t)
+        back = list(hit.before)
+        while lo is not None and lo.clearance is not None and lo.clearance < -self.s.clearance_tol and back:
+            hi, tb = lo, a.t       # the crossing is before a.t: bracket from the state before
+            uv = lo.candidate.uv
+            a = back.pop(0)
+            lo = g(a.t)
+        glo = None if lo is None or lo.clearance is None or lo.clearance <= 0 else lo.clearance
+        tlo, thi, ghi = a.t, tb, hi.clearance
         best, side = hi, 0
         for _ in range(200):
-            if abs(best[1]) <= self.s.clearance_tol or thi - tlo <= 1e-15 * max(1.0, abs(thi)):
+            if abs(best.clearance) <= self.s.clearance_tol or thi - tlo <= 1e-15 * max(1.0, abs(thi)):
                 break
             tm = 0.5 * (tlo + thi) if glo is None else thi - ghi * (thi - tlo) / (ghi - glo)
             if not tlo < tm < thi:
@@ -327,26 +276,25 @@ class _Loop:
             res = g(tm)
             if res is None:
                 return None
-            if res[1] is None:           # no separate minimum yet: the crossing is later
+            if res.clearance is None:    # no separate minimum yet: the crossing is later
                 tlo, glo, side = tm, None, 0
                 continue
-            uv = res[3].uv
-            if res[1] < 0:
-                thi, ghi = tm, res[1]
+            uv = res.candidate.uv
+            if res.clearance < 0:
+                thi, ghi = tm, res.clearance
                 if side == -1 and glo is not None:
                     glo *= 0.5
                 side = -1
             else:
-                tlo, glo = tm, res[1]
+                tlo, glo = tm, res.clearance
                 if side == 1:
                     ghi *= 0.5
                 side = 1
-            if abs(res[1]) < abs(best[1]):
+            if abs(res.clearance) < abs(best.clearance):
                 best = res
-        t, gbest, st, cd = best
-        if abs(gbest) > 10 * self.s.clearance_tol:
+        if abs(best.clearance) > 10 * self.s.clearance_tol:
             return None                  # not converged: say so rather than transfer to a wrong point
-        return t, st[0], st[1], cd, st[2]
+        return _Crossing(best.t, best.state.x, best.state.z, best.candidate, best.state.steps)
 
     def opening(self, x, z, t, wheel, old_uv, new_point):
         """Normal rate (m/s) of the torus's material point at ``old_uv`` under the motion of ``(x, z)``."""
@@ -394,119 +342,168 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
     times = np.asarray(times, float)
     x0 = np.asarray(x0, float).ravel()
     z0 = np.zeros(0) if z0 is None else np.asarray(z0, float).ravel()
-    key = ("events", repr(s))
     if not s.enabled:
         run = run_grid(model.dae, x0, z0 if z0.size else None, times, model.options, cache=model.cache,
                        progress=progress)
         reached = None
         if run.failed is not None and len(run.t) < len(times):   # how close to the failure it gets, to name it
-            if key not in model.cache:
-                model.cache[key] = _Loop(model, s)
-            loop = model.cache[key]
-            loop.reached = None
+            loop = _loop(model, s)
             _search_failed_interval(loop, run, times, look=False)
-            reached = loop.reached if loop.reached[0] > run.t[-1] else None
+            reached = loop.reached if loop.reached.t > run.t[-1] else None
         return EventRun(run.t, run.x, run.z, run.failed, run.stats, reached=reached)
-    if key not in model.cache:      # the screen, the clearance graphs and the integrators, built once
-        model.cache[key] = _Loop(model, s)
-    loop = model.cache[key]
-    loop.reached = None
-    if loop.may_touch(x0[None]):
-        start = loop.first_hit(x0[None], 0, 1)
-        if start is not None:   # the placement puts a wheel into the ground somewhere else than its contact
-            i, cd = start[1][0]
+    loop = _loop(model, s)
+    if loop.search.may_touch(x0[None]):
+        inside = loop.search.first_hit(x0[None], 0, 1)
+        if inside is not None:   # the placement puts a wheel into the ground somewhere else than its contact
+            i, cd = inside.candidates[0]
             raise SimulationError(f"wheel {i + 1} is inside the ground at the start (t = {times[0]:.6g} s): its torus "
                                   f"point {_pt(cd.point)} is {-cd.clearance:.3g} m below the terrain; place the "
                                   f"vehicle where each wheel touches the ground at one point only",
                                   t=float(times[0]), cause="placement")
-    xs, zs = [x0], [z0]
-    events: list = []
-    x, z, t_start = x0, z0, times[0]
     # one integrator call over the whole grid where no second contact can occur; else (and after a
     # first transfer) pieces of CHUNK samples, so that a missed contact costs one piece
-    smooth = loop.bounds is None or not loop.may_touch(x0[None])
-    chunk = None if smooth else CHUNK
+    smooth = loop.search.bounds is None or not loop.search.may_touch(x0[None])
+    pieces = _Pieces(model, loop, s, times, progress, [x0], [z0])
     try:
-        return _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress)
-    except Interrupted as exc:  # Ctrl-C: the samples kept so far (xs, zs), with the transfers before them
-        exc.partial = EventRun(times[:len(xs)], np.array(xs), np.array(zs).reshape(len(xs), -1), None,
-                               {"steps": -1, "events": len(events)}, events, None)
+        return pieces.integrate(_Sample(times[0], x0, z0), None if smooth else CHUNK)
+    except Interrupted as exc:  # Ctrl-C: the samples kept so far, with the transfers before them
+        exc.partial = pieces.result(None, -1)
         raise
 
 
-def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progress) -> EventRun:
-    """The piecewise integration of :func:`run_with_events` (``xs``, ``zs`` and ``events`` grow in place)."""
-    steps = 0
-    k0 = 0                       # index in times of the last kept sample
-    failed = None
-    stop = None
-    while True:
-        grid = np.r_[t_start, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
-        try:
-            run = run_grid(model.dae, x, z if z.size else None, grid,
-                           model.options if chunk is None else loop.rough_options, cache=model.cache,
-                           progress=progress)
-        except Interrupted as exc:
-            # keep the samples the piece had reached (its first is the piece's start, kept already);
-            # a root finder's re-integration (below) adds none: its grid is not the output grid
-            part = exc.partial
-            if isinstance(part, GridRun) and len(part.t) > 1:
-                xs.extend(part.x[1:])
-                zs.extend(part.z[1:] if part.z.size else [np.zeros(0)] * (len(part.t) - 1))
-            raise
-        st = run.stats.get("steps", -1)
-        steps = -1 if steps < 0 or st < 0 else steps + st
-        n = len(run.t)
-        end = n
-        hit = None
-        if n > 1 and loop.may_touch(run.x):
-            if model.stop_index is not None:
-                ks = model.stop_index(run.t[1:], run.x[1:])
-                if ks is not None:
-                    end = ks + 2          # the stop sample is kept; the simulator stops there
-            hit = loop.first_hit(run.x, 1, end)
-        through = None
-        if hit is None and run.failed is not None and end == n and n < len(grid):
-            hit = _search_failed_interval(loop, run, grid)
-            if hit is not None and hit[0] == "through":    # no second contact: the interval was only hard
-                through, hit = hit[1:], None
-        if hit is None:
-            xs.extend(run.x[1:])
-            zs.extend(run.z[1:] if run.z.size else [np.zeros(0)] * (n - 1))
-            failed = run.failed
-            k0 += n - 1
-            if through is not None:     # integrated in parts: the run goes on from the interval's end
-                xs.append(through[0])
-                zs.append(through[1])
-                steps = -1 if steps < 0 or through[2] < 0 else steps + through[2]
-                failed, k0 = None, k0 + 1
-            if failed is not None or end < n or k0 >= len(times) - 1:
+def _loop(model: EventModel, s: EventSettings) -> _Loop:
+    """The :class:`_Loop` for ``s`` on ``model``, cleared for a new run; the screen, the clearance graphs
+    and the integrators are built once (kept in ``model.cache``)."""
+    key = ("events", repr(s))
+    if key not in model.cache:
+        model.cache[key] = _Loop(model, s)
+    loop = model.cache[key]
+    loop.reached = None
+    return loop
+
+
+@dataclass
+class _Pieces:
+    """The piecewise integration of :func:`run_with_events`: what it integrates, and the samples on the
+    output grid (``xs``, ``zs``, from its start) and the transfers kept so far, which grow as it goes."""
+
+    model: EventModel
+    loop: _Loop
+    settings: EventSettings
+    times: np.ndarray
+    progress: object
+    xs: list
+    zs: list
+    events: list = field(default_factory=list)
+
+    def keep(self, run: GridRun, stop: int) -> None:
+        """Keep ``run``'s samples before ``stop`` (its first is the piece's start, kept already)."""
+        self.xs.extend(run.x[1:stop])
+        self.zs.extend(run.z[1:stop] if run.z.size else [np.zeros(0)] * (stop - 1))
+
+    def result(self, failed: str | None, steps: int, stop: tuple | None = None,
+               reached: _Sample | None = None) -> EventRun:
+        """The run made of the samples and transfers kept so far."""
+        n = len(self.xs)
+        return EventRun(self.times[:n], np.array(self.xs), np.array(self.zs).reshape(n, -1), failed,
+                        {"steps": steps, "events": len(self.events)}, self.events, stop, reached)
+
+    def integrate(self, start: _Sample, chunk: int | None) -> EventRun:
+        """The run from ``start``, at the grid's first time, in pieces of ``chunk`` samples (None: one piece
+        up to a first transfer)."""
+        model, loop, times = self.model, self.loop, self.times
+        steps = 0
+        k0 = 0                       # index in times of the last kept sample
+        failed = None
+        stop = None
+        while True:
+            grid = np.r_[start.t, times[k0 + 1:] if chunk is None else times[k0 + 1:k0 + 1 + chunk]]
+            try:
+                run = run_grid(model.dae, start.x, start.z if start.z.size else None, grid,
+                               model.options if chunk is None else loop.rough_options, cache=model.cache,
+                               progress=self.progress)
+            except Interrupted as exc:
+                # keep the samples the piece had reached; a root finder's re-integration (below) adds
+                # none: its grid is not the output grid
+                part = exc.partial
+                if isinstance(part, GridRun) and len(part.t) > 1:
+                    self.keep(part, len(part.t))
+                raise
+            steps = add_steps(steps, run.stats.get("steps", -1))
+            n = len(run.t)
+            end = n
+            hit = None
+            if n > 1 and loop.search.may_touch(run.x):
+                if model.stop_index is not None:
+                    ks = model.stop_index(run.t[1:], run.x[1:])
+                    if ks is not None:
+                        end = ks + 2          # the stop sample is kept; the simulator stops there
+                at = loop.search.first_hit(run.x, 1, end)
+                hit = None if at is None else _hit_at(at, run)
+            through = None
+            if hit is None and run.failed is not None and end == n and n < len(grid):
+                hit = _search_failed_interval(loop, run, grid)
+                if isinstance(hit, _Through):    # no second contact: the interval was only hard
+                    through, hit = hit, None
+            if hit is None:
+                self.keep(run, n)
+                failed = run.failed
+                k0 += n - 1
+                if through is not None:     # integrated in parts: the run goes on from the interval's end
+                    self.xs.append(through.x)
+                    self.zs.append(through.z)
+                    steps = add_steps(steps, through.steps)
+                    failed, k0 = None, k0 + 1
+                if failed is not None or end < n or k0 >= len(times) - 1:
+                    break
+                start = _Sample(times[k0], self.xs[-1], self.zs[-1])
+                continue
+            # the first crossing of all the candidates below the ground at the sample (not the deepest's)
+            found, (wheel, cand) = None, hit.candidates[0]
+            for wi, ci in hit.candidates:
+                f = loop.locate(hit, wi, ci)
+                if f is not None and (found is None or f.t < found.t):
+                    found, wheel, cand = f, wi, ci
+            k = hit.keep
+            if found is not None:   # a crossing before the bracket (a candidate seen late): the samples after it go
+                k = min(k, int(np.searchsorted(run.t, found.t)))
+            self.keep(run, k)       # the samples before the crossing
+            if found is None:
+                ta, tb = hit.start.t, hit.tb
+                stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} "
+                                      f"between t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be "
+                                      f"located (the integrator failed on the way, or the second contact forms below "
+                                      f"the ground); the run stops at t = {ta:.6g} s")
                 break
-            x, z, t_start = xs[-1], zs[-1], times[k0]
-            continue
-        k, pairs, ta, xa, za, tb, before = _unpack(hit, run)
-        # the first crossing of all the candidates below the ground at the sample (not the deepest's)
-        found, (wheel, cand) = None, pairs[0]
-        for wi, ci in pairs:
-            f = loop.locate(xa, za, ta, tb, wi, ci, before)
-            if f is not None and (found is None or f[0] < found[0]):
-                found, wheel, cand = f, wi, ci
-        if found is not None:   # a crossing before ta (a candidate seen late): the samples after it go
-            k = min(k, int(np.searchsorted(run.t, found[0])))
-        # keep the samples before the crossing (the run's first k)
-        xs.extend(run.x[1:k])
-        zs.extend(run.z[1:k] if run.z.size else [np.zeros(0)] * (k - 1))
-        if found is None:
-            stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} between "
-                                  f"t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be located "
-                                  f"(the integrator failed on the way, or the second contact forms below the "
-                                  f"ground); the run stops at t = {ta:.6g} s")
-            break
-        t_star, xe, ze, cd, st = found
-        steps = -1 if steps < 0 or st < 0 else steps + st
-        if len(events) >= s.max_events:
-            stop = ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by t = {t_star:.6g} s")
-            break
+            steps = add_steps(steps, found.steps)
+            new, stop = self.transfer(wheel, found)
+            if stop is not None:
+                break
+            k0 += k - 1
+            # restart from the transfer; samples from times[k0 + 1] on come from the new piece
+            start = new
+            # a piece that ran into a missed contact integrates on past it (often into a failure that
+            # burns the step budget): from now on the pieces are short
+            chunk = CHUNK
+            if new.t >= times[k0 + 1] - 1e-14:
+                # the crossing is (to round-off) at the sample itself: keep that sample with the new contact
+                k0 += 1
+                self.xs.append(new.x)
+                self.zs.append(new.z)
+                if k0 >= len(times) - 1:
+                    break
+        r = loop.reached
+        reached = r if failed is not None and r is not None and r.t > times[len(self.xs) - 1] else None
+        return self.result(failed, steps, stop, reached)
+
+    def transfer(self, wheel: int, found: _Crossing) -> tuple[_Sample | None, tuple | None]:
+        """Move ``wheel``'s contact to the crossing ``found``: ``(state with the new contact, None)``, the
+        transfer added to ``events``, or ``(None, (status, message))`` where the run stops instead."""
+        model, s = self.model, self.settings
+        t_star, xe, cd = found.t, found.x, found.candidate
+        if len(self.events) >= s.max_events:
+            return None, ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by "
+                                    f"t = {t_star:.6g} s")
         old_q = xe[model.slices[wheel]].copy()
         R, c, normal = model.poses(xe[None])
         old_point = np.array(model.contacts[wheel].pose(ca.DM(old_q))[2]).ravel()
@@ -516,110 +513,73 @@ def _pieces(model, loop, s, times, xs, zs, events, chunk, x, z, t_start, progres
         try:
             z_new = np.asarray(model.velocities(x_new, t_star), float).ravel()
         except Exception as exc:  # the velocity system singular at the new contact: a stop, named
-            stop = ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} at "
-                                         f"t = {t_star:.6g} s: {exc}")
-            break
-        rate, _ = loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
+            return None, ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} "
+                                               f"at t = {t_star:.6g} s: {exc}")
+        rate, _ = self.loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
         speed = float(np.linalg.norm(model.twists(x_new, z_new, t_star)[1][wheel]))
         if rate <= OPENING * max(speed, 1e-3):
             how = (f"the old point would go {-rate:.3g} m/s into the ground" if rate < 0 else
                    f"the old point does not lift off (it opens at {rate:.2g} m/s): the wheel would roll on both")
-            stop = ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
-                              f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
-                              f"a rigid wheel with one contact point has no motion here")
-            break
-        events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),
-                                   c[0, wheel].copy()))
-        k0 += k - 1
-        # restart from the transfer; samples from times[k0 + 1] on come from the new piece
-        x, z, t_start = x_new, z_new, t_star
-        # a piece that ran into a missed contact integrates on past it (often into a failure that
-        # burns the step budget): from now on the pieces are short
-        chunk = CHUNK
-        if t_star >= times[k0 + 1] - 1e-14:
-            # the crossing is (to round-off) at the sample itself: keep that sample with the new contact
-            k0 += 1
-            xs.append(x_new)
-            zs.append(z_new)
-            if k0 >= len(times) - 1:
-                break
-    t = times[:len(xs)]
-    Z = np.array(zs).reshape(len(xs), -1)
-    reached = loop.reached if failed is not None and loop.reached is not None and loop.reached[0] > t[-1] else None
-    return EventRun(t, np.array(xs), Z, failed, {"steps": steps, "events": len(events)}, events, stop, reached)
-
-
-#: After a transfer the old point must open faster than this fraction of the wheel centre's speed (1/s);
-#: slower, the wheel would roll on two points at once (or would chatter between them).
-OPENING = 1e-6
-
-#: Samples per integrator call after the first transfer (each call restarts the integrator).
-CHUNK = 25
-
-#: Integrator steps allowed per output interval in the pieces on rough ground and in the root finding
-#: (a sample interval there takes about 20).  A piece that runs past a missed contact into the singular
-#: contact beyond it burns the whole budget before it fails, and the default 20000 made those failures
-#: most of a rough run's time; an interval that needs more than this is integrated in parts instead
-#: (:func:`_search_failed_interval`), so the budget bounds the cost of a failure, not the motion.
-ROUGH_STEPS = 2000
+            return None, ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
+                                    f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
+                                    f"a rigid wheel with one contact point has no motion here")
+        self.events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),
+                                        c[0, wheel].copy()))
+        return _Sample(t_star, x_new, z_new), None
 
 
 def _pt(p) -> str:
     return "(" + ", ".join(f"{v:.4f}" for v in p) + ")"
 
 
-def _unpack(hit, run):
-    """``(k, pairs, ta, xa, za, tb, before)``: keep the run's first ``k`` samples, the crossings are in
-    (ta, tb]; ``before`` the run's states before ``ta``, latest first (for a candidate seen late)."""
-    if len(hit) == 7:  # from a failed interval: the bracket is inside it
-        return hit
-    k, pairs = hit
-    return (k, pairs, run.t[k - 1], run.x[k - 1], _z(run, k - 1), run.t[k],
-            [(run.t[j], run.x[j], _z(run, j)) for j in range(k - 2, -1, -1)])
+def _sample(run: GridRun, j: int) -> _Sample:
+    """Sample ``j`` of ``run``."""
+    return _Sample(run.t[j], run.x[j], run.z[j] if run.z.size else np.zeros(0))
 
 
-def _z(run, j):
-    return run.z[j] if run.z.size else np.zeros(0)
+def _hit_at(at: SampleHit, run: GridRun) -> _Hit:
+    """The hit at sample ``k = at.k`` of ``run``: the crossings are in ``(t[k - 1], t[k]]``, the samples before kept."""
+    k = at.k
+    return _Hit(k, at.candidates, _sample(run, k - 1), run.t[k], [_sample(run, j) for j in range(k - 2, -1, -1)])
 
 
 def _search_failed_interval(loop: _Loop, run: GridRun, grid: np.ndarray, parts: int = 16, halvings: int = 12,
-                            look: bool = True):
+                            look: bool = True) -> _Hit | _Through | None:
     """The integrator failed after the last sample: step through the failing interval in ``parts`` and
     look for a second contact there (a missed one is what makes a contact singular).  Where a part cannot
     be integrated, the step is halved toward the failure, at most ``halvings`` times: on ground that
     nearly conforms to the wheel the second contact crosses zero only shortly before the contact becomes
     singular.
 
-    Returns the hit as :func:`_unpack` reads it, ``("through", x, z, steps)`` if the parts reach the
-    interval's end without a second contact (the interval was only too hard for one call), or None if
-    they cannot.  With ``look`` False no second contact is looked for (only how far the integrator gets).
-    The latest state reached is kept as ``loop.reached`` ``(t, x, z)``, for the diagnosis of the failure."""
+    Returns the :class:`_Hit` (every sample of the run kept, the crossing inside the interval), a
+    :class:`_Through` if the parts reach the interval's end without a second contact, or None if they
+    cannot.  With ``look`` False no second contact is looked for (only how far the integrator gets).
+    The latest state reached is kept as ``loop.reached``, for the diagnosis of the failure."""
     ta, tb = run.t[-1], grid[len(run.t)]
-    prev = (ta, run.x[-1], _z(run, len(run.t) - 1))
-    earlier = [(run.t[j], run.x[j], _z(run, j)) for j in range(len(run.t) - 2, -1, -1)]
+    prev = _sample(run, len(run.t) - 1)
+    earlier = [_sample(run, j) for j in range(len(run.t) - 2, -1, -1)]
     loop.reached = prev
     part = (tb - ta) / parts
     targets = list(np.linspace(ta, tb, parts + 1)[1:])
     step, steps = part, 0
     while targets:
-        t_new = min(prev[0] + step, targets[0])
-        st = loop.state_at(prev[1], prev[2], prev[0], t_new, split=False)   # the halving here is the split
+        t_new = min(prev.t + step, targets[0])
+        st = loop.state_at(prev, t_new, split=False)   # the halving here is the split
         if st is None:
-            step = 0.5 * (t_new - prev[0])
+            step = 0.5 * (t_new - prev.t)
             if step < part / 2 ** halvings:
                 return None
             continue
-        steps = -1 if steps < 0 or st[2] < 0 else steps + st[2]
-        hit = loop.first_hit(np.array([prev[1], st[0]]), 1, 2) if look else None
-        if hit is not None:
-            # every sample of the run is kept; the crossing is inside the failing interval
-            return len(run.t), hit[1], prev[0], prev[1], prev[2], t_new, earlier
+        steps = add_steps(steps, st.steps)
+        hit = loop.search.first_hit(np.array([prev.x, st.x]), 1, 2) if look else None
+        if hit is not None:     # every sample of the run is kept; the crossing is inside the failing interval
+            return _Hit(len(run.t), hit.candidates, prev, t_new, earlier)
         earlier.insert(0, prev)
-        prev = loop.reached = (t_new, st[0], st[1])
+        prev = loop.reached = _Sample(t_new, st.x, st.z)
         if t_new >= targets[0]:
             targets.pop(0)
         step = min(part, 2 * step)      # past a hard stretch the parts grow back
-    return "through", prev[1], prev[2], steps
+    return _Through(prev.x, prev.z, steps)
 
 
 def with_events(traj, events: Sequence[ContactEvent], input_breakpoints: Sequence[float] = ()):
