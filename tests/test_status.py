@@ -34,8 +34,8 @@ def _literal_statuses(tree: ast.AST):
         values = []
         stop = isinstance(node, ast.Return) or (isinstance(node, ast.Assign) and any(
             isinstance(t, ast.Name) and t.id == "stop" for t in node.targets))
-        if stop and isinstance(node.value, ast.Tuple):
-            values += node.value.elts[:2]
+        if stop and node.value is not None:   # the tuples it returns or assigns, nested ones too (``return None, (status, why)``)
+            values += [e for t in ast.walk(node.value) if isinstance(t, ast.Tuple) for e in t.elts[:2]]
         if isinstance(node, ast.Assign):
             for target in node.targets:
                 targets = target.elts if isinstance(target, ast.Tuple) else [target]
@@ -84,9 +84,10 @@ def test_the_collector_sees_a_bare_status(tmp_path):
                      "def e(t):\n    return GridRun(t, 'interrupted')\n"
                      "def g(t):\n    t.status = 'domain'\n"
                      "def h():\n    raise E('x', t=0.0, cause='singular_velocity')\n"
-                     "def i():\n    stop = ('events', 'too many')\n    key = ('events', 1)\n")
-    assert sorted(w for _, w in _literal_statuses(fake)) == ["domain", "events", "interrupted", "singular_velocity",
-                                                                 "wedged"]
+                     "def i():\n    stop = ('events', 'too many')\n    key = ('events', 1)\n"
+                     "def j():\n    return None, ('wedged', 'why')\n")
+    assert sorted(w for _, w in _literal_statuses(fake) if w in WORDS) == ["domain", "events", "interrupted", "singular_velocity",
+                                                                 "wedged", "wedged"]
 
 
 def test_the_table_words_and_meanings():

@@ -42,8 +42,9 @@ class SimulationError(WmrError, RuntimeError):
     t : float
         Time (s) of the start, where the run failed.
     cause : str
-        Short name of the cause: ``'singular_velocity'``, ``'singular_contact'``
-        (the values of :attr:`Trajectory.status`).
+        Short name of the cause: a :class:`~wmr_casadi.status.Status` (``'singular_velocity'``,
+        ``'singular_contact'``, the values of :attr:`Trajectory.status`), or ``'placement'`` where
+        the state after a contact transfer at the start cannot be placed.
     """
 
     def __init__(self, message: str, *, t: float, cause: str):

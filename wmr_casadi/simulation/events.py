@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..interrupts import Interrupted
+from ..status import Status
 from ..fields import Settings, setting
 from ..geometry.clearance import Candidate, contact_for_pose, torus_points
 from .dae import scaled_dae
@@ -470,7 +471,7 @@ class _Pieces:
             self.keep(run, k)       # the samples before the crossing
             if found is None:
                 ta, tb = hit.start.t, hit.tb
-                stop = ("integrator", f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} "
+                stop = (Status.INTEGRATOR, f"wheel {wheel + 1} meets the ground at a second point {_pt(cand.point)} "
                                       f"between t = {ta:.6g} and {tb:.6g} s, but the time of the contact could not be "
                                       f"located (the integrator failed on the way, or the second contact forms below "
                                       f"the ground); the run stops at t = {ta:.6g} s")
@@ -502,7 +503,7 @@ class _Pieces:
         model, s = self.model, self.settings
         t_star, xe, cd = found.t, found.x, found.candidate
         if len(self.events) >= s.max_events:
-            return None, ("events", f"wheel {wheel + 1}: more than {s.max_events} contact transfers by "
+            return None, (Status.EVENTS, f"wheel {wheel + 1}: more than {s.max_events} contact transfers by "
                                     f"t = {t_star:.6g} s")
         old_q = xe[model.slices[wheel]].copy()
         R, c, normal = model.poses(xe[None])
@@ -513,14 +514,14 @@ class _Pieces:
         try:
             z_new = np.asarray(model.velocities(x_new, t_star), float).ravel()
         except Exception as exc:  # the velocity system singular at the new contact: a stop, named
-            return None, ("singular_velocity", f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} "
+            return None, (Status.SINGULAR_VELOCITY, f"wheel {wheel + 1}: after moving its contact to {_pt(cd.point)} "
                                                f"at t = {t_star:.6g} s: {exc}")
         rate, _ = self.loop.opening(x_new, z_new, t_star, wheel, old_q[:2], cd.point)
         speed = float(np.linalg.norm(model.twists(x_new, z_new, t_star)[1][wheel]))
         if rate <= OPENING * max(speed, 1e-3):
             how = (f"the old point would go {-rate:.3g} m/s into the ground" if rate < 0 else
                    f"the old point does not lift off (it opens at {rate:.2g} m/s): the wheel would roll on both")
-            return None, ("wedged", f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
+            return None, (Status.WEDGED, f"wheel {wheel + 1} is wedged at t = {t_star:.6g} s: it touches the ground at "
                                     f"{_pt(old_point)} and at {_pt(cd.point)}, and the motion closes both ({how}); "
                                     f"a rigid wheel with one contact point has no motion here")
         self.events.append(ContactEvent(t_star, wheel, old_point, cd.point.copy(), old_q[:2].copy(), cd.uv.copy(),

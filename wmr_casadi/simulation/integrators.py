@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..interrupts import Interrupted, swallowed, watch
+from ..status import Status
 from ..errors import InputError
 from ..fields import Settings, setting
 from ..progress import as_progress
@@ -184,7 +185,7 @@ def _interrupted_run(times: np.ndarray, xs: list, zs: list, exc: Interrupted) ->
         xs = list(xs) + list(exc.partial[0])
         zs = list(zs) + list(exc.partial[1])
     k = len(xs)
-    exc.partial = GridRun(times[:k], np.array(xs).reshape(k, -1), np.array(zs).reshape(k, -1), "interrupted",
+    exc.partial = GridRun(times[:k], np.array(xs).reshape(k, -1), np.array(zs).reshape(k, -1), Status.INTERRUPTED,
                           {"steps": -1})
     return exc
 
