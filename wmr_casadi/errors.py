@@ -28,6 +28,38 @@ class InputTypeError(WmrError, TypeError):
     """An argument or a scenario key has the wrong type."""
 
 
+class UnreadableFileError(InputError):
+    """A file its reader (numpy, tifffile, GDAL) cannot read: damaged, truncated, or not of its format.
+
+    Raised where the reader fails, so that a caller tells it from other bad input by its type.
+
+    Parameters
+    ----------
+    message : str
+        The whole message, naming the file.
+    path : str or Path, optional
+        The file.
+    reason : str, optional
+        What went wrong, without the label naming the file (for a caller that words the message anew).
+
+    Attributes
+    ----------
+    path : str or None
+        The file.
+    reason : str or None
+        What went wrong, without the label naming the file.
+    """
+
+    def __init__(self, message: str, *, path: Any = None, reason: str | None = None):
+        super().__init__(message)
+        self.path = None if path is None else str(path)
+        self.reason = reason
+
+
+class FileOpenError(UnreadableFileError):
+    """The reader cannot open the file at all: a format it does not know, or a damaged header."""
+
+
 class SimulationError(WmrError, RuntimeError):
     """A run failed at its start, so there is no trajectory to return.
 

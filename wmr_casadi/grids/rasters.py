@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import FileOpenError, InputError, InputTypeError, UnreadableFileError, describe
 
 __all__ = ["GDAL_HINT", "RasterGrid", "read_raster", "fill_holes", "rasterio_module", "utm_crs",
            "looks_like_degrees"]
@@ -67,6 +67,7 @@ def rasterio_module():
         import rasterio
         import rasterio.crs
         import rasterio.enums
+        import rasterio.errors
         import rasterio.fill
         import rasterio.transform
         import rasterio.warp
@@ -178,9 +179,13 @@ def _window(rio, ds, bounds, src: str):
     return rio.windows.Window(c0, r0, c1 - c0, r1 - r0)
 
 
-def _read_band(rio, ds, b: int, window):
+def _read_band(rio, ds, b: int, window, src: str):
     """Heights as float64 with NaN where GDAL's mask (nodata in the band's type, masks) says no data."""
-    data = ds.read(b, window=window, masked=True)
+    try:
+        data = ds.read(b, window=window, masked=True)
+    except rio.errors.RasterioError as exc:  # a damaged or truncated file that GDAL could open
+        reason = f"GDAL cannot read band {b}: {exc.__cause__ or exc}"
+        raise UnreadableFileError(f"{src}: {reason}", path=ds.name, reason=reason) from None
     z = np.asarray(data.data, dtype=float) * float(ds.scales[b - 1]) + float(ds.offsets[b - 1])
     z[np.ma.getmaskarray(data)] = np.nan
     return z
@@ -219,9 +224,13 @@ def read_raster(path: str | Path, *, band=None, crop=None, crs=None, xy_scale: f
 
     Raises
     ------
+    FileOpenError
+        A file GDAL cannot open.
+    UnreadableFileError
+        A file GDAL opens but cannot read (damaged, truncated).
     InputError
-        A file GDAL cannot open, a rotated or ungeoreferenced raster, a bad
-        band, a CRS that cannot be made metric, holes in a raster to reproject.
+        A rotated or ungeoreferenced raster, a bad band, a CRS that cannot be
+        made metric, holes in a raster to reproject.
     """
     src = f"DEM file {str(path)!r}"
     rio = _need_rasterio(src, "reading this raster")
@@ -229,7 +238,8 @@ def read_raster(path: str | Path, *, band=None, crop=None, crs=None, xy_scale: f
         with rio.Env(AAIGRID_DATATYPE="Float64"):  # GDAL reads ESRI ASCII grids as float32 otherwise
             ds = rio.open(path)
     except Exception as exc:  # RasterioIOError for anything GDAL cannot open
-        raise InputError(f"{src}: GDAL cannot open it: {exc}") from None
+        reason = f"GDAL cannot open it: {exc}"
+        raise FileOpenError(f"{src}: {reason}", path=path, reason=reason) from None
     with ds:
         b = _band_index(ds, band, src)
         t = ds.transform
@@ -277,7 +287,7 @@ def _plain(rio, ds, b, crop, factor, crs_text, src) -> RasterGrid:
                              f"x in [{full.left * factor:g}, {full.right * factor:g}], "
                              f"y in [{min(full.bottom, full.top) * factor:g}, {max(full.bottom, full.top) * factor:g}] m")
         window = _window(rio, ds, bounds, src)
-    z = _read_band(rio, ds, b, window)
+    z = _read_band(rio, ds, b, window, src)
     transform = ds.transform if window is None else ds.window_transform(window)
     x, y = _centres(transform, *z.shape)
     z = z.T
@@ -333,7 +343,7 @@ def _warp(rio, ds, b, crop, target, fill, keep_holes, src) -> RasterGrid:
                              f"y in [{inner[1] * factor:.10g}, {inner[3] * factor:.10g}] m")
         sb = rio.warp.transform_bounds(target, ds.crs, *box, densify_pts=21)
         window = _window(rio, ds, sb, src)
-    zs = _read_band(rio, ds, b, window)
+    zs = _read_band(rio, ds, b, window, src)
     filled = 0
     holes = np.isnan(zs)
     if holes.any() and not keep_holes:
