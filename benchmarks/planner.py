@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
-from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.geometry.dem import DEMTerrain  # noqa: E402
 from wmr_casadi.planning.planner import Planner  # noqa: E402
 from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
 from wmr_casadi.simulation import jit  # noqa: E402

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / "problems"))
 
 from make_bumps import bumps  # noqa: E402
 from wmr_casadi.scenarios.loader import load_scenario  # noqa: E402
-from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.geometry.dem import DEMTerrain  # noqa: E402
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator  # noqa: E402
 

@@ -24,7 +24,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.geometry.dem import DEMTerrain  # noqa: E402
 from wmr_casadi.grids.files import read_dem, write_grid  # noqa: E402
 from wmr_casadi.grids.rasters import rasterio_module  # noqa: E402
 from wmr_casadi.models.vehicle import Vehicle  # noqa: E402

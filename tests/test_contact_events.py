@@ -15,7 +15,7 @@ import pytest
 
 from helpers import DEFAULT, n_steps, slip_away_from_transfers
 from wmr_casadi.geometry.surfaces import Torus
-from wmr_casadi.geometry.terrain import ExpressionTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
 from wmr_casadi.simulation.events import EventSettings
 from wmr_casadi.simulation.wheel import WheelSimulator
 

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi.geometry.terrain import DEMTerrain, local_origin
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.terrain import local_origin
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.results.trajectory import Trajectory
 from wmr_casadi.simulation.vehicle import VehicleSimulator

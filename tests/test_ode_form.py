@@ -21,7 +21,8 @@ from wmr_casadi.models.designs import design
 from wmr_casadi.errors import InputError, SimulationError
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 from helpers import tol_unit

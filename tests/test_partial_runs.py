@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 
 from wmr_casadi.geometry.surfaces import Torus
-from wmr_casadi.geometry.terrain import ExpressionTerrain, FlatTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.progress import Progress
 from wmr_casadi.simulation import integrators

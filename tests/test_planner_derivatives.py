@@ -17,7 +17,8 @@ import pytest
 
 from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
 from wmr_casadi.planning.planner import Planner
-from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
 from wmr_casadi.models.vehicle import Vehicle
 
 BUMPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"

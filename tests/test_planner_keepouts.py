@@ -19,7 +19,9 @@ import numpy as np
 import pytest
 
 from wmr_casadi.errors import InputError
-from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.planning.keepouts import KeepOut, keepouts_from_terrain
 from wmr_casadi.planning.obstacles import signed_distance
 from wmr_casadi.scenarios.loader import load_scenario

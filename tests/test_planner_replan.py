@@ -136,7 +136,7 @@ def test_set_goal_refuses_a_change_of_structure_or_a_goal_off_the_map(goal_plann
 # spline evaluations, as parameters instead of constants): equal iterates to round-off.
 
 def _mound_dem(terrain, height=0.03):
-    from wmr_casadi.geometry.terrain import DEMTerrain
+    from wmr_casadi.geometry.dem import DEMTerrain
     X, Y = np.meshgrid(terrain.x, terrain.y, indexing="ij")
     z = terrain.z + height * np.exp(-((X - 0.15) ** 2 + (Y - 1.5) ** 2) / 0.3 ** 2)
     return DEMTerrain(terrain.x + terrain.origin[0], terrain.y + terrain.origin[1], z, degree=terrain.degree,

@@ -38,8 +38,9 @@ FACADE = ["WmrError", "InputError", "InputTypeError", "PlacementError", "Simulat
 DEFINED_IN = {
     "wmr_casadi.errors": ["InputError", "InputTypeError", "PlacementError", "SimulationError", "WmrError"],
     "wmr_casadi.geometry.surfaces": ["Surface", "Torus"],
-    "wmr_casadi.geometry.terrain": ["BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain",
-                                    "InclinedPlane", "RampTerrain", "Terrain"],
+    "wmr_casadi.geometry.terrain": ["BicubicPatch", "FlatTerrain", "InclinedPlane", "RampTerrain", "Terrain"],
+    "wmr_casadi.geometry.dem": ["DEMTerrain"],
+    "wmr_casadi.geometry.expressions": ["ExpressionTerrain"],
     "wmr_casadi.grids.files": ["read_dem", "read_grid", "write_grid"],
     "wmr_casadi.grids.generate": ["generate_terrain"],
     "wmr_casadi.results.audit": ["audit_poses"],

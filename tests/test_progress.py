@@ -25,7 +25,8 @@ from wmr_casadi.apps.cli import main
 from wmr_casadi.progress import Progress, as_progress
 from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.surfaces import Torus
-from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle, steering_for_rates
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 from wmr_casadi.simulation.wheel import WheelSimulator

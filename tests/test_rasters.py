@@ -20,7 +20,7 @@ from rasterio.enums import Resampling  # noqa: E402
 from rasterio.warp import reproject, transform as warp_transform  # noqa: E402
 
 from wmr_casadi.errors import InputError, InputTypeError  # noqa: E402
-from wmr_casadi.geometry.terrain import DEMTerrain  # noqa: E402
+from wmr_casadi.geometry.dem import DEMTerrain  # noqa: E402
 from wmr_casadi.grids.files import read_dem, read_grid  # noqa: E402
 from wmr_casadi.grids.rasters import utm_crs  # noqa: E402
 from wmr_casadi.scenarios.schema import Section  # noqa: E402

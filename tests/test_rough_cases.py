@@ -18,7 +18,7 @@ import pytest
 
 from wmr_casadi import DEMTerrain, Vehicle, VehicleSimulator
 from wmr_casadi.geometry.surfaces import Torus
-from wmr_casadi.geometry.terrain import ExpressionTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
 from wmr_casadi.grids.generate import generate_terrain
 from wmr_casadi.results.audit import clearance_check
 from wmr_casadi.simulation.events import EventSettings

@@ -17,7 +17,8 @@ import pytest
 from wmr_casadi.results.audit import audit_poses
 from wmr_casadi.errors import InputError, InputTypeError
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.geometry.terrain import DEMTerrain, FlatTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from helpers import assert_one_error_line, run_cli
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

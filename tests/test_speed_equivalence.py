@@ -11,7 +11,7 @@ from wmr_casadi.simulation import jit
 from wmr_casadi.simulation import lookups
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.models.signals import as_signal
-from wmr_casadi.geometry.terrain import DEMTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 

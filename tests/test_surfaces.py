@@ -24,7 +24,7 @@ import pytest
 
 from wmr_casadi.errors import InputError, InputTypeError
 from wmr_casadi.geometry.surfaces import Surface, Torus
-from wmr_casadi.geometry.terrain import ExpressionTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
 
 RTOL = 1e-12  # round-off of an exact AD graph in double precision (see module docstring)
 

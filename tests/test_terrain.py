@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 from wmr_casadi.errors import InputError, InputTypeError
-from wmr_casadi.geometry.terrain import BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
+from wmr_casadi.geometry.terrain import BicubicPatch, FlatTerrain, InclinedPlane, RampTerrain
 
 RTOL = 1e-12  # round-off of an exact AD graph (see module docstring)
 

@@ -22,7 +22,7 @@ from wmr_casadi.errors import InputError, InputTypeError
 from wmr_casadi.scenarios.schema import Section
 from wmr_casadi.scenarios.sections import build_terrain
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.geometry.terrain import DEMTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
 from wmr_casadi.grids.files import read_grid, resample_grid, write_grid
 from wmr_casadi.grids.generate import generate_terrain
 from helpers import write_toml

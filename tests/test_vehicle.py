@@ -28,7 +28,9 @@ import pytest
 from wmr_casadi.errors import PlacementError, SimulationError
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain, InclinedPlane
 from wmr_casadi.models.vehicle import Vehicle, VehicleParams, steering_for_rates
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 from helpers import M, Rx, Ry, Rz, n_steps, rodrigues, tol_unit, vee_skew

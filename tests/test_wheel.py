@@ -24,7 +24,9 @@ from wmr_casadi.geometry.contact import ContactModel
 from wmr_casadi.errors import InputError, InputTypeError, SimulationError
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.geometry.surfaces import Torus
-from wmr_casadi.geometry.terrain import DEMTerrain, ExpressionTerrain, FlatTerrain
+from wmr_casadi.geometry.dem import DEMTerrain
+from wmr_casadi.geometry.expressions import ExpressionTerrain
+from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.results.trajectory import Trajectory
 from wmr_casadi.simulation.wheel import WheelSimulator
 from helpers import n_steps

@@ -22,8 +22,9 @@ import importlib
 _SOURCES = {
     ".errors": ("InputError", "InputTypeError", "PlacementError", "SimulationError", "WmrError"),
     ".geometry.surfaces": ("Surface", "Torus"),
-    ".geometry.terrain": ("BicubicPatch", "DEMTerrain", "ExpressionTerrain", "FlatTerrain", "InclinedPlane",
-                          "RampTerrain", "Terrain"),
+    ".geometry.terrain": ("BicubicPatch", "FlatTerrain", "InclinedPlane", "RampTerrain", "Terrain"),
+    ".geometry.dem": ("DEMTerrain",),
+    ".geometry.expressions": ("ExpressionTerrain",),
     ".grids.files": ("read_dem", "read_grid", "write_grid"),
     ".grids.generate": ("generate_terrain",),
     ".results.audit": ("audit_poses",),

@@ -371,7 +371,7 @@ class SpanBounds:
     """Upper bounds of a spline terrain's height and concave curvature on each knot span.
 
     From the span polynomials ``h = sum P[a, b] s^a t^b`` (``s, t`` in [0, 1] on a span, see
-    :meth:`~wmr_casadi.geometry.terrain.DEMTerrain.span_table`): a polynomial is at most its
+    :meth:`~wmr_casadi.geometry.dem.DEMTerrain.span_table`): a polynomial is at most its
     constant term plus its positive other coefficients there, so
 
     * ``hmax`` bounds the height on the span;
@@ -430,7 +430,7 @@ class SpanBounds:
 
 def span_index(d: dict, v, axis: int) -> np.ndarray:
     """Span numbers along ``axis`` (0: x, 1: y) of the coordinates ``v``, by the rule of
-    :meth:`~wmr_casadi.geometry.terrain.DEMTerrain.span_arrays` ``d`` (clamped to the grid)."""
+    :meth:`~wmr_casadi.geometry.dem.DEMTerrain.span_arrays` ``d`` (clamped to the grid)."""
     if d["uniform"]:
         i = np.floor((np.asarray(v) - d["origin"][axis]) / d["step"][axis]).astype(int) - d["off"]
     else:

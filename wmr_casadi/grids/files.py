@@ -1,12 +1,12 @@
 """Terrain (DEM) files: reading height grids in common formats, and writing them.
 
 :func:`read_grid` returns the arrays ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny)
-of :class:`~wmr_casadi.terrain.DEMTerrain`, with ``z[i, j]`` the height at
+of :class:`~wmr_casadi.geometry.dem.DEMTerrain`, with ``z[i, j]`` the height at
 ``(x[i], y[j])``, ``x`` and ``y`` strictly increasing, all in metres.  The
 format is chosen by the file's extension:
 
 ``.npz``
-    Arrays ``x``, ``y``, ``z`` as above (:func:`wmr_casadi.terrain.load_dem`).
+    Arrays ``x``, ``y``, ``z`` as above (:func:`wmr_casadi.grids.npz.load_dem`).
 ``.npy``
     The array ``z`` alone, shape (nx, ny), ``z[i, j]`` at ``(x[i], y[j])``;
     the caller gives the axes (``x`` and ``y``, or ``origin`` and ``spacing``).
@@ -214,7 +214,7 @@ def read_dem(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cro
         A new spacing ``d`` or ``(dx, dy)`` in metres: the grid
         ``x[0] + dx * k <= x[-1]`` (likewise y), heights from the bicubic
         not-a-knot spline of the (cropped) data, the same spline as
-        :class:`~wmr_casadi.terrain.DEMTerrain` of degree 3.
+        :class:`~wmr_casadi.geometry.dem.DEMTerrain` of degree 3.
     z_scale : float
         Factor from the file's height unit to metres, > 0.
     xy_scale : float, optional

@@ -1,6 +1,6 @@
 """Tensor B-splines through a grid, in numpy: the basis, not-a-knot knots, the interpolating fit, regular axes.
 
-The fit is the one of :class:`wmr_casadi.geometry.terrain.DEMTerrain` and of
+The fit is the one of :class:`wmr_casadi.geometry.dem.DEMTerrain` and of
 :func:`wmr_casadi.grids.files.resample_grid`, written once here.  Its memory follows from the
 grid's size alone, so it is estimated (:func:`fit_memory`, :func:`span_table_memory`) and checked
 against :func:`wmr_casadi.resources.memory_limit` before anything is allocated.

@@ -24,7 +24,8 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError, InputTypeError, describe, finite_number
-from ..geometry.terrain import DEMTerrain, Terrain
+from ..geometry.dem import DEMTerrain
+from ..geometry.terrain import Terrain
 from ..grids.survey import principal_curvatures
 from .obstacles import Obstacle, check_clear, point_text
 from .settings import Limits
@@ -88,7 +89,7 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
     Parameters
     ----------
     terrain : Terrain
-        Any height field; a :class:`~wmr_casadi.geometry.terrain.DEMTerrain` is sampled at its nodes
+        Any height field; a :class:`~wmr_casadi.geometry.dem.DEMTerrain` is sampled at its nodes
         (unless ``keepout_spacing`` is given), with the spline's exact derivatives.
     avoid_slope_above : float, optional
         Largest slope ``|grad h|`` (> 0, dimensionless: 0.3 is 16.7 degrees) outside the keep-outs.

@@ -9,7 +9,9 @@ from typing import Iterator
 import numpy as np
 from ..errors import InputError, InputTypeError, WmrError, describe
 from ..simulation.integrators import IntegratorOptions
-from ..geometry.terrain import BicubicPatch, DEMTerrain, ExpressionTerrain, FlatTerrain, InclinedPlane, RampTerrain, Terrain
+from ..geometry.dem import DEMTerrain
+from ..geometry.expressions import ExpressionTerrain
+from ..geometry.terrain import BicubicPatch, FlatTerrain, InclinedPlane, RampTerrain, Terrain
 from .schema import Section
 
 
