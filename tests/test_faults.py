@@ -23,7 +23,7 @@ from wmr_casadi.apps import cli
 from wmr_casadi.apps.outputs import OutputFolder, strict
 from wmr_casadi.apps.sweep import run_sweep
 from wmr_casadi.errors import InputError, InputTypeError, describe, echo, finite_number
-from wmr_casadi.interrupts import Interrupted
+from wmr_casadi.interrupts import Interrupted, received, watch
 from wmr_casadi.progress import Progress
 from wmr_casadi.results.trajectory import Trajectory
 from wmr_casadi.simulation import integrators, jit
@@ -150,6 +150,68 @@ def test_keyboard_interrupt_propagates_from_simulate_with_the_run_so_far(tmp_pat
     part = caught.value.partial
     assert isinstance(part, Trajectory) and part.status == "interrupted" and not part.success
     assert len(part.t) >= 2 and part.t[-1] < scen.t_end and "interrupted at t = " in part.message
+
+
+def test_a_callers_own_sigint_handler_is_counted_only_when_it_raises():
+    """A handler of the caller's own is wrapped while a watch is active: the ``KeyboardInterrupt`` it
+    raises is counted (once, however many watches are nested), a signal it only takes note of is not,
+    and the handler is put back after the block."""
+    noted = []
+
+    def note(signum, frame):
+        noted.append(signum)
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    def deliver():
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(100):  # Python runs the handler between bytecodes
+            time.sleep(0.01)
+
+    old = signal.signal(signal.SIGINT, note)
+    try:
+        with watch() as w:
+            deliver()
+        assert noted and not w.fired and signal.getsignal(signal.SIGINT) is note
+        signal.signal(signal.SIGINT, stop)
+        before = received()
+        with watch() as outer:
+            with watch() as inner:
+                with pytest.raises(KeyboardInterrupt):
+                    deliver()
+        assert inner.fired and outer.fired and received() == before + 1
+        assert signal.getsignal(signal.SIGINT) is stop
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def test_an_interrupt_by_the_callers_own_handler_ends_simulate_with_the_run_so_far(tmp_path, monkeypatch):
+    """IDAS reports the interrupt as a failure whose text alone names it; the count tells it instead."""
+    scen = load_scenario(long_run(tmp_path))
+    veh = scen.vehicle()
+    placement = veh.place(**scen.initial)
+    sim = VehicleSimulator(veh, scen.inputs, scen.options)
+
+    def never(*args):
+        raise AssertionError("an interrupt was retried sample by sample")
+
+    def own(signum, frame):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(integrators, "_step_by_step", never)
+    old = signal.signal(signal.SIGINT, own)
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt) as caught:
+            sim.simulate(placement, scen.t_end, scen.dt_out)
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, old)
+    assert isinstance(caught.value, Interrupted)
+    part = caught.value.partial
+    assert isinstance(part, Trajectory) and part.status == "interrupted" and len(part.t) >= 2
 
 
 def test_keyboard_interrupt_propagates_from_the_planner(tmp_path):

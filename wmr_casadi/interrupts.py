@@ -3,10 +3,11 @@
 CasADi looks for Ctrl-C inside IDAS's residual and IPOPT's callbacks, and turns
 the ``KeyboardInterrupt`` it finds into a solver failure (``IDA_RES_FAIL``,
 ``NonIpopt_Exception_Thrown``).  Taken for a failure, an interrupt would be
-retried or reported as an infeasible problem.  :func:`watch` counts the
-signals that arrive while it is active, so that the code around a solver call
-can tell an interrupt from a failure and raise :class:`Interrupted`, a
-``KeyboardInterrupt`` that carries what was computed up to there.
+retried or reported as an infeasible problem.  CasADi's error says so only in
+its text, so :func:`watch` counts the signals that arrive while it is active:
+the code around a solver call tells an interrupt from a failure by the count
+and raises :class:`Interrupted`, a ``KeyboardInterrupt`` that carries what was
+computed up to there.
 
 This is the base layer: it imports nothing of the package.
 """
@@ -18,9 +19,9 @@ import signal
 import threading
 from typing import Any, Callable, Iterator
 
-__all__ = ["Interrupted", "Watch", "watch", "on_signal", "received", "swallowed", "interruptible"]
+__all__ = ["Interrupted", "Watch", "watch", "on_signal", "received", "interruptible"]
 
-_received = 0  # signals seen by on_signal since the process started
+_received = 0  # signals counted since the process started (by on_signal, or a handler watch wrapped)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -44,7 +45,7 @@ def on_signal(signum: int, frame: Any) -> None:
 
 
 def received() -> int:
-    """How many signals :func:`on_signal` has handled since the process started."""
+    """How many signals were counted since the process started (:func:`on_signal`, handlers :func:`watch` wraps)."""
     return _received
 
 
@@ -66,42 +67,45 @@ def watch() -> Iterator[Watch]:
 
     In the main thread, with Python's default SIGINT handler in place, the
     handler is replaced by :func:`on_signal` for the block (it still raises
-    ``KeyboardInterrupt``) and put back after; elsewhere (another thread, a
-    handler of the caller's own, SIGINT ignored) the handler is left alone and
-    only signals that :func:`on_signal` handles are counted.
+    ``KeyboardInterrupt``) and put back after; a handler of the caller's own is
+    wrapped for the block, so that a ``KeyboardInterrupt`` it raises is counted
+    too.  Elsewhere (another thread, SIGINT ignored) the handler is left alone:
+    no Python handler runs there, so no solver sees an interrupt.
 
     Yields
     ------
     Watch
         ``fired`` tells whether a signal arrived.
     """
-    mine = (threading.current_thread() is threading.main_thread()
-            and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
-    if mine:
-        signal.signal(signal.SIGINT, on_signal)
+    previous = signal.getsignal(signal.SIGINT) if threading.current_thread() is threading.main_thread() else None
+    if previous is signal.default_int_handler:
+        replaced = on_signal
+    elif callable(previous) and previous is not on_signal and not getattr(previous, "counts_interrupts", False):
+        replaced = _counting(previous)
+    else:  # not the main thread, SIG_IGN or SIG_DFL, or already counted
+        replaced = None
+    if replaced is not None:
+        signal.signal(signal.SIGINT, replaced)
     try:
         yield Watch()
     finally:
-        if mine:
-            signal.signal(signal.SIGINT, signal.default_int_handler)
+        if replaced is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
-def swallowed(w: Watch, exc: BaseException | None = None, printed: list | None = None) -> bool:
-    """True if a solver failure (or a solver that returned) was really an interrupt.
+def _counting(handler: Callable) -> Callable:
+    """``handler`` that counts the ``KeyboardInterrupt`` it raises, as :func:`on_signal` does."""
 
-    Parameters
-    ----------
-    w : Watch
-        The watch around the solver call.
-    exc : exception, optional
-        The solver's exception, if it raised.
-    printed : list of str, optional
-        What the solver wrote to stderr (CasADi names ``KeyboardInterrupt`` there).
-    """
-    if w.fired:
-        return True
-    texts = ([str(exc)] if exc is not None else []) + list(printed or [])
-    return any("KeyboardInterrupt" in t for t in texts)
+    def counted(signum: int, frame: Any) -> Any:
+        global _received
+        try:
+            return handler(signum, frame)
+        except KeyboardInterrupt:
+            _received += 1
+            raise
+
+    counted.counts_interrupts = True  # a nested watch does not wrap it again (one signal, one count)
+    return counted
 
 
 def interruptible(func: Callable) -> Callable:

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from . import lookups
-from ..interrupts import Interrupted, swallowed, watch
+from ..interrupts import Interrupted, watch
 from ..errors import InputError
 from ..fields import Settings, setting
 from .jit import compiled, compiled_on_demand
@@ -159,8 +159,8 @@ def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict, str 
         try:
             with captured_stderr(sink):
                 trigger()
-        except RuntimeError as exc:
-            interrupted = swallowed(w, exc, sink)
+        except RuntimeError as exc:  # a solver failure, or CasADi's report of a counted interrupt
+            interrupted = w.fired
             if not interrupted:
                 failed = clean_message(exc, sink)
         except KeyboardInterrupt:
