@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..interrupts import Interrupted, swallowed, watch
+from ..interrupts import Interrupted, watch
 from ..status import Status
 from ..errors import InputError
 from ..fields import Settings, setting
@@ -158,8 +158,8 @@ def _call(F, args: dict, sink: list) -> tuple[np.ndarray, np.ndarray, dict, str 
         try:
             with captured_stderr(sink):
                 trigger()
-        except RuntimeError as exc:
-            interrupted = swallowed(w, exc, sink)
+        except RuntimeError as exc:  # a solver failure, or CasADi's report of a counted interrupt
+            interrupted = w.fired
             if not interrupted:
                 failed = clean_message(exc, sink)
         except KeyboardInterrupt:
