@@ -34,7 +34,7 @@ from .description import VehicleDescription, Wheel
 from ..errors import InputError
 from .vehicle import VehicleParams
 
-__all__ = ["DESIGNS", "design", "DesignRun", "Comparison", "compare_designs"]
+__all__ = ["DESIGNS", "design"]
 
 #: Caster trail of ``disk_vla_caster``, relative to ``ls``: its wheel centre trails the steering axis.
 CASTER_TRAIL = 0.1

@@ -27,7 +27,7 @@ from ..errors import InputError, InputTypeError, describe, finite_number
 from ..geometry.dem import DEMTerrain
 from ..geometry.terrain import Terrain
 from ..grids.survey import principal_curvatures
-from .obstacles import Obstacle, check_clear, point_text
+from .obstacles import Obstacle, check_clear
 from .settings import Limits
 
 __all__ = ["KeepOut", "keepouts_from_terrain", "DEFAULT_SPACING", "MAX_SAMPLES"]

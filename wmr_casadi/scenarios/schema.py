@@ -17,7 +17,7 @@ from ..errors import InputError, InputTypeError, WmrError, describe, not_a_file
 from ..fields import check_value, setting_specs
 from ..models.signals import as_signal
 
-__all__ = ["load_scenario", "scenario_from_dict", "UnknownKeyError", "WheelScenario", "Section", "build_terrain"]
+__all__ = ["UnknownKeyError", "Section", "read_toml", "check_sections"]
 
 INF = float("inf")
 S = TypeVar("S")
