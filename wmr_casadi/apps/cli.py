@@ -1,5 +1,5 @@
 """Command line: ``wmr simulate FILE --out DIR``, ``wmr plan FILE --out DIR``, ``wmr sweep FILE --set ...``,
-``wmr animate NPZ --out GIF``, ``wmr compare FILE --out DIR``, ``wmr terrain generate ...``.
+``wmr animate NPZ --out GIF``, ``wmr view NPZ --out HTML``, ``wmr compare FILE --out DIR``, ``wmr terrain generate ...``.
 
 Errors are printed as one line on stderr (``wmr: error: ...``) with a non-zero
 exit status and no traceback; ``--debug`` shows the traceback.
@@ -85,7 +85,9 @@ def cmd_simulate(args) -> int:
         # path.geojson, and the path over the DEM's hillshade unless the figures are off
         write_path_outputs(traj, folder.dir, "path_map.png" if args.figures else None)
         if args.figures and (traj.success or len(traj.t) >= 5):
+            from .view import write_run_view
             traj.plot(folder.dir)
+            write_run_view(traj, folder / "view.html", f"wmr simulate: {Path(args.file).name}")
         folder.commit()
     if not traj.success:
         print(traj.summary())
@@ -95,7 +97,7 @@ def cmd_simulate(args) -> int:
     print(f"scenario {args.file}")
     print(traj.summary())
     print(f"total wall time including model build {wall:.3f} s")
-    what = "figures" if args.figures else "path.geojson (no figures: --no-figures)"
+    what = "figures and view.html" if args.figures else "path.geojson (no figures: --no-figures)"
     print(f"wrote {out / 'trajectory.npz'} and {what} in {_where(args, out)}")
     return 0
 
@@ -137,6 +139,8 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
             summary["compare_max_tilt"] = compare.max_tilt()
         write_json(folder / "summary.json", summary)
         plan.plot(folder.dir, compare)
+        from .view import write_plan_view
+        write_plan_view(plan, folder / "view.html", f"wmr plan: {Path(scen.path).name}")
         folder.commit()
     print(f"scenario {scen.path}")
     m = summary
@@ -150,7 +154,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     if compare is not None:
         print(f"straight drive for comparison: largest tilt {summary['compare_max_tilt']:.4g} rad")
     written = ["plan.npz"] + (["trajectory.npz"] if plan.simulation is not None else []) + ["summary.json"]
-    print(f"wrote {', '.join(written)} and figures in {where}")
+    print(f"wrote {', '.join(written)}, figures and view.html in {where}")
     if not plan.success:
         say_error(plan.message + f" (best iterate written to {out / 'plan.npz'})")
         return 1
@@ -190,6 +194,15 @@ def cmd_animate(args) -> int:
                                           dpi=args.dpi, progress=_progress(args)))
     ground = "" if traj.terrain_z is not None else " (the file holds no terrain heights: no ground drawn)"
     print(f"wrote {out}{ground}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .view import run_view
+    color = None if args.color.lower() == "none" else args.color
+    out = run_view(args.file, args.out, terrain=args.terrain, color=color, exaggeration=args.exaggeration,
+                   frames=args.frames)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, plotly.js inside: opens offline)")
     return 0
 
 
@@ -324,6 +337,18 @@ def main(argv=None) -> int:
     p.add_argument("--dpi", type=int, default=80, help="resolution of the frames (default: 80)")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=cmd_animate)
+    p = sub.add_parser("view", help="write an interactive 3-D page (one HTML file, opens offline) of a "
+                       "trajectory.npz or plan.npz")
+    p.add_argument("file", help="trajectory.npz (wmr simulate, wmr plan) or plan.npz (wmr plan)")
+    p.add_argument("--out", default=None, help="the page (.html; default: view.html beside FILE)")
+    p.add_argument("--terrain", default=None, metavar="DEM",
+                   help="draw this DEM file's nodes around the motion as the ground (default: the coarse heights "
+                        "the run stores)")
+    p.add_argument("--color", default="tilt", metavar="SIGNAL",
+                   help="colour the contact paths by tilt (default), slip_speed, kmin, time, a signal name or none")
+    p.add_argument("--exaggeration", type=float, default=1.0, help="draw the heights this many times (default: 1)")
+    p.add_argument("--frames", type=int, default=None, help="animation frames (default: up to 120)")
+    p.set_defaults(func=cmd_view)
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:

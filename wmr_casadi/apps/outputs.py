@@ -31,9 +31,9 @@ PLAN_FIGURES = ("plan_inputs.png", "plan_tilts.png", "plan_path.png", "plan_map.
 SWEEP_RUN_FIGURES = "run[0-9]*_*.png"
 #: The files each command owns in its --out folder (glob patterns; ``!`` marks kinds it leaves alone).
 OWNS = {
-    "simulate": ("trajectory.npz", "path.geojson", "*.png", *(f"!{name}" for name in PLAN_FIGURES),
+    "simulate": ("trajectory.npz", "path.geojson", "view.html", "*.png", *(f"!{name}" for name in PLAN_FIGURES),
                  "!compare_*.png", "!sweep.png", f"!{SWEEP_RUN_FIGURES}"),
-    "plan": ("plan.npz", "trajectory.npz", "path.geojson", "summary.json", *PLAN_FIGURES),
+    "plan": ("plan.npz", "trajectory.npz", "path.geojson", "summary.json", "view.html", *PLAN_FIGURES),
     "compare": ("compare.json", "compare_*.png"),
     "sweep": ("sweep.csv", "sweep.png", SWEEP_RUN_FIGURES),
 }

@@ -845,6 +845,26 @@ class DEMTerrain(JetTerrain):
         terrain.crs = g.crs
         return terrain
 
+    def show(self, *, exaggeration: float = 1.0, max_points: int | None = None):
+        """The DEM as an interactive 3-D scene (plotly): its nodes in hillshade colours at equal axis
+        scales (heights ``exaggeration`` times), in the file's coordinates; a grid of more than
+        ``max_points`` nodes (default 400 000) is thinned for display, as the figure says.
+
+        Returns
+        -------
+        plotly.graph_objects.Figure
+
+        Raises
+        ------
+        InputError
+            Without plotly (``pip install 'wmr-casadi[explore]'``), or for a bad value.
+        """
+        from ..viz.scene import MAX_POINTS, Ground, plotly_objects, scene_figure
+        plotly_objects("DEMTerrain.show()")
+        ground = Ground.from_grid(self.x, self.y, self.z, MAX_POINTS if max_points is None else max_points,
+                                  source="the DEM's nodes")
+        return scene_figure(ground, origin=self.file_origin, crs=self.crs, exaggeration=exaggeration)
+
 
 # Whitelist for terrain expressions read from scenario files (no eval of arbitrary code).
 _FUNCS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log,

@@ -217,3 +217,31 @@ class Plan:
         """
         from ..viz import plots
         return plots.finish_figures(plots.plot_plan(self, compare), out_dir, self.origin)
+
+    def show(self, color: Optional[str] = "tilt", *, exaggeration: float = 1.0, frames: Optional[int] = None,
+             time: Optional[float] = None):
+        """The plan as an interactive 3-D scene (plotly): its re-simulation moving over the ground (as
+        :meth:`Trajectory.show`), the planned P at the nodes, the goal and its tolerance, the obstacles
+        and keep-outs on the ground.
+
+        Parameters
+        ----------
+        color : str, optional
+            The re-simulation's contact paths coloured by this signal; ``"tilt"`` (the default) on a
+            scale from 0 to the tilt limit.
+        exaggeration, frames, time
+            As :meth:`Trajectory.show`.
+
+        Returns
+        -------
+        plotly.graph_objects.Figure
+
+        Raises
+        ------
+        InputError
+            Without plotly (``pip install 'wmr-casadi[explore]'``), or for a bad value.
+        """
+        from ..viz.scene import plotly_objects
+        plotly_objects("Plan.show()")
+        from ..results.views import plan_figure
+        return plan_figure(self, color=color, exaggeration=exaggeration, frames=frames, time=time)

@@ -453,6 +453,46 @@ class Trajectory:
         from ..viz.animation import animate
         return animate(self, out, **options)
 
+    def show(self, color: Optional[str] = None, *, exaggeration: float = 1.0, frames: Optional[int] = None,
+             time: Optional[float] = None, max_points: Optional[int] = None):
+        """The run as an interactive 3-D scene (plotly; in Jupyter it renders where it is returned).
+
+        The ground in hillshade colours at equal axis scales, each wheel as its torus and the platform
+        triangle at the slider's time (play/pause moves them), the contact paths, the wheel-centre paths,
+        P's path and the contact transfers (red diamonds), in the terrain file's coordinates.  On a DEM
+        the ground is its own nodes around the motion (thinned for display beyond ``max_points``, as
+        the figure says); ``fig.write_html(...)`` or ``wmr view`` makes a page of it.
+
+        Parameters
+        ----------
+        color : str, optional
+            Colour the contact paths by ``"tilt"``, ``"slip_speed"``, ``"kmin"``, ``"time"`` or any
+            name of :meth:`signal` (see :func:`~wmr_casadi.results.views.path_colours`); the hover
+            gives time and value.
+        exaggeration : float
+            Heights drawn this many times their scale (1: a true aspect ratio).
+        frames : int, optional
+            Animation frames (default ``min(N, 120)``; 0: no slider).
+        time : float, optional
+            The time at which the vehicle is first drawn (default the start).
+        max_points : int, optional
+            Largest number of ground nodes drawn (default 400 000).
+
+        Returns
+        -------
+        plotly.graph_objects.Figure
+
+        Raises
+        ------
+        InputError
+            Without plotly (``pip install 'wmr-casadi[explore]'``), for an unknown ``color`` or a bad value.
+        """
+        from ..viz.scene import MAX_POINTS, plotly_objects
+        plotly_objects("Trajectory.show()")
+        from .views import trajectory_figure
+        return trajectory_figure(self, color=color, exaggeration=exaggeration, frames=frames, time=time,
+                                 max_points=MAX_POINTS if max_points is None else max_points)
+
     def plot(self, out_dir: str | Path | None = None, show_terrain: bool = True) -> dict:
         """The paper's figures for this run; with ``out_dir``, also saved as PNG.
 

@@ -27,9 +27,11 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from ..errors import InputError, InputTypeError, describe, echo
+from ..errors import InputError, echo
 from ..progress import as_progress
 from .maps import label_file_coordinates
+# the wheels' meshes and the frame times are the interactive scene's too (viz.scene)
+from .meshes import frame_indices, positive_number, torus_mesh
 
 __all__ = ["animate", "frame_indices", "torus_mesh", "FORMATS"]
 
@@ -37,83 +39,6 @@ __all__ = ["animate", "frame_indices", "torus_mesh", "FORMATS"]
 FORMATS = (".gif", ".mp4")
 
 _WHEEL_COLOURS = (("tab:blue", "lightsteelblue"), ("tab:orange", "navajowhite"), ("tab:green", "palegreen"))
-
-
-def torus_mesh(r1: float, r2: float, R: np.ndarray, c: np.ndarray, n_tube: int = 10, n_around: int = 24):
-    """World coordinates of a torus wheel mesh.
-
-    Parameters
-    ----------
-    r1, r2 : float
-        Tube radius and distance from the axle to the tube centre (m).
-    R : array_like, shape (3, 3)
-        Rotation of the wheel frame {w} (axle = x) in the world.
-    c : array_like, shape (3,)
-        Wheel centre (origin of {w}) in the world.
-    n_tube, n_around : int
-        Mesh lines in ``u`` (around the tube) and ``v`` (around the axle).
-
-    Returns
-    -------
-    X, Y, Z : ndarray, shape (n_tube + 1, n_around + 1)
-        ``c + R X(u, v)`` with ``X(u, v) = (r1 cos u, cos v (r2 + r1 sin u), sin v (r2 + r1 sin u))``.
-    """
-    u = np.linspace(0.0, 2 * np.pi, n_tube + 1)[:, None]
-    v = np.linspace(0.0, 2 * np.pi, n_around + 1)[None, :]
-    rho = r2 + r1 * np.sin(u)
-    P = np.stack(np.broadcast_arrays(r1 * np.cos(u), np.cos(v) * rho, np.sin(v) * rho), -1)  # (nu, nv, 3)
-    W = P @ np.asarray(R, float).T + np.asarray(c, float)
-    return W[..., 0], W[..., 1], W[..., 2]
-
-
-def frame_indices(t: np.ndarray, frames: Optional[int] = None, fps: float = 20.0, speed: float = 1.0) -> np.ndarray:
-    """Sample indices of the frames: ``frames`` evenly spaced times, each at its nearest sample.
-
-    Parameters
-    ----------
-    t : array_like, shape (N,)
-        Sample times (s), increasing.
-    frames : int, optional
-        Number of frames, 2 <= frames <= N.  Default: the frames of real-time
-        playback at ``fps`` and ``speed``, ``1 + round(fps * duration / speed)``,
-        at most ``N``.
-    fps : float
-        Frames per second of the animation.
-    speed : float
-        Playback speed (2 plays twice as fast as real time); used only for the default ``frames``.
-
-    Returns
-    -------
-    ndarray of int, shape (frames,)
-        Strictly increasing sample indices, the first 0 and the last N - 1.
-    """
-    t = np.asarray(t, float)
-    N = t.size
-    if N < 2:
-        raise InputError(f"an animation needs a trajectory of at least 2 samples, got {N}")
-    _positive(fps, "fps")
-    _positive(speed, "speed")
-    if frames is None:
-        frames = int(min(N, 1 + round(fps * (t[-1] - t[0]) / speed)))
-        frames = max(frames, 2)
-    elif not isinstance(frames, (int, np.integer)) or isinstance(frames, bool):
-        raise InputTypeError(f"`frames` must be an integer, got {describe(frames)}")
-    if not 2 <= frames <= N:
-        raise InputError(f"`frames` must be between 2 and the number of samples N = {N}, got {frames}")
-    target = np.linspace(t[0], t[-1], frames)
-    right = np.clip(np.searchsorted(t, target), 1, N - 1)
-    idx = np.where(target - t[right - 1] <= t[right] - target, right - 1, right)  # nearest sample
-    if np.any(np.diff(idx) <= 0):
-        # samples sparser than the frames somewhere (an uneven grid): evenly spaced indices instead
-        idx = np.round(np.linspace(0, N - 1, frames)).astype(int)
-    return idx
-
-
-def _positive(val, name: str) -> float:
-    if not isinstance(val, (int, float, np.integer, np.floating)) or isinstance(val, bool) \
-            or not np.isfinite(val) or val <= 0:
-        raise InputError(f"`{name}` must be a positive number, got {val!r}")
-    return float(val)
 
 
 def _output_path(out) -> Path:
@@ -179,9 +104,9 @@ def animate(traj, out: str | Path | None = None, *, frames: Optional[int] = None
     wheel that does not move gives fewer frames in the file.
     """
     path = _output_path(out) if out is not None else None
-    fps = _positive(fps, "fps")
-    _positive(dpi, "dpi")
-    if not (len(figsize) == 2 and all(_positive(v, "figsize") for v in figsize)):
+    fps = positive_number(fps, "fps")
+    positive_number(dpi, "dpi")
+    if not (len(figsize) == 2 and all(positive_number(v, "figsize") for v in figsize)):
         raise InputError(f"`figsize` must be (width, height) in inches, got {echo(figsize)}")
     if not (len(mesh) == 2 and all(isinstance(m, (int, np.integer)) and m >= 3 for m in mesh)):
         raise InputError(f"`mesh` must be two integers >= 3 (n_tube, n_around), got {echo(mesh)}")
