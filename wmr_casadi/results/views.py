@@ -14,7 +14,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..errors import InputError, InputTypeError, describe
-from ..viz.scene import MAX_POINTS, Ground, RunLayer, scene_figure
+from ..viz.scene import MAX_POINTS, Ground, RunLayer, scene_dict, scene_figure
 
 __all__ = ["COLOR_SIGNALS", "path_colours", "run_ground", "run_layer", "trajectory_figure", "plan_figure"]
 
@@ -160,10 +160,11 @@ def trajectory_figure(traj, *, color: Optional[str] = None, exaggeration: float 
                       frames: Optional[int] = None, time: Optional[float] = None, max_points: int = MAX_POINTS,
                       grid: Optional[tuple] = None, nodes: Optional[np.ndarray] = None, goal: Optional[tuple] = None,
                       obstacles: Sequence = (), color_range: Optional[tuple] = None, title: Optional[str] = None,
-                      notes: Sequence[str] = (), origin=None, crs: Optional[str] = None):
+                      notes: Sequence[str] = (), origin=None, crs: Optional[str] = None, as_dict: bool = False):
     """The scene of a run (see :meth:`Trajectory.show` for the parameters); ``traj`` may be None for a plan
     without a re-simulation.  ``nodes`` (M, 3), ``goal`` ``(x, y, tolerance)`` and ``obstacles`` are in the
-    run's local coordinates; ``origin`` and ``crs`` are the run's unless given."""
+    run's local coordinates; ``origin`` and ``crs`` are the run's unless given.  ``as_dict``: plotly's figure
+    dict (:func:`~wmr_casadi.viz.scene.scene_dict`) instead of the Figure."""
     extra = []
     if nodes is not None and len(nodes):
         extra.append(np.asarray(nodes, float)[:, :2])
@@ -185,9 +186,10 @@ def trajectory_figure(traj, *, color: Optional[str] = None, exaggeration: float 
         origin = np.zeros(2) if traj is None else traj.origin
     if crs is None and traj is not None:
         crs = traj.crs
-    return scene_figure(ground, layer, origin=origin, crs=crs, title=_title(traj) if title is None else title,
-                        exaggeration=exaggeration, frames=frames, time=time, nodes=nodes, goal=goal,
-                        obstacles=obstacles, notes=notes)
+    make = scene_dict if as_dict else scene_figure
+    return make(ground, layer, origin=origin, crs=crs, title=_title(traj) if title is None else title,
+                exaggeration=exaggeration, frames=frames, time=time, nodes=nodes, goal=goal, obstacles=obstacles,
+                notes=notes)
 
 
 def plan_figure(plan, *, color: Optional[str] = "tilt", exaggeration: float = 1.0, frames: Optional[int] = None,

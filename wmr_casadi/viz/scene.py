@@ -28,7 +28,7 @@ from .meshes import frame_indices, positive_number, thin_grid
 from .traces import (axis_ticks, goal_traces, nodes_trace, obstacle_traces, run_traces, terrain_trace,
                      time_controls, vehicle_traces)
 
-__all__ = ["Ground", "RunLayer", "scene_figure", "write_html", "plotly_objects", "PLOTLY_HINT", "MAX_POINTS",
+__all__ = ["Ground", "RunLayer", "scene_dict", "scene_figure", "figure_json", "write_html", "plotly_objects", "PLOTLY_HINT", "MAX_POINTS",
            "FRAMES"]
 
 #: What to install for the scenes.
@@ -198,12 +198,15 @@ def _box(ground: Optional[Ground], run: Optional[RunLayer], extra: Sequence[np.n
     return allp.min(0), allp.max(0)
 
 
-def scene_figure(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, *, origin=(0.0, 0.0),
+def scene_dict(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, *, origin=(0.0, 0.0),
                  crs: Optional[str] = None, title: str = "", exaggeration: float = 1.0,
                  frames: Optional[int] = None, time: Optional[float] = None, nodes: Optional[np.ndarray] = None,
                  goal: Optional[tuple] = None, obstacles: Sequence = (), notes: Sequence[str] = (),
-                 mesh: tuple = (8, 20), height: int = 650):
-    """The interactive 3-D scene of a terrain, a run and a plan.
+                 mesh: tuple = (8, 20), height: int = 650) -> dict:
+    """The interactive 3-D scene of a terrain, a run and a plan, as plotly's figure dict (numpy arrays in it).
+
+    :func:`scene_figure` makes the Figure of it; :func:`figure_json` the JSON a notebook draws, without
+    plotly's validation of every array (most of a small scene's time).
 
     Parameters
     ----------
@@ -241,17 +244,16 @@ def scene_figure(ground: Optional[Ground] = None, run: Optional[RunLayer] = None
 
     Returns
     -------
-    plotly.graph_objects.Figure
-        ``fig.layout.meta`` holds ``origin``, ``crs``, ``exaggeration``, ``frames`` (the sample index of
+    dict
+        ``data``, ``layout``, ``frames``; ``layout["meta"]`` holds ``origin``, ``crs``, ``exaggeration``, ``frames`` (the sample index of
         each frame; frame names are these indices) and ``ground`` (its shape, the source grid's
         shape and the strides).
 
     Raises
     ------
     InputError
-        Without plotly (naming the extra), for a bad ``exaggeration``, ``frames`` or ``time``.
+        For a bad ``exaggeration``, ``frames`` or ``time``.
     """
-    go = plotly_objects("an interactive scene")
     ex = _check_exaggeration(exaggeration)
     origin = np.asarray(origin, float).reshape(2)
     data, layout_frames, meta_frames = [], [], []
@@ -306,7 +308,7 @@ def scene_figure(ground: Optional[Ground] = None, run: Optional[RunLayer] = None
         all_notes.append(f"heights drawn {ex:g} times their scale")
     layout = {"title": {"text": title}, "height": height, "margin": {"l": 0, "r": 0, "t": 40, "b": 0},
               "scene": {**axes, "aspectmode": "manual", "aspectratio": aspect,
-                        "camera": {"eye": {"x": -1.2, "y": -1.6, "z": 1.0}}},
+                        "camera": {"eye": {"x": -0.9, "y": -1.25, "z": 0.8}}},
               "legend": {"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.6)"}, "uirevision": "scene",
               "meta": {"origin": [float(origin[0]), float(origin[1])], "crs": crs, "exaggeration": ex,
                        "frames": meta_frames,
@@ -319,7 +321,59 @@ def scene_figure(ground: Optional[Ground] = None, run: Optional[RunLayer] = None
                                   "align": "left", "font": {"size": 11, "color": "#555"}}]
     if slider is not None:
         layout.update(slider)
-    return go.Figure(data=data, layout=layout, frames=layout_frames)
+    return {"data": data, "layout": layout, "frames": layout_frames}
+
+
+def scene_figure(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, **options):
+    """The interactive 3-D scene as a plotly Figure: :func:`scene_dict` (its parameters and meta).
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+
+    Raises
+    ------
+    InputError
+        Without plotly (naming the extra to install), or for a bad option.
+    """
+    go = plotly_objects("an interactive scene")
+    return go.Figure(scene_dict(ground, run, **options))
+
+
+def figure_json(figure: dict) -> dict:
+    """A figure dict as JSON values, each numpy array as plotly.js's typed-array spec (``dtype``, base64
+    ``bdata``, ``shape``): what a notebook's plotly renderer draws.
+
+    Parameters
+    ----------
+    figure : dict
+        A plotly figure dict (:func:`scene_dict`), numpy arrays anywhere in it.
+
+    Returns
+    -------
+    dict
+    """
+    import base64
+
+    def enc(v):
+        if isinstance(v, np.ndarray):
+            if v.dtype.kind in "fiub" and v.size:
+                a = np.ascontiguousarray(v, dtype=np.float64 if v.dtype.kind == "f" else np.int32)
+                spec = {"dtype": "f8" if a.dtype.kind == "f" else "i4", "bdata": base64.b64encode(a).decode()}
+                if a.ndim > 1:
+                    spec["shape"] = ", ".join(map(str, a.shape))
+                return spec
+            return [enc(x) for x in v.tolist()]
+        if isinstance(v, dict):
+            return {k: enc(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [enc(x) for x in v]
+        if isinstance(v, np.generic):
+            return v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+    return enc(figure)
 
 
 def write_html(fig, path: str | Path, title: str = "wmr scene") -> Path:
