@@ -274,13 +274,18 @@ def scene_dict(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, 
         N = len(run.t)
         if frames is not None and (not isinstance(frames, (int, np.integer)) or isinstance(frames, bool)):
             raise InputTypeError(f"`frames` must be an integer, got {describe(frames)}")
+        if frames is not None and frames < 0:
+            raise InputError(f"`frames` must be 0 (no animation) or more, got {frames}")
         n_frames = min(N, FRAMES) if frames is None else min(int(frames), N)
-        idx = frame_indices(run.t, n_frames) if n_frames >= 2 else np.array([0])
-        start = 0
-        if time is not None:
-            if not isinstance(time, (int, float, np.integer, np.floating)) or not math.isfinite(time):
-                raise InputError(f"`time` must be a number (s), got {describe(time)}")
-            start = int(np.argmin(np.abs(run.t[idx] - float(time))))
+        if time is not None and (not isinstance(time, (int, float, np.integer, np.floating))
+                                 or isinstance(time, bool) or not math.isfinite(time)):
+            raise InputError(f"`time` must be a number (s), got {describe(time)}")
+        # without frames the one drawn is the sample nearest `time`
+        idx = frame_indices(run.t, n_frames) if n_frames >= 2 else np.arange(N)
+        start = 0 if time is None else int(np.argmin(np.abs(run.t[idx] - float(time))))
+        if n_frames < 2:
+            idx = idx[start:start + 1]
+            start = 0
         first = len(data)
         moving = vehicle_traces(run, int(idx[start]), mesh)
         data += moving
