@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/planner.py
 	$(BIN)/python benchmarks/terrain.py
+	$(BIN)/python benchmarks/explorer.py
 
 # JupyterLab (the optional `lab` extra) is large: installed only for `make lab`, behind its own stamp
 $(LAB_STAMP): $(STAMP) pyproject.toml

@@ -1,5 +1,5 @@
 """What a command process loads and builds: `wmr simulate --no-figures` imports neither matplotlib, nor the
-planner, nor rasterio; the package facade loads its names on first use and still exports the same ones;
+planner, nor rasterio, nor plotly; the package facade loads its names on first use and still exports the same ones;
 `wmr sweep` draws each run's figures only when asked (`--figures`); a compiled model in the cache is loaded
 without building its graph (`jit.compiled_on_demand`), and gives the run that built it, bit for bit.
 
@@ -60,7 +60,8 @@ DEFINED_IN = {
 
 #: Modules a `wmr simulate --no-figures` process must not load (prefixes).
 NOT_LOADED = ("matplotlib", "wmr_casadi.planning", "wmr_casadi.viz", "rasterio", "scipy", "distributed",
-              "wmr_casadi.apps.sweep", "wmr_casadi.apps.compare", "wmr_casadi.scenarios.plan")
+              "wmr_casadi.apps.sweep", "wmr_casadi.apps.compare", "wmr_casadi.scenarios.plan", "plotly", "ipywidgets",
+              "wmr_casadi.apps.view", "wmr_casadi.apps.explorer", "wmr_casadi.results.views")
 
 # runs the command as `python -m wmr_casadi.apps.cli ARGS` does, then lists what the process loaded
 COMMAND_PROBE = """
