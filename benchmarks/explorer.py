@@ -3,7 +3,8 @@
 Run with ``make bench`` (or ``python benchmarks/explorer.py``); it runs on one core.  Each row is the best and
 the median of ``REPEAT`` changes of one slider (the wall time of :meth:`Explorer.update`: the simulator for
 the new inputs, whose compiled model comes from the cache; the run; the scene and the tilt plot as figure
-dicts; their JSON for the widget's Output), then the same redraw split into its stages (the tilt plot, a few lines, left out).  The target is 0.3 s.
+dicts; their JSON for the widget's Output), then the same redraw split into its stages (the tilt plot, a few
+lines, left out).  The target is 0.3 s.
 
 The browser's own drawing of the new figure (WebGL) is not counted: it depends on the screen's machine.
 """

@@ -33,15 +33,16 @@ def case3(tmp_path_factory):
     return load_scenario(write_toml(tmp_path_factory.mktemp("ex") / "case3.toml", data))
 
 
-def reference(scen, inputs, x, y, heading, t_end):
+def reference(scen, inputs, x, y, heading, t_end, phi3=0.0):
     veh = Vehicle(scen.terrain, scen.params.description(scen.vehicle_kind))
-    placement = veh.place(x=x, y=y, heading=heading, phi3=scen.initial.get("phi3"))
+    placement = veh.place(x=x, y=y, heading=heading, phi3=phi3)
     return VehicleSimulator(veh, inputs, scen.options).simulate(placement, t_end, scen.dt_out)
 
 
 def test_a_slider_value_re_simulates_as_the_simulator_does(case3):
     ex = Explorer(case3, tilt_limit=0.05)
-    assert set(ex.sliders) == {"theta1_dot", "theta2_dot", "phi3_dot", "x", "y", "heading", "t_end"}
+    assert set(ex.sliders) == {"theta1_dot", "theta2_dot", "phi3_dot", "x", "y", "heading", "phi3", "delta1", "delta2",
+                               "t_end"}
     first = ex.trajectory
     ref = reference(case3, [0.5, 0.4, 0.0], 0.0, 0.5, math.pi / 2, 3.0)
     assert np.array_equal(first.platform_p[-1], ref.platform_p[-1])
@@ -55,8 +56,9 @@ def test_a_slider_value_re_simulates_as_the_simulator_does(case3):
     with ex.hold():
         ex.sliders["x"].value = 0.3
         ex.sliders["heading"].value = 1.5
+        ex.sliders["phi3"].value = 0.05
         ex.sliders["t_end"].value = 2.0
-    ref = reference(case3, [0.5, 0.45, 0.0], 0.3, 0.5, 1.5, 2.0)
+    ref = reference(case3, [0.5, 0.45, 0.0], 0.3, 0.5, 1.5, 2.0, phi3=0.05)
     assert ex.trajectory.t[-1] == pytest.approx(2.0)
     assert np.array_equal(ex.trajectory.platform_p[-1], ref.platform_p[-1])
     # what is drawn is this run: its final time, its P path
@@ -71,7 +73,8 @@ def test_a_slider_value_re_simulates_as_the_simulator_does(case3):
     assert [d["name"] for d in shown["data"]] == [d.name for d in ex.figure.data]
     # the scenario the sliders set, for the planner or another run
     scen = ex.scenario()
-    assert scen.initial["x"] == 0.3 and scen.t_end == 2.0 and scen.inputs[1].value == (0.45,)
+    assert scen.initial["x"] == 0.3 and scen.initial["phi3"] == 0.05 and scen.t_end == 2.0
+    assert scen.inputs[1].value == (0.45,)
 
 
 def test_table_inputs_get_a_slider_per_knot(case3):

@@ -78,12 +78,17 @@ def test_the_vehicle_of_each_frame_is_at_the_run_s_wheel_centres(rocky):
 
 def test_paths_and_transfers_are_the_run_s_arrays(rocky):
     fig = rocky.show(color="slip_speed")
+    lift = fig.layout.meta["lift"]
     for i in range(3):
         c = trace(fig, f"contact {i + 1}")
-        assert np.array_equal(np.stack([c.x, c.y, c.z], -1), rocky.contact_point[:, i])
+        cp = rocky.contact_point[:, i]
+        assert np.array_equal(np.stack([c.x, c.y], -1), cp[:, :2])
+        # drawn a little above the ground (the ground's surface would hide it), hovered at its own height
+        assert 0 < lift < 0.002 and np.allclose(np.asarray(c.z) - lift, cp[:, 2], rtol=0, atol=1e-15)
+        data = np.asarray(c.customdata)
+        assert np.array_equal(data[:, 0], rocky.t) and np.array_equal(data[:, 3], cp[:, 2])   # time, height
         assert np.array_equal(np.asarray(c.line.color), rocky.slip_speed[:, i])     # the colouring signal
-        assert np.array_equal(np.asarray(c.customdata)[:, 0], rocky.t)               # the hover's time
-        assert np.array_equal(np.asarray(c.customdata)[:, 3], rocky.slip_speed[:, i])
+        assert np.array_equal(data[:, 4], rocky.slip_speed[:, i])
         w = trace(fig, f"centre {i + 1}")
         assert np.array_equal(np.stack([w.x, w.y, w.z], -1), rocky.wheel_center[:, i])
     P = trace(fig, "P")
@@ -128,7 +133,7 @@ def test_a_scene_on_a_utm_dem_is_in_the_file_s_coordinates(tmp_path):
     files = traj.file_coordinates()
     c = trace(fig, "contact 2")
     # drawn in the local coordinates (WebGL's float32 cannot resolve a wheel at 5e6 m), hovered in the file's
-    assert np.array_equal(np.stack([c.x, c.y, c.z], -1), traj.contact_point[:, 1])
+    assert np.array_equal(np.stack([c.x, c.y], -1), traj.contact_point[:, 1, :2])
     assert np.allclose(np.asarray(c.customdata)[:, 1:3], files["contact_point"][:, 1, :2], rtol=0, atol=1e-9)
     for axis, off in (("xaxis", traj.origin[0]), ("yaxis", traj.origin[1])):
         ax = getattr(fig.layout.scene, axis)
@@ -262,7 +267,8 @@ def test_the_scene_of_a_run_read_back_from_its_file_matches_the_live_one(tmp_pat
     rocky.to_npz(tmp_path / "trajectory.npz")
     back = Trajectory.from_npz(tmp_path / "trajectory.npz")
     live, read = rocky.show(color="tilt"), back.show(color="tilt")
-    for name in ("contact 1", "centre 2", "P", "transfers"):
+    for name in ("contact 1", "centre 2", "P", "transfers"):   # the points (time, place) and their hovers
         a, b = trace(live, name), trace(read, name)
-        assert np.array_equal(np.stack([a.x, a.y, a.z], -1), np.stack([b.x, b.y, b.z], -1))
+        assert np.array_equal(np.stack([a.x, a.y], -1), np.stack([b.x, b.y], -1))
+        assert np.array_equal(np.asarray(a.customdata), np.asarray(b.customdata))
     assert "coarse heights stored with the run" in read.layout.annotations[0].text

@@ -70,7 +70,8 @@ class Explorer:
     ----------
     sliders : dict of ipywidgets.FloatSlider
         By name: each constant input (``theta1_dot``), each knot of a table input (``theta1_dot[2]``) and
-        coefficient of a polynomial one, ``x``, ``y``, ``heading`` (the file's coordinates) and ``t_end``.
+        coefficient of a polynomial one, ``x``, ``y``, ``heading`` (the file's coordinates), each other joint
+        the scenario's ``[initial]`` gives (``phi3``: its starting angle) and ``t_end``.
         Setting a ``value`` (in the notebook or from code) re-simulates.
     trajectory : Trajectory or None
         The motion drawn: the last run (up to its stop), or the one before a run that could not start.
@@ -123,14 +124,21 @@ class Explorer:
                 lo, hi = domain[k] + scenario.terrain.file_origin[k]
                 knob = {"min": lo, "max": hi, "step": (hi - lo) / 400} if np.isfinite([lo, hi]).all() else _knob(v)
             self._slider(name, name, v, knob)
+        # the other joints of [initial] (phi3, delta1, ...): their starting angles (rad), or m for an axle
+        self.joints = tuple(k for k, v in scenario.initial.items() if k not in POSE and isinstance(v, (int, float))
+                            and not isinstance(v, bool))
+        for name in self.joints:
+            v = float(scenario.initial[name])
+            self._slider(name, f"{name} at start", v, {"min": v - 1.0, "max": v + 1.0, "step": 0.001})
         dt = scenario.dt_out
         self._slider("t_end", "t_end (s)", scenario.t_end,
                      {"min": 2 * dt, "max": max(2 * scenario.t_end, 10 * dt), "step": dt})
         self._status = w.HTML()
         self._scene = w.Output()
         self._tilts = w.Output()
-        inputs = [s for n, s in self.sliders.items() if n not in POSE + ("t_end",)]
-        pose = [self.sliders[n] for n in POSE + ("t_end",)]
+        start = POSE + self.joints + ("t_end",)
+        inputs = [s for n, s in self.sliders.items() if n not in start]
+        pose = [self.sliders[n] for n in start]
         self.widget = w.VBox([w.HBox([w.VBox(inputs), w.VBox(pose)]), self._status, self._scene, self._tilts])
         for s in self.sliders.values():
             s.observe(self._changed, names="value")
@@ -161,8 +169,9 @@ class Explorer:
         return out
 
     def initial(self) -> dict:
-        """The ``[initial]`` the sliders set: the scenario's, with x, y (the file's coordinates) and heading."""
-        return {**self.base.initial, **{n: float(self.sliders[n].value) for n in POSE}}
+        """The ``[initial]`` the sliders set: x, y (the file's coordinates), heading and the scenario's other
+        starting joints."""
+        return {**self.base.initial, **{n: float(self.sliders[n].value) for n in POSE + self.joints}}
 
     def scenario(self) -> VehicleScenario:
         """The scenario the sliders set (inputs, initial pose, ``t_end``): to run again, or to plan from."""

@@ -20,7 +20,8 @@ from ..results.views import plan_figure, trajectory_figure
 from ..viz.scene import PLOTLY_HINT, plotly_objects, write_html
 from .outputs import replace_file
 
-__all__ = ["PLAN_KEYS", "read_view_source", "view_figure", "write_view", "write_run_view", "write_plan_view", "run_view"]
+__all__ = ["PLAN_KEYS", "read_view_source", "view_figure", "write_view", "write_run_view", "write_plan_view",
+           "run_view"]
 
 #: The arrays of a ``plan.npz`` that its page draws.
 PLAN_KEYS = ("t", "inputs", "states", "platform_p")

@@ -28,8 +28,8 @@ from .meshes import frame_indices, positive_number, thin_grid
 from .traces import (axis_ticks, goal_traces, nodes_trace, obstacle_traces, run_traces, terrain_trace,
                      time_controls, vehicle_traces)
 
-__all__ = ["Ground", "RunLayer", "scene_dict", "scene_figure", "figure_json", "write_html", "plotly_objects", "PLOTLY_HINT", "MAX_POINTS",
-           "FRAMES"]
+__all__ = ["Ground", "RunLayer", "scene_dict", "scene_figure", "figure_json", "write_html", "plotly_objects",
+           "PLOTLY_HINT", "MAX_POINTS", "FRAMES"]
 
 #: What to install for the scenes.
 PLOTLY_HINT = "pip install 'wmr-casadi[explore]'"
@@ -245,7 +245,9 @@ def scene_dict(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, 
     Returns
     -------
     dict
-        ``data``, ``layout``, ``frames``; ``layout["meta"]`` holds ``origin``, ``crs``, ``exaggeration``, ``frames`` (the sample index of
+        ``data``, ``layout``, ``frames``; ``layout["meta"]`` holds ``origin``, ``crs``, ``exaggeration``,
+        ``lift`` (m: the contact paths, obstacles and goal are drawn that much above the ground, which would
+        hide them), ``frames`` (the sample index of
         each frame; frame names are these indices) and ``ground`` (its shape, the source grid's
         shape and the strides).
 
@@ -270,7 +272,7 @@ def scene_dict(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, 
         data.append(nodes_trace(nodes, origin))
     slider = None
     if run is not None:
-        data += run_traces(run, origin)
+        data += run_traces(run, origin, lift if ground is not None else 0.0)
         N = len(run.t)
         if frames is not None and (not isinstance(frames, (int, np.integer)) or isinstance(frames, bool)):
             raise InputTypeError(f"`frames` must be an integer, got {describe(frames)}")
@@ -315,7 +317,7 @@ def scene_dict(ground: Optional[Ground] = None, run: Optional[RunLayer] = None, 
               "scene": {**axes, "aspectmode": "manual", "aspectratio": aspect,
                         "camera": {"eye": {"x": -0.9, "y": -1.25, "z": 0.8}}},
               "legend": {"x": 0.0, "y": 1.0, "bgcolor": "rgba(255,255,255,0.6)"}, "uirevision": "scene",
-              "meta": {"origin": [float(origin[0]), float(origin[1])], "crs": crs, "exaggeration": ex,
+              "meta": {"origin": [float(origin[0]), float(origin[1])], "crs": crs, "exaggeration": ex, "lift": lift,
                        "frames": meta_frames,
                        "ground": None if ground is None else
                        {"shape": list(ground.z.shape), "full_shape": list(ground.full_shape or ground.z.shape),

@@ -88,29 +88,36 @@ def terrain_trace(ground, origin) -> dict:
 
 
 def path_trace(points: np.ndarray, t: np.ndarray, name: str, origin, colour: str, width: float,
-                values=None, label: str = "", crange=None, colorbar: bool = False, dash: str = "solid") -> dict:
-    """A path (N, 3) with a hover of time, file coordinates and, with ``values`` (N,), the colouring signal."""
+               values=None, label: str = "", crange=None, colorbar: bool = False, dash: str = "solid",
+               lift: float = 0.0) -> dict:
+    """A path (N, 3) with a hover of time, file coordinates and, with ``values`` (N,), the colouring signal.
+
+    ``lift`` (m) draws the path that much above its points (a path on the ground would fight the ground's
+    surface for the same pixels); the hover gives the points' own height (``customdata[:, 3]``).
+    """
     xy = file_xy(points, origin)
-    cols = [t, xy[:, 0], xy[:, 1]]
+    cols = [t, xy[:, 0], xy[:, 1], points[:, 2]]
     hover = f"{name}<br>t = %{{customdata[0]:.3f}} s<br>x %{{customdata[1]:.4f}} m, y %{{customdata[2]:.4f}} m, " \
-            f"z %{{z:.4f}} m"
+            f"z %{{customdata[3]:.4f}} m"
     line: dict = {"color": colour, "width": width, "dash": dash}
     if values is not None:
         cols.append(values)
-        hover += f"<br>{label} = %{{customdata[3]:.4g}}"
+        hover += f"<br>{label} = %{{customdata[4]:.4g}}"
         lo, hi = crange
         line = {"color": values, "colorscale": "Viridis", "cmin": lo, "cmax": hi, "width": width}
         if colorbar:
             line["colorbar"] = {"title": {"text": label}, "len": 0.6, "x": 1.0}
     out = {"type": "scatter3d", "mode": "lines", "name": name, "x": points[:, 0], "y": points[:, 1],
-           "z": points[:, 2], "line": line, "customdata": np.stack(cols, -1), "hovertemplate": hover + "<extra></extra>"}
+           "z": points[:, 2] + lift if lift else points[:, 2], "line": line, "customdata": np.stack(cols, -1),
+           "hovertemplate": hover + "<extra></extra>"}
     if values is not None:
         # plotly cannot draw a legend sample of a line coloured by values: one grey entry stands for them all
         out.update(showlegend=False, legendgroup="coloured")
     return out
 
 
-def run_traces(run, origin) -> list:
+def run_traces(run, origin, lift: float = 0.0) -> list:
+    """The paths of a run (contact paths ``lift`` above the ground, see :func:`path_trace`), P, the transfers."""
     out = []
     crange = None
     if run.color is not None:
@@ -122,7 +129,7 @@ def run_traces(run, origin) -> list:
         dark = WHEEL_COLOURS[i % len(WHEEL_COLOURS)][0]
         values = None if run.color is None else run.color[:, i]
         out.append(path_trace(run.contact_point[:, i], run.t, f"contact {i + 1}", origin, dark, 5, values,
-                               run.color_label, crange, colorbar=i == 0))
+                              run.color_label, crange, colorbar=i == 0, lift=lift))
     if run.color is not None:
         out.append({"type": "scatter3d", "mode": "lines", "name": f"contact paths, coloured by {run.color_label}",
                     "x": [None], "y": [None], "z": [None], "line": {"color": "#555", "width": 5},
