@@ -224,9 +224,10 @@ def obstacle_traces(obstacles: Sequence, ground, wall: float, lift: float) -> li
         colour = "dimgrey" if kind == "obstacle" else "darkorange"
         K = len(xy)
         # a low wall along the outline: seen from any side, and not hiding the ground inside
-        i = np.r_[np.arange(K - 1), np.arange(K - 1)]
-        j = np.r_[np.arange(1, K), np.arange(K, 2 * K - 1)]
-        k = np.r_[np.arange(K, 2 * K - 1), np.arange(1, K)]
+        a = np.arange(K - 1)   # each piece of the outline: two triangles up to the top edge
+        i = np.r_[a, a + 1]
+        j = np.r_[a + 1, K + a + 1]
+        k = np.r_[K + a, K + a]
         out.append({"type": "mesh3d", "name": f"{kind} {n}", "x": np.r_[xy[:, 0], xy[:, 0]],
                     "y": np.r_[xy[:, 1], xy[:, 1]], "z": np.r_[z0, z0 + wall], "i": i, "j": j, "k": k,
                     "color": colour, "opacity": 0.35, "hovertemplate": f"{label} {n}<extra></extra>",
