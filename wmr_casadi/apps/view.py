@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError, not_a_file
 from ..grids.files import read_dem
 from ..results.trajectory import REQUIRED_NPZ_KEYS, Trajectory
-from ..results.views import plan_figure, trajectory_figure
+from ..results.views import ground_box, plan_figure, trajectory_figure
 from ..viz.scene import PLOTLY_HINT, plotly_objects, write_html
 from .outputs import replace_file
 
@@ -105,7 +105,13 @@ def view_figure(path: str | Path, terrain: Optional[str | Path] = None, color: O
     grid = None
     notes = list(src["notes"])
     if terrain is not None:
-        g = read_dem(terrain)
+        crop = None
+        box = ground_box(src["traj"], src["nodes"][:, :2] if src["nodes"] is not None else None)
+        if box is not None:   # read only the part of the DEM the page draws (a window of a large raster)
+            (lo, hi), o = box, src["origin"]
+            m = 0.05 * (hi - lo)
+            crop = ((lo[0] - m[0] + o[0], hi[0] + m[0] + o[0]), (lo[1] - m[1] + o[1], hi[1] + m[1] + o[1]))
+        g = read_dem(terrain, crop=crop)
         grid = (g.x, g.y, g.z)
         notes.append(f"ground from {Path(terrain).name}")
     traj = src["traj"]

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError, InputTypeError, describe
 from ..viz.scene import MAX_POINTS, Ground, RunLayer, scene_dict, scene_figure
 
-__all__ = ["COLOR_SIGNALS", "path_colours", "run_ground", "run_layer", "trajectory_figure", "plan_figure"]
+__all__ = ["COLOR_SIGNALS", "path_colours", "ground_box", "run_ground", "run_layer", "trajectory_figure", "plan_figure"]
 
 #: The signals the paths can be coloured by (besides any name of :meth:`Trajectory.signal`), with their labels.
 COLOR_SIGNALS = {"tilt": "largest |tilt| (rad)", "slip_speed": "slip speed (m/s)", "kmin": "kmin (1/m)",
@@ -66,6 +66,8 @@ def path_colours(traj, color: Optional[str]) -> tuple:
             raise InputError(f"`color` must be one of {', '.join(COLOR_SIGNALS)} or a signal of the run "
                              f"({', '.join(traj.signal_names())}), got {color!r}") from None
     label = COLOR_SIGNALS.get(color, color)
+    if color == "tilt" and traj.joints is None:
+        label = "lean |u - pi/2| (rad)"
     return np.array(values, dtype=float), label
 
 
@@ -81,6 +83,26 @@ def _crop(x: np.ndarray, y: np.ndarray, z: np.ndarray, lo, hi):
     if i1 - i0 < 2 or j1 - j0 < 2:
         return None
     return x[i0:i1], y[j0:j1], z[i0:i1, j0:j1]
+
+
+def ground_box(traj, extra_xy: Optional[np.ndarray] = None) -> Optional[tuple]:
+    """The rectangle the ground of a scene covers: the motion (and ``extra_xy`` (K, 2)) plus twice the wheel's
+    outer radius or a tenth of the extent, whichever is more; local coordinates.
+
+    Returns
+    -------
+    tuple of ndarray, shape (2,), or None
+        ``(lo, hi)``; None with neither a run nor points.
+    """
+    pts = [] if traj is None else [traj.wheel_center.reshape(-1, 3)[:, :2], traj.contact_point.reshape(-1, 3)[:, :2]]
+    if extra_xy is not None and len(extra_xy):
+        pts.append(np.asarray(extra_xy, float).reshape(-1, 2))
+    if not pts:
+        return None
+    xy = np.vstack(pts)
+    rho = 0.3 if traj is None else float(np.max(np.asarray(traj.r1) + np.asarray(traj.r2)))
+    pad = max(2 * rho, 0.1 * float(np.max(np.ptp(xy, axis=0))))
+    return _around(xy, pad)
 
 
 def run_ground(traj, max_points: int = MAX_POINTS, grid: Optional[tuple] = None,
@@ -103,15 +125,11 @@ def run_ground(traj, max_points: int = MAX_POINTS, grid: Optional[tuple] = None,
     Ground or None
         None where there are no heights: no terrain, none stored, no ``grid``.
     """
-    pts = [] if traj is None else [traj.wheel_center.reshape(-1, 3)[:, :2], traj.contact_point.reshape(-1, 3)[:, :2]]
-    if extra_xy is not None and len(extra_xy):
-        pts.append(np.asarray(extra_xy, float).reshape(-1, 2))
-    if not pts:
+    box = ground_box(traj, extra_xy)
+    if box is None:
         return None
-    xy = np.vstack(pts)
+    lo, hi = box
     rho = 0.3 if traj is None else float(np.max(np.asarray(traj.r1) + np.asarray(traj.r2)))
-    pad = max(2 * rho, 0.1 * float(np.max(np.ptp(xy, axis=0))))
-    lo, hi = _around(xy, pad)
     origin = np.zeros(2) if traj is None else np.asarray(traj.origin, float)
     terrain = None if traj is None else traj.terrain
     if grid is not None:
@@ -126,7 +144,7 @@ def run_ground(traj, max_points: int = MAX_POINTS, grid: Optional[tuple] = None,
         if cut is not None:
             return Ground.from_grid(*cut, max_points=max_points, source="the DEM's nodes")
     if terrain is not None:
-        (x0, x1), (y0, y1) = terrain.plot_extent(np.column_stack([xy, np.zeros(len(xy))]), pad=pad)
+        (x0, x1), (y0, y1) = terrain.plot_extent(np.array([[*lo, 0.0], [*hi, 0.0]]), pad=0.0)
         # a quarter of the wheel's outer radius resolves a stone under it; the point budget caps it
         step = max(rho / 4, math.sqrt((x1 - x0) * (y1 - y0) / max_points))
         nx, ny = (max(2, int(math.ceil(span / step)) + 1) for span in (x1 - x0, y1 - y0))

@@ -45,17 +45,26 @@ def terrain_colorscale(stops: int = 24) -> list:
 
 
 def terrain_rgb(level: float) -> np.ndarray:
+    """The colour of ``level`` in [0, 1] of matplotlib's ``terrain`` colormap, RGB (3,) in [0, 1]."""
     pos = [p for p, _ in TERRAIN_STOPS]
     return np.array([np.interp(level, pos, [c[k] for _, c in TERRAIN_STOPS]) for k in range(3)])
 
 
 def css_colour(rgb) -> str:
+    """RGB (3,) in [0, 1] as ``"rgb(r, g, b)"`` (0-255, clipped)."""
     r, g, b = (int(round(255 * min(max(v, 0.0), 1.0))) for v in rgb)
     return f"rgb({r}, {g}, {b})"
 
 
 def axis_ticks(lo: float, hi: float, offset: float) -> dict:
-    """Axis ticks at round numbers of the file's coordinates (``offset`` + local), placed at local ones."""
+    """Axis ticks at round numbers of the file's coordinates (``offset`` + local), placed at local ones.
+
+    Returns
+    -------
+    dict
+        ``tickmode``, ``tickvals`` (local) and ``ticktext`` (the file's numbers); empty for ``offset`` 0,
+        where plotly's own ticks are the file's.
+    """
     if offset == 0.0:
         return {}
     span = max(hi - lo, 1e-9)
@@ -73,6 +82,15 @@ def file_xy(points: np.ndarray, origin) -> np.ndarray:
 
 
 def terrain_trace(ground, origin) -> dict:
+    """The ground as a lit surface coloured by height; the hover gives x, y (the file's) and z.
+
+    Parameters
+    ----------
+    ground : Ground
+        ``x`` (nx,), ``y`` (ny,), ``z`` (nx, ny), local coordinates.
+    origin : array_like, shape (2,)
+        Where the local (0, 0) is in the file's coordinates; non-zero adds ``customdata`` (ny, nx, 2).
+    """
     lo, hi = float(np.min(ground.z)), float(np.max(ground.z))
     tr = {"type": "surface", "name": "terrain", "x": ground.x, "y": ground.y, "z": ground.z.T,
           "colorscale": terrain_colorscale(), "cmin": lo, "cmax": hi if hi > lo else lo + 1e-9, "showscale": False,
@@ -211,12 +229,15 @@ def obstacle_outline(ob) -> tuple:
 
 
 def ground_heights(ground, xy: np.ndarray, lift: float) -> np.ndarray:
+    """The displayed ground's heights (bilinear) at points ``xy`` (K, 2), plus ``lift``: (K,); ``lift``
+    alone without a ground."""
     if ground is None:
         return np.full(len(xy), lift)
     return grid_heights(ground.x, ground.y, ground.z, xy[:, 0], xy[:, 1]) + lift
 
 
 def obstacle_traces(obstacles: Sequence, ground, wall: float, lift: float) -> list:
+    """Each obstacle's outline on the ground and a wall ``wall`` m high along it (grey; keep-outs orange)."""
     out = []
     for n, ob in enumerate(obstacles, 1):
         xy, kind, label = obstacle_outline(ob)
@@ -239,6 +260,7 @@ def obstacle_traces(obstacles: Sequence, ground, wall: float, lift: float) -> li
 
 
 def goal_traces(goal: tuple, ground, lift: float, origin) -> list:
+    """The goal ``(x, y, tolerance)`` (local, m): its tolerance circle on the ground and a cross."""
     gx, gy, tol = goal
     a = np.linspace(0.0, 2 * np.pi, 49)
     xy = np.column_stack([gx + tol * np.cos(a), gy + tol * np.sin(a)])
