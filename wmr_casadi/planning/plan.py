@@ -81,6 +81,10 @@ class Plan:
     clearance_sim : dict
         The least distance between the re-simulated footprint (the contacts' triangle) and each
         obstacle (m), by its number (1, 2, ...).
+    surface : str
+        The surface the plan was made on, in words (:meth:`PlanSurface.describe`).
+    surface_bound : float
+        How much higher a wheel centre may ride on that surface than on the true ground (m).
     """
 
     success: bool
@@ -113,6 +117,8 @@ class Plan:
     max_joint_sim: dict = field(default_factory=dict)
     joint_limits: dict = field(default_factory=dict)
     clearance_sim: dict = field(default_factory=dict)
+    surface: str = "the terrain itself"
+    surface_bound: float = 0.0
 
     def input_signals(self) -> list[Signal]:
         """The inputs as table Signals (piecewise linear with the plan's knots).
@@ -145,7 +151,8 @@ class Plan:
             ``goal_error_simulation``, ``goal_tolerance``, ``max_tilt_simulation``, ``tilt_limit``,
             ``plan_simulation_deviation``, ``max_joint_simulation`` and ``joint_limits`` (by joint
             name), ``obstacle_clearance_simulation`` (by obstacle number), ``constraint_violations``
-            (by constraint group) and ``contact_transfers_simulation``.
+            (by constraint group), ``contact_transfers_simulation``, ``plan_surface`` (in words) and
+            ``plan_surface_bound`` (m).
         """
         return {"success": bool(self.success), "message": self.message, "solver_status": self.status,
                 "solver_converged": bool(self.solver_converged), "iterations": int(self.iterations),
@@ -160,7 +167,8 @@ class Plan:
                 "constraint_violations": {k: float(v) for k, v in self.violations.items()},
                 # the re-simulation moves a wheel's contact where it meets the ground at a second point,
                 # which the plan's one-contact model does not foresee; it is accepted only if the limits hold
-                "contact_transfers_simulation": self.contact_transfers()}
+                "contact_transfers_simulation": self.contact_transfers(),
+                "plan_surface": self.surface, "plan_surface_bound": float(self.surface_bound)}
 
     def contact_transfers(self) -> int:
         """How many times the re-simulation moved a wheel's contact to a second point of the ground.

@@ -36,6 +36,7 @@ from .keepouts import keepouts_from_terrain
 from .obstacles import Obstacle, check_clear, clearance, point_text
 from .plan import Plan
 from .settings import Goal, Limits, PlannerSettings
+from .surface import plan_surface, start_on, surface_tilt
 from .solve import check_linear_solver, plan_of_solution, run_solver
 from .transcription import Transcription, joint_bounds
 
@@ -86,7 +87,16 @@ class Planner:
         self.sim_options = sim_options or IntegratorOptions()
         self.dt_out = dt_out
         self._check_inputs()
+        self._set_surface(vehicle.terrain)
         self._build()
+
+    def _set_surface(self, terrain) -> None:
+        """The surface planned on for ``terrain`` (:func:`~wmr_casadi.planning.surface.plan_surface`) and
+        the vehicle on it, :attr:`model`; the re-simulation keeps :attr:`vehicle`, on the true terrain."""
+        s = self.settings
+        self.surface = plan_surface(terrain, self.vehicle.description, s.plan_surface, s.closing_margin)
+        self.model = (self.vehicle if self.surface.terrain is self.vehicle.terrain
+                      else Vehicle(self.surface.terrain, self.vehicle.description))
 
     def _check_inputs(self) -> None:
         if self.vehicle.description.slip != "none":
@@ -145,8 +155,8 @@ class Planner:
     # the NLP -----------------------------------------------------------------
     def _build(self) -> None:
         """The NLP, its exact derivatives and the IPOPT solver."""
-        self._transcription = Transcription(self.vehicle, self.goal, self.limits, self.settings, self.obstacles,
-                                            self.joint_limits)
+        self._transcription = Transcription(self.model, self.goal, self.limits, self.settings, self.obstacles,
+                                            self.joint_limits, surface_tilt(self.surface, self.vehicle))
 
     def _parameters(self) -> np.ndarray:
         """The NLP's parameters: the goal's, then the terrain's spline coefficients."""
@@ -230,8 +240,9 @@ class Planner:
                              f"points of degree {old.degree} over {old.describe_domain()}), got {got}; "
                              f"another grid needs a new Planner")
         self.vehicle = Vehicle(terrain, self.vehicle.description)
+        self._set_surface(terrain)
         if self._terrain_parametric:
-            self._transcription.set_terrain(self.vehicle)
+            self._transcription.set_terrain(self.model)
         else:
             self._build()
 
@@ -251,7 +262,8 @@ class Planner:
         3-DOF vehicle with phi3 = 0, equal rear rates), at the top speed the rate limits allow (for
         'effort', the speed that covers the goal's distance in t_max), for the goal's distance: the NLP's
         variables ``V`` (:func:`~wmr_casadi.planning.guess.initial_guess`)."""
-        return initial_guess(self._transcription, self.goal, self.sim_options, placement)
+        return initial_guess(self._transcription, self.goal, self.sim_options,
+                             start_on(self.model, placement, self.vehicle))
 
     # receding horizon ---------------------------------------------------------
     def placement_of(self, state) -> Placement:
@@ -312,7 +324,7 @@ class Planner:
         if terrain is not None:
             self.set_terrain(terrain)
         placement = self.placement_of(state)
-        guess = self.shifted_guess(previous, float(t), placement.x0)
+        guess = self.shifted_guess(previous, float(t), start_on(self.model, placement, self.vehicle).x0)
         tr = self._transcription
         tr.set_limits(*tr.backed_off_limits())
         if goal is not None or terrain is not None:
@@ -374,7 +386,8 @@ class Planner:
         the re-simulation (if ``validate`` and IPOPT converged)."""
         self.check_start(placement)
         tr = self._transcription
-        lbx, ubx = tr.bounds(placement)
+        start = start_on(self.model, placement, self.vehicle)   # the same pose on the surface planned on
+        lbx, ubx = tr.bounds(start)
         solver, kind = tr.solvers.default, "default"
         if robust:
             solver, kind = tr.solvers.robust(), "robust"
@@ -383,13 +396,15 @@ class Planner:
             solver, kind = tr.solvers.warm(), "warm"
             args.update(x0=warm.warm_start["x"], lam_g0=warm.warm_start["lam_g"], lam_x0=warm.warm_start["lam_x"])
         else:
-            args["x0"] = np.clip(self.initial_guess(placement) if guess is None else guess, lbx, ubx)
+            guess = initial_guess(tr, self.goal, self.sim_options, start) if guess is None else guess
+            args["x0"] = np.clip(guess, lbx, ubx)
         if progress is not None and progress.enabled:
             # only a reported run pays for the callback (a copy of the iterate per iteration)
             solver = tr.solvers.reporting(kind, progress)
             progress.start("planning")
         sol, st, solve_time = run_solver(solver, args, progress)
         plan = plan_of_solution(tr, sol, st, lbx, ubx, solve_time, self.goal)
+        plan.surface, plan.surface_bound = self.surface.describe(), self.surface.bound
         if plan.solver_converged and validate:
             self.validate(plan, placement, progress=progress)
         return plan

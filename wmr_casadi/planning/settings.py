@@ -114,6 +114,15 @@ class PlannerSettings(Settings):
     hsllib: Optional[str] = setting(None)
     """Path (or name) of the HSL library for the ``ma*`` solvers; None: IPOPT's default,
     ``libhsl.so`` on the library search path."""
+    plan_surface: str = setting("auto", allowed=("auto", "closing", "terrain"))
+    """The surface the plan is made on (:mod:`wmr_casadi.planning.surface`): 'closing', the DEM as
+    the wheel sees it (troughs narrower than the wheel bridged, so the collocated contact never
+    jumps); 'terrain', the terrain itself; 'auto', the closing where the DEM is more concave than
+    the closing ball, else the terrain.  The re-simulation that judges a plan always runs on the
+    true terrain."""
+    closing_margin: float = setting(0.2, positive=True, maximum=4.0)
+    """The closing ball's radius is ``(1 + closing_margin)`` times the wheel's outer radius: a
+    margin above 0 keeps the surface from conforming to the wheel."""
     terrain_parameters: bool = setting(False)
     """Make a DEM's spline coefficients parameters of the NLP, so that
     :meth:`~wmr_casadi.planning.planner.Planner.set_terrain` (a new map on the same grid) changes

@@ -182,8 +182,10 @@ class Transcription:
     """
 
     def __init__(self, vehicle: Vehicle, goal: Goal, limits: Limits, settings: PlannerSettings,
-                 obstacles: Sequence[Obstacle], joint_limits: Mapping[str, float]):
+                 obstacles: Sequence[Obstacle], joint_limits: Mapping[str, float], surface_tilt: float = 0.0):
         self.vehicle, self.limits, self.settings = vehicle, limits, settings
+        #: tilt (rad) the surface planned on may differ from the truth by (the back-off adds it)
+        self.surface_tilt = float(surface_tilt)
         self.obstacles, self.joint_limits = tuple(obstacles), joint_limits
         veh, s = vehicle, settings
         self.N, self.d = s.intervals, s.degree
@@ -219,7 +221,10 @@ class Transcription:
         """Tilt and steering bounds of the plan, per joint (arrays in state order): the limits less the back-off."""
         s = self.settings
         # a steering angle is quadratic between nodes (its rate is linear): a smaller back-off suffices
-        return self.joint_bounds("tilt") * (1 - s.backoff), self.joint_bounds("steer") * (1 - 0.1 * s.backoff)
+        tilt = self.joint_bounds("tilt") * (1 - s.backoff)
+        if self.surface_tilt:   # never past half the limit: the re-simulation judges the rest
+            tilt = np.maximum(tilt - self.surface_tilt, 0.5 * tilt)
+        return tilt, self.joint_bounds("steer") * (1 - 0.1 * s.backoff)
 
     def set_limits(self, tilt, steering) -> None:
         """Bounds the plan imposes on the tilts and the steering (in g and on the states): one a joint

@@ -12,6 +12,7 @@ from ..planning.keepouts import keepouts_from_terrain
 from ..planning.obstacles import Obstacle
 from ..planning.planner import Planner, check_start
 from ..planning.settings import Goal, Limits, PlannerSettings
+from ..planning.surface import SURFACES
 from .schema import Section
 from .vehicle import place_initial, read_vehicle_parts
 
@@ -56,6 +57,10 @@ class PlanScenario:
                        joint_limits=self.joint_limits, obstacles=self.obstacles, keepouts=())
 
 
+#: Keys of a planning file's [terrain] that are planner settings (the surface the plan is made on).
+SURFACE_KEYS = ("plan_surface", "closing_margin")
+
+
 def plan_scenario(data: dict, path: Path) -> PlanScenario:
     """A planning file: a vehicle file (without [inputs]) with ``[goal]``, ``[limits]`` and ``[planner]``.
 
@@ -69,6 +74,8 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     ``[limits] avoid_slope_above`` (``|grad h|``) and ``avoid_curvature_above`` (1/m) add keep-out
     polygons made from the terrain (:func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain`, with
     its ``keepout_spacing``, ``keepout_overreach`` and ``keepout_max_polygons``) after them.
+    ``[terrain] plan_surface`` and ``closing_margin`` (or the same keys in ``[planner]``) choose the
+    surface the plan is made on (:mod:`wmr_casadi.planning.surface`).
 
     Parameters
     ----------
@@ -82,6 +89,16 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     PlanScenario
     """
     src = str(path)
+    # [terrain] plan_surface and closing_margin say how the planner sees the terrain: planner settings
+    tsec = data.get("terrain")
+    surface = {}
+    if isinstance(tsec, dict):
+        surface = {k: tsec[k] for k in SURFACE_KEYS if k in tsec}
+        data = {**data, "terrain": {k: v for k, v in tsec.items() if k not in SURFACE_KEYS}}
+    if surface:   # checked here so that a bad value is named in the section it was written in
+        ts = Section(surface, "terrain", src)
+        ts.string("plan_surface", allowed=SURFACES)
+        ts.number("closing_margin", None, positive=True)
     parts = read_vehicle_parts(data, path)
     terrain = parts.terrain
     g = Section(data["goal"], "goal", src)
@@ -94,7 +111,11 @@ def plan_scenario(data: dict, path: Path) -> PlanScenario:
     named = [lay.joint_names[k] for kind in ("tilt", "steer") for k in lay.joint_columns(kind)]
     joint_limits = {n: lsec.number(n, positive=True) for n in named + list(desc.input_names) if lsec.has(n)}
     lsec.done()
-    p = Section(data.get("planner", {}), "planner", src)
+    planner = data.get("planner", {})
+    twice = [k for k in surface if isinstance(planner, dict) and k in planner]
+    if twice:
+        raise InputError(f"{src}: `{twice[0]}` is given in [terrain] and in [planner]; give it once")
+    p = Section({**planner, **surface} if isinstance(planner, dict) else planner, "planner", src)
     settings = p.settings(PlannerSettings)
     compare = p.signals("compare_inputs", desc.input_names)
     p.done()
