@@ -143,6 +143,7 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     print(f"{m['message']}")
     print(f"solver: {m['solver_status']}, {m['iterations']} iterations, {m['solve_time']:.2f} s; final time "
           f"{m['final_time']:.4g} s; objective {m['objective']:.6g}")
+    print(f"planned on {m['plan_surface']}")
     if plan.simulation is not None:
         print(f"goal error: plan {m['goal_error_plan']:.2e} m, re-simulation {m['goal_error_simulation']:.2e} m "
               f"(tolerance {m['goal_tolerance']:g}); largest tilt {m['max_tilt_simulation']:.4g} rad "

@@ -33,14 +33,15 @@ from ..simulation.integrators import IntegratorOptions
 from . import validation
 from .guess import forward_inputs, initial_guess, placement_of, shifted_guess, shifted_multipliers
 from .keepouts import keepouts_from_terrain
-from .obstacles import Obstacle, check_clear, clearance, point_text
+from .obstacles import Obstacle, check_clear, point_text
 from .plan import Plan
 from .settings import Goal, Limits, PlannerSettings
-from .surface import plan_surface, start_on, surface_tilt
+from .surface import aim_past, plan_surface, resolve_intervals, start_on, surface_tilt
+from .start import check_start
 from .solve import check_linear_solver, plan_of_solution, run_solver
 from .transcription import Transcription, joint_bounds
 
-__all__ = ["Planner", "plan_motion", "check_start"]
+__all__ = ["Planner", "plan_motion"]
 
 
 class Planner:
@@ -64,6 +65,10 @@ class Planner:
         The terrain keep-outs of ``limits.avoid_slope_above`` / ``avoid_curvature_above``, kept out of
         as obstacles; None: made here from the terrain
         (:func:`~wmr_casadi.planning.keepouts.keepouts_from_terrain`).
+    start : Placement, optional
+        Where plans will start, on the true terrain: with ``settings.intervals`` None the number of
+        intervals is chosen from the path's length and the surface planned on, and a given number
+        too coarse for them is warned about (:func:`~wmr_casadi.planning.surface.resolve_intervals`).
 
     Attributes
     ----------
@@ -71,12 +76,15 @@ class Planner:
         As given (the goal validated, in the terrain's local coordinates).
     obstacles : tuple of Obstacle
         The obstacles, then the terrain keep-outs.
+    surface : PlanSurface
+        The surface the plans are made on (:mod:`wmr_casadi.planning.surface`); ``model`` is the
+        vehicle on it, ``vehicle`` the one on the true terrain that every plan is judged on.
     """
 
     def __init__(self, vehicle: Vehicle, goal: Goal, limits: Limits, settings: PlannerSettings | None = None,
                  sim_options: IntegratorOptions | None = None, dt_out: float = 0.01,
                  joint_limits: Mapping[str, float] | None = None, obstacles: Sequence[Obstacle] = (),
-                 keepouts: Sequence[Obstacle] | None = None):
+                 keepouts: Sequence[Obstacle] | None = None, start: Placement | None = None):
         self.vehicle, self.goal, self.limits = vehicle, goal, limits
         self.obstacles = tuple(obstacles) + tuple(keepouts or ())
         self._make_keepouts = keepouts is None
@@ -87,7 +95,9 @@ class Planner:
         self.sim_options = sim_options or IntegratorOptions()
         self.dt_out = dt_out
         self._check_inputs()
+        self._aim: Optional[Goal] = None
         self._set_surface(vehicle.terrain)
+        self.settings = resolve_intervals(self.settings, self.surface, vehicle, self.goal, start)
         self._build()
 
     def _set_surface(self, terrain) -> None:
@@ -159,8 +169,9 @@ class Planner:
                                             self.joint_limits, surface_tilt(self.surface, self.vehicle))
 
     def _parameters(self) -> np.ndarray:
-        """The NLP's parameters: the goal's, then the terrain's spline coefficients."""
-        return self._transcription.parameters(self.goal)
+        """The NLP's parameters: the goal's (or the aim that corrects a surrogate's drift), then the
+        terrain's spline coefficients."""
+        return self._transcription.parameters(self._aim or self.goal)
 
     # the built NLP's parts, as the tests and benchmarks read them
     @property
@@ -351,7 +362,9 @@ class Planner:
         If the re-simulation overshoots the tilt or steering limit between the
         points where the plan checks it, the plan's bound is tightened by the
         overshoot and the problem solved again from the plan (at most
-        ``settings.refinements`` times); iterations and solve time add up.
+        ``settings.refinements`` times); iterations and solve time add up.  A plan made on a
+        surrogate surface whose re-simulation misses the goal is solved again aiming past the miss
+        (:func:`~wmr_casadi.planning.surface.aim_past`), as often.
         """
         tr = self._transcription
         tr.set_limits(*tr.backed_off_limits())
@@ -361,8 +374,11 @@ class Planner:
             if plan.success or not plan.solver_converged or plan.simulation is None:
                 break
             tilt_ratio, steer_ratio = validation.limit_ratios(plan, self.vehicle, self._joint_bounds())
-            if min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or \
-                    plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9):
+            missed = plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9)
+            if missed and self.model is not self.vehicle and len(plan.simulation.t) >= 2:
+                # planned on a surrogate, the truth drifts from it smoothly: aim past the miss
+                self._aim = aim_past(self._aim or self.goal, self.goal, plan.simulation.platform_p[-1])
+            elif min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or missed:
                 break  # the failure is not an overshoot between check points
             if min(tilt_ratio, steer_ratio) > 0.5:
                 # slightly over between check points: tighten by the overshoot
@@ -378,6 +394,7 @@ class Planner:
                 plan.iterations, plan.solve_time = again.iterations, again.solve_time
                 break
             plan = again
+        self._aim = None
         return plan
 
     def _solve_once(self, placement: Placement, warm: Optional[Plan] = None, robust: bool = False,
@@ -425,66 +442,6 @@ class Planner:
         return validation.validate(plan, placement, vehicle=self.vehicle, goal=self.goal, bounds=self._joint_bounds(),
                         obstacles=self.obstacles, margin=self.limits.obstacle_margin, intervals=self._transcription.N,
                         sim_options=self.sim_options, dt_out=self.dt_out, progress=progress)
-
-
-def check_start(vehicle: Vehicle, placement: Placement, obstacles: Sequence[Obstacle] = (),
-                margin: float = 0.0) -> None:
-    """Refuse a start whose footprint is within the margin of an obstacle, or where the vehicle's
-    velocity equations are singular, saying which free motion makes them so (a plan cannot start
-    there, nor its re-simulation).
-
-    It needs no NLP, so a file's start is checked before the planner is built (with many obstacles
-    the first build compiles for minutes).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    placement : Placement
-        The start.
-    obstacles : sequence of Obstacle
-        Obstacles and terrain keep-outs.
-    margin : float
-        ``limits.obstacle_margin`` (m).
-
-    Raises
-    ------
-    InputError
-        If the footprint (the triangle of the contacts) at the start is nearer an obstacle (a
-        terrain keep-out included) than ``limits.obstacle_margin``, or if the smallest singular value
-        of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of its largest.
-    """
-    veh, lay = vehicle, vehicle.layout
-    x0 = np.asarray(placement.x0, float)
-    footprint = np.array([x0[lay.ground_point(i)] for i in range(veh.nw)])[None]
-    for j, o in enumerate(obstacles):
-        gap = float(clearance(o, footprint)[0])
-        if gap < margin:
-            where = ", ".join(point_text(veh.terrain)(px, py) for px, py in footprint[0])
-            raise InputError(f"planning: the start is infeasible: its footprint (the contacts at {where}) is "
-                             f"{gap:.4g} m from obstacle {j + 1} ({o.describe(veh.terrain)}), within obstacle_margin = "
-                             f"{margin:g} m")
-    A, _ = veh.velocity_system(placement.x0, np.zeros(veh.nu))
-    _, sv, Vt = np.linalg.svd(np.array(A))
-    if sv[-1] > 1e-6 * sv[0]:
-        return
-    names = ([f"Omega_{a}" for a in "xyz"] + [f"V_{a}" for a in "xyz"] + [f"{n}'" for n in lay.passive])
-    mode = Vt[-1] / np.max(np.abs(Vt[-1]))
-    mode = mode * np.sign(mode[np.argmax(np.abs(mode))])
-    motion = ", ".join(f"{n} = {m:.3g}" for n, m in zip(names, mode) if abs(m) > 1e-3)
-    desc = veh.description
-    val = desc.per_wheel(np.asarray(placement.x0)[lay.joint_slice])
-    tilting = all(wh.tilt == "passive" for wh in desc.wheels)
-    parallel = np.ptp(np.asarray(val["steer"], float)) < 1e-9
-    why = ("every wheel tilts freely and all the axles are parallel (equal steering angles): the vehicle "
-           "can roll sideways on its wheels' tubes (the tilts turning together, the platform moving along "
-           "its axles) with no wheel slipping, so the passive tilts are not determined by the inputs, and "
-           "the rolling rates of the wheels are no longer independent; steer the wheels apart at the start "
-           "(for example phi3 = 0.165 rad, the steering of paper eq. 10 for rear rates 0.5 and 0.4)"
-           if tilting and parallel else
-           "the inputs do not determine the passive rates there")
-    raise InputError(f"planning: the start is a singular configuration of vehicle '{desc.name}' (smallest "
-                     f"singular value {sv[-1]:.2e} of {sv[0]:.3g} in its velocity equations): the motion "
-                     f"{motion} keeps every wheel rolling without slip with the inputs at zero; {why}")
 
 
 def plan_motion(vehicle: Vehicle, placement: Placement, goal: Goal, limits: Limits,

@@ -71,8 +71,9 @@ class PlannerSettings(Settings):
 
     LABEL = "planner"
 
-    intervals: int = setting(40, minimum=2)
-    """Number of collocation intervals N."""
+    intervals: Optional[int] = setting(None, minimum=2)
+    """Number of collocation intervals N; None: chosen from the path's length and the smallest
+    features of the surface planned on (:func:`~wmr_casadi.planning.surface.interval_count`)."""
     degree: int = setting(3, minimum=1, maximum=9)
     """Collocation degree d (Radau points)."""
     objective: str = setting("time", allowed=("time", "effort"))
@@ -120,9 +121,11 @@ class PlannerSettings(Settings):
     jumps); 'terrain', the terrain itself; 'auto', the closing where the DEM is more concave than
     the closing ball, else the terrain.  The re-simulation that judges a plan always runs on the
     true terrain."""
-    closing_margin: float = setting(0.2, positive=True, maximum=4.0)
-    """The closing ball's radius is ``(1 + closing_margin)`` times the wheel's outer radius: a
-    margin above 0 keeps the surface from conforming to the wheel."""
+    closing_margin: float = setting(1.0, positive=True, maximum=4.0)
+    """The closing ball's radius is ``(1 + closing_margin)`` times the wheel's outer radius.  Above 0
+    the surface never conforms to the wheel; the larger, the rounder the bridged troughs (along a
+    bridging arc the contact moves ``R' / (R' - R)`` times as fast as the wheel, which short
+    intervals must follow) and the higher the wheels ride over them."""
     terrain_parameters: bool = setting(False)
     """Make a DEM's spline coefficients parameters of the NLP, so that
     :meth:`~wmr_casadi.planning.planner.Planner.set_terrain` (a new map on the same grid) changes

@@ -15,7 +15,9 @@ the true terrain with contact transfers.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import warnings
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -23,12 +25,15 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.dem import DEMTerrain
 from ..geometry.terrain import Terrain
-from ..grids.closing import close_grid
-from ..grids.survey import grid_survey
+from ..grids.closing import close_grid, dilate
+from ..grids.survey import grid_survey, principal_curvatures
 from ..models.description import VehicleDescription
 from ..models.vehicle import Placement, Vehicle
+from .settings import Goal, PlannerSettings
 
-__all__ = ["PlanSurface", "plan_surface", "start_on", "surface_tilt", "SURFACES", "wheel_radius"]
+__all__ = ["PlanSurface", "plan_surface", "start_on", "surface_tilt", "feature_length", "interval_count", "resolve_intervals", "aim_past",
+           "SURFACES",
+           "wheel_radius"]
 
 #: ``plan_surface`` values: 'auto' (the closing where the ground is more concave than the closing
 #: ball, else the terrain itself), 'closing' (always on a DEM), 'terrain' (never).
@@ -37,7 +42,7 @@ SURFACES = ("auto", "closing", "terrain")
 
 @dataclass(frozen=True)
 class PlanSurface:
-    """The surface a plan is made on, and how far it may be from the truth."""
+    """The surface a plan is made on, and how far its wheel centres may be from the truth's."""
 
     kind: str
     """'terrain' (the true terrain) or 'closing'."""
@@ -45,22 +50,46 @@ class PlanSurface:
     """The terrain the collocation uses."""
     radius: Optional[float] = None
     """The closing ball's radius R' (m); None for the terrain itself."""
-    bound: float = 0.0
-    """Largest rise of a wheel centre on the surface over the true grid (m): the surrogate's error."""
+    smoothing: float = 0.0
+    """Standard deviation (m) of the Gaussian that rounds the closing's grid-scale kinks."""
+    rise: float = 0.0
+    """Largest height (m) by which a wheel centre (a ball of the wheel's outer radius) rests higher on
+    the surface than on the true grid, over the grid's nodes."""
+    drop: float = 0.0
+    """Largest height (m) by which it rests lower (the rounding lowers sharp crests a little)."""
     filled: float = 0.0
     """Largest depth by which the surface lies above the true ground (m)."""
     reason: str = ""
-    """Why this surface: the ground's largest concave curvature against the ball's, or as asked."""
+    """Why this surface: the ground's largest concave curvature against the wheel's, or as asked."""
+
+    @property
+    def bound(self) -> float:
+        """Largest difference (m) of a wheel centre's height between the surface and the truth."""
+        return max(self.rise, self.drop)
 
     def describe(self) -> str:
         """One line for summaries."""
         if self.kind == "terrain":
             return f"the terrain itself ({self.reason})" if self.reason else "the terrain itself"
-        return (f"the terrain as the wheel sees it (closing by a ball of radius {self.radius:.3g} m; wheel "
-                f"centres at most {self.bound:.2g} m higher than on the true ground; {self.reason})")
+        return (f"the terrain as the wheel sees it (closing by a ball of radius {self.radius:.3g} m, rounded over "
+                f"{self.smoothing:.2g} m; wheel centres {1e3 * self.drop:.0f} mm lower to {1e3 * self.rise:.0f} mm "
+                f"higher than on the true ground; {self.reason})")
 
 
-SMOOTHING = 1.25
+#: The closing's grid-scale kinks (max-plus over a ball's nodes) are rounded by a Gaussian of this
+#: many grid steps, so that the spline through it reads no conforming curvature: a convolution with
+#: a positive kernel keeps the closing's bound on the concave curvature; crests drop a little
+#: (``PlanSurface.drop``).
+SMOOTHING = 2.5
+
+#: Where the ground is more concave than ``1 / (CONFORMING R)`` the true contact can jump ('auto'
+#: plans on the closing there).
+CONFORMING = 1.2
+
+#: The closing margin by default: R' = 2 R.  A ball barely larger than the wheel bridges troughs
+#: with arcs that nearly conform, along which the contact sweeps R' / (R' - R) times faster than the
+#: wheel moves: the collocation would need very short intervals.
+DEFAULT_MARGIN = 1.0
 
 
 def gaussian_smooth(z: np.ndarray, dx: float, dy: float, sigma: float) -> np.ndarray:
@@ -83,7 +112,7 @@ def wheel_radius(description: VehicleDescription) -> float:
 
 
 def plan_surface(terrain: Terrain, description: VehicleDescription, kind: str = "auto",
-                 margin: float = 0.2) -> PlanSurface:
+                 margin: float = DEFAULT_MARGIN) -> PlanSurface:
     """The surface to plan on for a vehicle on ``terrain``.
 
     Parameters
@@ -93,8 +122,9 @@ def plan_surface(terrain: Terrain, description: VehicleDescription, kind: str = 
     description : VehicleDescription
         The vehicle (its largest wheel sets the ball).
     kind : {'auto', 'closing', 'terrain'}
-        'auto': the closing where the DEM's largest concave curvature exceeds the ball's ``1 / R'``
-        (a second contact can form there), else the terrain; 'closing': the closing on any DEM.
+        'auto': the closing where the DEM's largest concave curvature (on its grid) exceeds
+        ``1 / (1.2 R)`` (a second contact can form there), else the terrain; 'closing': the
+        closing on any DEM.
     margin : float
         ``R' = (1 + margin) R``; above 0 so that the closing never conforms to the wheel.
 
@@ -123,18 +153,23 @@ def plan_surface(terrain: Terrain, description: VehicleDescription, kind: str = 
     radius = (1.0 + margin) * R
     x, y = terrain.x, terrain.y
     concave = grid_survey(x, y, terrain.z)["max_concave"] or 0.0
-    why = f"the ground's largest concave curvature {concave:.3g} 1/m against the ball's {1 / radius:.3g} 1/m"
-    if kind == "auto" and concave <= 1.0 / radius:
+    why = f"the ground's largest concave curvature {concave:.3g} 1/m, the wheel's {1 / R:.3g} 1/m"
+    if kind == "auto" and concave <= 1.0 / (CONFORMING * R):
         return PlanSurface("terrain", terrain, reason=why)
     closed = close_grid(x, y, terrain.z, R, margin)
-    h = float(x[1] - x[0])
-    z = gaussian_smooth(closed.z, h, float(y[1] - y[0]), SMOOTHING * h)
-    surface = DEMTerrain(x, y, z, degree=3, source="the closing of the DEM", origin=np.zeros(2))
+    dx, dy = float(x[1] - x[0]), float(y[1] - y[0])
+    sigma = SMOOTHING * max(dx, dy)
+    z = gaussian_smooth(closed.z, dx, dy, sigma)
+    # quintic: the plan's Hessian needs continuous third derivatives of the heights (a cubic's jump at
+    # every knot, which IPOPT's Newton steps cycle on)
+    surface = DEMTerrain(x, y, z, degree=5, source="the closing of the DEM", origin=np.zeros(2))
     # the closed grid is in the terrain's local coordinates: carry the file's origin and CRS over
     surface.origin = surface.file_origin = terrain.file_origin
     surface.crs = terrain.crs
-    return PlanSurface("closing", surface, radius=radius, bound=float(closed.bound), filled=float(closed.max_fill),
-                       reason=why)
+    # a ball wheel's centre on the surface against the truth's, at every node
+    excess = dilate(z, (dx, dy), R) - dilate(terrain.z, (dx, dy), R)
+    return PlanSurface("closing", surface, radius=radius, smoothing=sigma, rise=float(max(excess.max(), 0.0)),
+                       drop=float(max(-excess.min(), 0.0)), filled=float(np.max(z - terrain.z)), reason=why)
 
 
 def start_on(model: Vehicle, placement: Placement, truth: Vehicle) -> Placement:
@@ -175,3 +210,79 @@ def surface_tilt(surface: PlanSurface, vehicle: Vehicle) -> float:
     mounts = np.array([w.mount for w in vehicle.description.wheels], dtype=float)[:, :2]
     gaps = [np.hypot(*(a - b)) for i, a in enumerate(mounts) for b in mounts[i + 1:]]
     return float(np.arctan2(surface.bound, min(gaps)))
+
+
+#: Intervals of a planner that is given neither their number nor a start to measure the path from.
+DEFAULT_INTERVALS = 40
+
+#: Fewest and most intervals the planner chooses by itself (:func:`interval_count`).
+INTERVALS_RANGE = (16, 120)
+
+
+def feature_length(surface: PlanSurface, description: VehicleDescription) -> float:
+    """The longest collocation interval (m of P's path) that resolves the surface: a quarter of the
+    wheel's outer radius plus the smallest radius of curvature of the ground (over the DEM's grid,
+    at least its spacing), since a wheel's contact crosses a feature of radius ``r`` while its
+    centre moves about ``R + r``.  Terrains without a grid count as smooth (radius ``4 R``)."""
+    R = wheel_radius(description)
+    t = surface.terrain
+    if not isinstance(t, DEMTerrain):
+        return (R + 4 * R) / 4
+    hx, hy = np.gradient(t.z, t.x, t.y, edge_order=2)
+    hxx, hxy = np.gradient(hx, t.x, t.y, edge_order=2)
+    hyy = np.gradient(hy, t.y, axis=1, edge_order=2)
+    k1, k2 = principal_curvatures(hx, hy, hxx, hxy, hyy)
+    kmax = float(max(np.max(np.abs(k1)), np.max(np.abs(k2)), 1e-12))
+    step = float(max(t.x[1] - t.x[0], t.y[1] - t.y[0]))
+    return (R + max(1.0 / kmax, step)) / 4
+
+
+def interval_count(surface: PlanSurface, description: VehicleDescription, distance: float) -> int:
+    """How many intervals resolve the surface over a path of about ``1.2 distance`` (m), within
+    :data:`INTERVALS_RANGE` (:func:`feature_length`)."""
+    lo, hi = INTERVALS_RANGE
+    return int(min(hi, max(lo, math.ceil(1.2 * distance / feature_length(surface, description)))))
+
+
+def resolve_intervals(settings: PlannerSettings, surface: PlanSurface, vehicle: Vehicle, goal: Goal,
+                      start: Placement | None) -> PlannerSettings:
+    """``settings`` with its number of intervals: as given (with a warning where they are too long to
+    resolve the surface), else :func:`interval_count` over the distance from ``start`` to ``goal``
+    (:data:`DEFAULT_INTERVALS` without a start).
+
+    Parameters
+    ----------
+    settings : PlannerSettings
+    surface : PlanSurface
+    vehicle : Vehicle
+        On the true terrain.
+    goal : Goal
+        In the terrain's coordinates.
+    start : Placement or None
+
+    Returns
+    -------
+    PlannerSettings
+    """
+    if start is None:   # no path to measure
+        return settings if settings.intervals is not None else replace(settings, intervals=DEFAULT_INTERVALS)
+    P = np.asarray(start.platform_p[:2], float)
+    distance = float(np.hypot(goal.x - P[0], goal.y - P[1]))
+    longest = feature_length(surface, vehicle.description)
+    if settings.intervals is None:
+        return replace(settings, intervals=interval_count(surface, vehicle.description, distance))
+    length = 1.2 * distance / settings.intervals
+    if length > 2 * longest:
+        warnings.warn(f"planner `intervals` = {settings.intervals}: intervals of about {length:.2g} m of path "
+                      f"do not resolve {surface.describe().split(' (')[0]} (features need at most {longest:.2g} m: "
+                      f"about {interval_count(surface, vehicle.description, distance)} intervals, or leave "
+                      f"`intervals` out to have them chosen); the solver may not converge", stacklevel=3)
+    return settings
+
+
+def aim_past(aim: Goal, goal: Goal, reached) -> Goal:
+    """The next aim of a plan made on a surrogate whose re-simulation ended P at ``reached`` (3,)
+    instead of ``goal``: ``aim`` moved by the miss.  Rolling without slip over the true ground
+    covers a different arc than over the surrogate (bridged troughs are shorter); that drift is
+    smooth in the aim, so the fixed point ``aim + (goal - reached)`` converges in a few re-solves."""
+    return replace(aim, x=float(aim.x + goal.x - reached[0]), y=float(aim.y + goal.y - reached[1]))

@@ -10,7 +10,8 @@ from ..models.description import VehicleDescription
 from ..models.vehicle import Placement, Vehicle
 from ..planning.keepouts import keepouts_from_terrain
 from ..planning.obstacles import Obstacle
-from ..planning.planner import Planner, check_start
+from ..planning.planner import Planner
+from ..planning.start import check_start
 from ..planning.settings import Goal, Limits, PlannerSettings
 from ..planning.surface import SURFACES
 from .schema import Section
@@ -54,7 +55,7 @@ class PlanScenario:
         if placement is not None:
             check_start(vehicle, placement, self.obstacles, self.limits.obstacle_margin)
         return Planner(vehicle, self.goal, self.limits, self.settings, self.options, self.dt_out,
-                       joint_limits=self.joint_limits, obstacles=self.obstacles, keepouts=())
+                       joint_limits=self.joint_limits, obstacles=self.obstacles, keepouts=(), start=placement)
 
 
 #: Keys of a planning file's [terrain] that are planner settings (the surface the plan is made on).
