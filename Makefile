@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/planner.py
 	$(BIN)/python benchmarks/terrain.py
 	$(BIN)/python benchmarks/closing.py
+	$(BIN)/python benchmarks/rough_planning.py
 
 # JupyterLab (the optional `lab` extra) is large: installed only for `make lab`, behind its own stamp
 $(LAB_STAMP): $(STAMP) pyproject.toml

@@ -174,7 +174,7 @@ def placement_of(vehicle: Vehicle, state) -> Placement:
                      float(np.max(np.abs(np.array(o[6])))))
 
 
-def shifted_guess(transcription, previous: Plan, t: float, state=None) -> np.ndarray:
+def shifted_guess(transcription, previous: Plan, t: float, state=None, align: bool = False) -> np.ndarray:
     """``V`` from ``previous`` shifted by ``t`` (s): the remaining ``T - t`` of it on the transcription's N
     intervals, its states from its collocation polynomials, its inputs linear between its nodes;
     the first node at ``state`` (nx,) when given.
@@ -187,6 +187,10 @@ def shifted_guess(transcription, previous: Plan, t: float, state=None) -> np.nda
     t : float
         Time since the start of ``previous`` (s).
     state : array_like, shape (nx,), optional
+    align : bool
+        Move every state of the guess by the difference between ``state`` and the shifted plan's first
+        node: a start re-placed on a surrogate surface has its wheel spins at zero and its contacts
+        where the surface puts them, and the rest of the guess must follow it.
 
     Returns
     -------
@@ -222,11 +226,15 @@ def shifted_guess(transcription, previous: Plan, t: float, state=None) -> np.nda
 
     nodes = t + Tn * np.arange(N + 1) / N
     colloc = t + Tn * (np.arange(N)[:, None] + tr.tau[None, 1:]).ravel() / N
-    X = states_at(nodes)
+    X, XC = states_at(nodes), states_at(colloc)
     if state is not None:
-        X[:, 0] = np.asarray(state, float).ravel()
+        state = np.asarray(state, float).ravel()
+        if align:
+            offset = (state - X[:, 0])[:, None]
+            X, XC = X + offset, XC + offset
+        X[:, 0] = state
     U = np.stack([np.interp(nodes, previous.t, previous.inputs[:, k]) for k in range(tr.vehicle.nu)])
-    return _guess(tr, Tn, X, states_at(colloc), U)
+    return _guess(tr, Tn, X, XC, U)
 
 
 def shifted_multipliers(transcription, previous: Plan, t: float, T_new: float) -> tuple[np.ndarray, np.ndarray]:

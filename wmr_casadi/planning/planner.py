@@ -335,7 +335,8 @@ class Planner:
         if terrain is not None:
             self.set_terrain(terrain)
         placement = self.placement_of(state)
-        guess = self.shifted_guess(previous, float(t), start_on(self.model, placement, self.vehicle).x0)
+        guess = shifted_guess(self._transcription, previous, float(t), start_on(self.model, placement, self.vehicle).x0,
+                              align=self.model is not self.vehicle)
         tr = self._transcription
         tr.set_limits(*tr.backed_off_limits())
         if goal is not None or terrain is not None:
@@ -375,7 +376,8 @@ class Planner:
                 break
             tilt_ratio, steer_ratio = validation.limit_ratios(plan, self.vehicle, self._joint_bounds())
             missed = plan.goal_error_sim > self.goal.tolerance * (1 + 1e-9)
-            if missed and self.model is not self.vehicle and len(plan.simulation.t) >= 2:
+            aiming = missed and self.model is not self.vehicle and len(plan.simulation.t) >= 2
+            if aiming:
                 # planned on a surrogate, the truth drifts from it smoothly: aim past the miss
                 self._aim = aim_past(self._aim or self.goal, self.goal, plan.simulation.platform_p[-1])
             elif min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or missed:
@@ -386,11 +388,15 @@ class Planner:
             # else the plan is far off in re-simulation (an ill-conditioned local optimum):
             # solve again, same limits, from IPOPT's default barrier start.
             # Cold starts: warm starts with a tighter bound stalled on near-degenerate problems.
-            again = self._solve_once(placement, warm, robust=True, progress=progress)
+            if aiming:   # a moved goal: from the plan's primal, as a re-plan to a new goal
+                again = self._solve_once(placement, guess=plan.warm_start["x"], progress=progress)
+            else:
+                again = self._solve_once(placement, warm, robust=True, progress=progress)
             again.iterations += plan.iterations
             again.solve_time += plan.solve_time
             if not again.solver_converged:
-                plan.message += f"; re-solving with tightened limits did not converge ({again.status})"
+                why = "aiming past the re-simulation's miss" if aiming else "with tightened limits"
+                plan.message += f"; re-solving {why} did not converge ({again.status})"
                 plan.iterations, plan.solve_time = again.iterations, again.solve_time
                 break
             plan = again

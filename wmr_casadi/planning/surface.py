@@ -223,11 +223,11 @@ def feature_length(surface: PlanSurface, description: VehicleDescription) -> flo
     """The longest collocation interval (m of P's path) that resolves the surface: a quarter of the
     wheel's outer radius plus the smallest radius of curvature of the ground (over the DEM's grid,
     at least its spacing), since a wheel's contact crosses a feature of radius ``r`` while its
-    centre moves about ``R + r``.  Terrains without a grid count as smooth (radius ``4 R``)."""
+    centre moves about ``R + r``.  A terrain without a grid has no features: ``inf``."""
     R = wheel_radius(description)
     t = surface.terrain
     if not isinstance(t, DEMTerrain):
-        return (R + 4 * R) / 4
+        return math.inf
     hx, hy = np.gradient(t.z, t.x, t.y, edge_order=2)
     hxx, hxy = np.gradient(hx, t.x, t.y, edge_order=2)
     hyy = np.gradient(hy, t.y, axis=1, edge_order=2)
