@@ -160,3 +160,15 @@ def test_a_planning_file_chooses_its_surface_in_terrain(tmp_path):
                     .replace("\n[planner]\n", '\n[planner]\nplan_surface = "terrain"\n'))
     with pytest.raises(InputError, match=r"`plan_surface` is given in \[terrain\] and in \[planner\]; give it once"):
         load_scenario(path)
+
+
+def test_a_grid_coarser_than_the_ball_is_planned_on_as_it_is():
+    """Waves 4 m long and 2 m high on a 1 m grid: their troughs (curvature 2 (2 pi / 4)^2 = 4.9 1/m) are
+    more concave than the wheel, but no ball of 0.6 m fits between two nodes: there is nothing to
+    bridge that the grid holds."""
+    x, y = np.arange(0.0, 30.0, 1.0), np.arange(0.0, 40.0, 1.0)
+    z = 2.0 * np.cos(2 * np.pi * x / 4)[:, None] * np.cos(2 * np.pi * y / 4)[None, :]
+    dem = DEMTerrain(x, y, z, origin=np.zeros(2))
+    surf = plan_surface(dem, _vehicle(dem).description)
+    assert surf.kind == "terrain" and surf.terrain is dem
+    assert "the grid's step 1 m is not below the ball's radius 0.6 m" in surf.describe()

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi import DEMTerrain, Vehicle
+from wmr_casadi import DEMTerrain, Vehicle, VehicleSimulator
 from wmr_casadi.grids.generate import generate_terrain
 from wmr_casadi.planning.planner import Planner
 from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
@@ -54,14 +54,24 @@ def _check_the_judge(planner, plan, tilt=TILT):
     assert traj.audit().max_penetration <= PENETRATION
 
 
+def _straight_tilt(terrain: DEMTerrain) -> float:
+    """The largest tilt of the straight drive at the plan's top speed over the path, on the truth."""
+    veh = Vehicle(terrain)
+    drive = VehicleSimulator(veh, [2.0, 2.0, 0.0]).simulate(veh.place(*START, math.pi / 2), t_end=5.0, dt_out=0.02)
+    return drive.max_tilt()
+
+
 @pytest.mark.parametrize("roughness", [0.02, 0.035])
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_plans_converge_on_rough_fields_and_keep_their_limits_on_the_truth(seed, roughness):
-    planner, plan = _plan(_field(seed, roughness))
+    terrain = _field(seed, roughness)
+    # a limit the straight drive keeps with room (not binding): the plan must keep it on the truth
+    tilt = max(TILT, 1.5 * _straight_tilt(terrain))
+    planner, plan = _plan(terrain, tilt=tilt)
     assert planner.surface.kind == "closing", planner.surface.describe()
     assert plan.solver_converged, plan.message
     assert plan.success, plan.message
-    _check_the_judge(planner, plan)
+    _check_the_judge(planner, plan, tilt=tilt)
     assert plan.metrics()["plan_surface"].startswith("the terrain as the wheel sees it")
 
 

@@ -67,8 +67,9 @@ def other_valid_value(spec, given=None):
         return not spec.default
     if spec.type is str:  # a free string (a path)
         return next(v for v in ("libcoinhsl.so", "libhsl.so") if v not in (spec.default, given))
-    if spec.type is int:
-        candidates = [spec.default + 1, spec.default + 2, spec.default - 1]
+    if spec.type is int:   # an optional count (None: chosen by the library) takes one above what is given
+        base = spec.default if spec.default is not None else (given or r.minimum or 0)
+        candidates = [base + 1, base + 2, base - 1]
     elif spec.required or spec.default is None:
         candidates = [(given or 0.0) + 0.25]
     else:

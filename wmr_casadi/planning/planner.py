@@ -383,8 +383,10 @@ class Planner:
             elif min(tilt_ratio, steer_ratio) >= 1 or len(plan.simulation.t) < 2 or missed:
                 break  # the failure is not an overshoot between check points
             if min(tilt_ratio, steer_ratio) > 0.5:
-                # slightly over between check points: tighten by the overshoot
-                tr.set_limits(tr.tilt_eff * min(1.0, 0.98 * tilt_ratio), tr.steer_eff * min(1.0, 0.98 * steer_ratio))
+                # slightly over between check points: tighten by the overshoot; on a surrogate the
+                # overshoot is the surface's error too, which a bound no tighter does not move
+                keep = 0.98 if self.model is self.vehicle else 0.9
+                tr.set_limits(tr.tilt_eff * min(1.0, keep * tilt_ratio), tr.steer_eff * min(1.0, keep * steer_ratio))
             # else the plan is far off in re-simulation (an ill-conditioned local optimum):
             # solve again, same limits, from IPOPT's default barrier start.
             # Cold starts: warm starts with a tighter bound stalled on near-degenerate problems.

@@ -156,6 +156,10 @@ def plan_surface(terrain: Terrain, description: VehicleDescription, kind: str = 
     why = f"the ground's largest concave curvature {concave:.3g} 1/m, the wheel's {1 / R:.3g} 1/m"
     if kind == "auto" and concave <= 1.0 / (CONFORMING * R):
         return PlanSurface("terrain", terrain, reason=why)
+    step = float(max(x[1] - x[0], y[1] - y[0]))
+    if kind == "auto" and step >= radius:   # a ball between two nodes cannot bridge anything the grid holds
+        return PlanSurface("terrain", terrain, reason=f"the grid's step {step:.3g} m is not below the ball's "
+                                                       f"radius {radius:.3g} m")
     closed = close_grid(x, y, terrain.z, R, margin)
     dx, dy = float(x[1] - x[0]), float(y[1] - y[0])
     sigma = SMOOTHING * max(dx, dy)
