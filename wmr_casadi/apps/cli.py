@@ -119,11 +119,18 @@ def run_plan_scenario(scen: PlanScenario, out: Path, progress: Progress | None =
     without a re-simulation leaves no older ``trajectory.npz``.  ``where`` names ``out`` in the
     'wrote' line.
     """
+    from ..planning.collocation import compile_needed
     from .compare import comparison_drive
     where = where or f"{out}/"
     with OutputFolder(out, OWNS["plan"]) as folder:
         veh = scen.vehicle()
         placement = scen.placement(veh)
+        s = scen.settings
+        seconds = compile_needed(veh, s.degree, s.check_points, tuple(o.structure for o in scen.obstacles)) \
+            if s.jit else None
+        if seconds is not None:
+            print(f"first plan for this vehicle and these obstacles: compiling its model to C, about "
+                  f"{seconds:.0f} s (later plans load it from the cache)", flush=True)
         planner = scen.planner(veh, placement)   # an infeasible start is named before the build
         try:
             plan = planner.solve(placement, progress=progress)

@@ -8,9 +8,11 @@ entries of ``V`` are an interval's local variables.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -20,7 +22,7 @@ from ..geometry.terrain import JetTerrain
 from ..simulation import jit
 
 __all__ = ["INTERVAL_VARIABLES", "JET_SIZE", "IntervalBlock", "VariableLayout", "compiled_interval",
-           "lagrange_weights"]
+           "compile_needed", "cache_entry", "lagrange_weights"]
 
 #: The local variables of one interval, in the order of its vector ``w``: the interval's length
 #: ``h`` (the NLP passes ``T / N``, its final time over the number of intervals, so that one block
@@ -274,6 +276,40 @@ def _block_key(vehicle, degree: int, check_points: int, obstacles: tuple) -> str
     return h.hexdigest()[:32]
 
 
+def cache_entry(vehicle, degree: int, check_points: int, obstacles: tuple) -> Path:
+    """The disk-cache file of the compiled interval block for these arguments (:func:`compiled_interval`)."""
+    return jit.cache_dir() / "planner" / f"{_block_key(vehicle, degree, check_points, obstacles)}.npz"
+
+
+def compile_needed(vehicle, degree: int, check_points: int, obstacles: tuple = ()) -> float | None:
+    """Whether :func:`compiled_interval` will compile the block for these arguments, and for about how
+    long: None if the disk cache holds it (or nothing is compiled), else the seconds the last
+    compile here took (60 if none was timed yet).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    degree, check_points : int
+    obstacles : tuple
+        As for :class:`IntervalBlock`.
+
+    Returns
+    -------
+    float or None
+    """
+    if not (isinstance(vehicle.terrain, JetTerrain) and jit.jit_enabled()) or \
+            cache_entry(vehicle, degree, check_points, obstacles).is_file():
+        return None
+    try:
+        return float((jit.cache_dir() / "planner" / COMPILE_TIME_FILE).read_text())
+    except (OSError, ValueError):
+        return 60.0
+
+
+#: The file in the cache's planner folder that holds how long the last block compile took (s).
+COMPILE_TIME_FILE = "last_compile_seconds"
+
+
 def compiled_interval(vehicle, degree: int, check_points: int, obstacles: tuple = ()) -> IntervalBlock:
     """The interval block with its Functions compiled to C, from the disk cache when it holds them.
 
@@ -298,7 +334,7 @@ def compiled_interval(vehicle, degree: int, check_points: int, obstacles: tuple 
     """
     if not (isinstance(vehicle.terrain, JetTerrain) and jit.jit_enabled()):
         return IntervalBlock(vehicle, degree, check_points, obstacles)
-    meta = jit.cache_dir() / "planner" / f"{_block_key(vehicle, degree, check_points, obstacles)}.npz"
+    meta = cache_entry(vehicle, degree, check_points, obstacles)
     names = ("interval_residual", "interval_jacobian", "interval_hessian")
     if meta.is_file():
         try:
@@ -320,11 +356,15 @@ def compiled_interval(vehicle, degree: int, check_points: int, obstacles: tuple 
                 return block
         except (OSError, KeyError, ValueError, RuntimeError):
             pass  # a damaged or stale entry: build again
+    tic = time.perf_counter()
     block = IntervalBlock(vehicle, degree, check_points, obstacles)
     funcs, lib = jit.compiled_library([block.residual, block.residual.jacobian(), block.jacobian, block.hessian],
                                       "wmr_plan")
     if lib is None:
         return block
+    with contextlib.suppress(OSError):   # the estimate compile_needed gives next time
+        meta.parent.mkdir(parents=True, exist_ok=True)
+        (meta.parent / COMPILE_TIME_FILE).write_text(f"{time.perf_counter() - tic:.1f}")
     block.residual, _, block.jacobian, block.hessian = funcs
     attrs = {k: getattr(block, k) for k in _BLOCK_FIELDS if k not in ("jac_rows", "jac_cols", "hess_rows", "hess_cols")}
     attrs["tau"] = [float(t) for t in block.tau]
