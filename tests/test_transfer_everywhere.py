@@ -129,7 +129,8 @@ def test_a_plan_whose_resimulation_transfers_says_so_and_is_judged_on_that_motio
     veh = Vehicle(DEMTerrain.from_file(stone_file, degree=5))
     start = veh.place(0.0, 0.4, math.pi / 2)
     goal, limits = Goal(0.0, 1.4, 0.15), Limits(tilt=0.1)
-    plan = Planner(veh, goal, limits, PlannerSettings(intervals=8, jit=False)).solve(start)
+    # planned on the terrain itself, where the stone is (the default, 'auto', would plan over its closing)
+    plan = Planner(veh, goal, limits, PlannerSettings(intervals=8, jit=False, plan_surface="terrain")).solve(start)
     summary = plan.summary_dict()
     assert summary["contact_transfers_simulation"] == 2
     _up_and_down(plan.simulation.contact_events)
