@@ -21,7 +21,7 @@ from helpers import assert_one_error_line, run_cli
 from wmr_casadi import FlatTerrain, Plan, Torus, Vehicle, VehicleSimulator, WheelSimulator, load_scenario
 from wmr_casadi.apps import cli
 from wmr_casadi.apps.compare import comparison_drive
-from wmr_casadi.apps.outputs import OutputFolder, strict
+from wmr_casadi.apps.outputs import MANIFEST, OWNS, OutputFolder, strict
 from wmr_casadi.apps.sweep import run_sweep
 from wmr_casadi.errors import InputError, InputTypeError, describe, echo, finite_number
 from wmr_casadi.interrupts import Interrupted, received, watch
@@ -252,8 +252,9 @@ def test_a_failed_plan_leaves_no_older_trajectory_and_writes_strict_json(tmp_pat
     # before: the older trajectory.npz stayed beside the new plan.npz, and summary.json held NaN
     scen = scenario_copy(tmp_path, "plan_flat_side.toml", ("[planner]", "[planner]\nmax_iter = 1"))
     out = tmp_path / "o"
-    out.mkdir()
-    (out / "trajectory.npz").write_bytes(b"an older run")
+    with OutputFolder(out, OWNS["plan"]) as older:  # an older run's file, listed in the folder's manifest
+        (older / "trajectory.npz").write_bytes(b"an older run")
+        older.commit()
     (out / "notes.txt").write_text("the user's own file")
     proc = run_cli("plan", scen, "--out", out)
     assert_one_error_line(proc, 1)
@@ -321,13 +322,15 @@ def test_the_default_out_is_said_in_the_wrote_line(tmp_path):
 
 def test_output_folder_owns_only_its_kinds(tmp_path):
     out = tmp_path / "o"
-    out.mkdir()
-    for name in ("trajectory.npz", "tilts.png", "plan_path.png", "notes.txt"):
-        (out / name).write_text("old")
+    with OutputFolder(out, ("*",)) as older:  # an earlier run's files (in the manifest)
+        for name in ("trajectory.npz", "tilts.png", "plan_path.png"):
+            (older / name).write_text("old")
+        older.commit()
+    (out / "notes.txt").write_text("old")
     with OutputFolder(out, ("trajectory.npz", "*.png", "!plan_*.png")) as folder:
         (folder / "trajectory.npz").write_text("new")
         folder.commit()
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "plan_path.png", "trajectory.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "notes.txt", "plan_path.png", "trajectory.npz"]
     assert (out / "trajectory.npz").read_text() == "new"
     with OutputFolder(out, ("trajectory.npz",)) as folder:  # not committed: nothing changes
         (folder / "trajectory.npz").write_text("newer")

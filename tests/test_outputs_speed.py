@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_casadi.apps.outputs import OWNS, OutputFolder, write_json
+from wmr_casadi.apps.outputs import MANIFEST, OWNS, OutputFolder, write_json
 from wmr_casadi.viz.canvas import PNG_DPI, close_figure, free_corner, new_figure, new_subplots
 from wmr_casadi.viz.maps import shaded_relief
 from helpers import run_cli
@@ -102,7 +102,7 @@ def test_no_figures_writes_the_data_only_loads_no_matplotlib_and_drops_the_old_f
     loaded = _probe("simulate", scenario, "--out", out, "--quiet", "--no-figures")
     assert loaded == {"code": 0, "matplotlib": False, "pyplot": False}
     # the run's old figures would describe an older run: gone, plan_view.png included (not a plan's)
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "path.geojson", "plan_inputs.png",
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "notes.txt", "path.geojson", "plan_inputs.png",
                                                       "trajectory.npz"]
     assert (out / "plan_inputs.png").read_bytes() == b"plan's"
     np.testing.assert_array_equal(np.load(out / "trajectory.npz")["t"], before)

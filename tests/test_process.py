@@ -19,6 +19,7 @@ import casadi as ca
 import pytest
 
 from helpers import run_cli, write_toml
+from wmr_casadi.apps.outputs import MANIFEST
 from wmr_casadi.simulation import jit
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +94,7 @@ def test_simulate_without_figures_loads_no_matplotlib_planner_or_rasterio(tmp_pa
     unwanted = [m for m in probe["modules"] if m.startswith(NOT_LOADED)]
     assert unwanted == []
     assert "wmr_casadi.simulation.vehicle" in probe["modules"]  # the probe did see the command's modules
-    assert sorted(p.name for p in out.iterdir()) == ["path.geojson", "trajectory.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "path.geojson", "trajectory.npz"]
 
 
 def test_a_planning_file_given_to_simulate_is_refused_as_before(tmp_path):
@@ -147,14 +148,14 @@ def test_sweep_draws_each_runs_figures_only_with_figures(tmp_path):
     proc = run_cli("sweep", scen, "--set", "vehicle.r1=0.04,0.05", "--workers", "1", "--out", out, "--figures")
     assert proc.returncode == 0, proc.stderr
     expected = {"sweep.csv", "sweep.png"} | {f"run{i}_{name}.png" for i in (0, 1) for name in VEHICLE_FIGURES}
-    assert {p.name for p in out.iterdir()} == expected
+    assert {p.name for p in out.iterdir()} == expected | {MANIFEST}
     for name in expected - {"sweep.csv"}:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert "each run's figures" in proc.stdout
     # without --figures: the table and its figure only, and the run figures of before are removed
     proc = run_cli("sweep", scen, "--set", "vehicle.r1=0.04,0.05", "--workers", "1", "--out", out)
     assert proc.returncode == 0, proc.stderr
-    assert {p.name for p in out.iterdir()} == {"sweep.csv", "sweep.png"}
+    assert {p.name for p in out.iterdir()} == {"sweep.csv", "sweep.png", MANIFEST}
 
 
 def test_sweep_figures_need_an_output_folder(tmp_path):
@@ -204,6 +205,7 @@ def test_compiled_on_demand_builds_only_when_the_cache_lacks_the_library(tmp_pat
 ON_DEMAND_PROBE = """
 import json, warnings
 import casadi as ca
+from wmr_casadi.apps.outputs import MANIFEST
 from wmr_casadi.simulation import jit
 x = ca.SX.sym("x", 2)
 f = ca.Function("od_probe", [x], [x[0] * x[1] + 1.0])
@@ -243,6 +245,7 @@ RUN_HASH = """
 import hashlib, json, sys
 import numpy as np
 from wmr_casadi.scenarios.loader import load_scenario
+from wmr_casadi.apps.outputs import MANIFEST
 from wmr_casadi.simulation import jit
 traj = load_scenario(sys.argv[1]).run()
 h = hashlib.sha256()

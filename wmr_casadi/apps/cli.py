@@ -21,7 +21,7 @@ from ..scenarios.loader import load_scenario
 from ..scenarios.vehicle import VehicleScenario
 from ..scenarios.wheel import WheelScenario
 from .console import exit_stuck, say_error, terminal
-from .outputs import OWNS, OutputFolder, os_reason, replace_file, write_json
+from .outputs import OWNS, OutputFolder, os_reason, out_path, replace_file, write_json
 from .terrain import add_terrain_commands, write_path_outputs
 # Each command imports what only it needs (the planner, sweeps, the designs, the terrain generator)
 # in its function: `wmr simulate` loads neither the planner nor matplotlib.
@@ -40,8 +40,8 @@ def _progress(args):
 
 
 def _out(args) -> Path:
-    """The --out folder; the default said in the 'wrote' line (see :func:`_where`)."""
-    return Path(args.out if args.out is not None else DEFAULT_OUT)
+    """The --out folder (an empty one refused); the default said in the 'wrote' line (see :func:`_where`)."""
+    return out_path(args.out, folder=True) if args.out is not None else Path(DEFAULT_OUT)
 
 
 def _where(args, folder: Path) -> str:
@@ -181,26 +181,27 @@ def cmd_compare(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    from ..viz.animation import animate
+    from ..viz.animation import FORMATS, animate
     if args.frames is not None and args.frames < 2:
         raise InputError(f"--frames must be at least 2, got {args.frames}")
-    out = Path(args.out) if args.out is not None else Path(args.file).with_suffix(".gif")
+    out = out_path(args.out) if args.out is not None else Path(args.file).with_suffix(".gif")
     traj = Trajectory.from_npz(args.file)
     replace_file(out, lambda tmp: animate(traj, tmp, frames=args.frames, fps=args.fps, speed=args.speed,
-                                          dpi=args.dpi, progress=_progress(args)))
+                                          dpi=args.dpi, progress=_progress(args)), extensions=FORMATS)
     ground = "" if traj.terrain_z is not None else " (the file holds no terrain heights: no ground drawn)"
     print(f"wrote {out}{ground}")
     return 0
 
 
 def cmd_terrain_generate(args) -> int:
-    from ..grids.files import write_grid
+    from ..grids.files import WRITE_EXTENSIONS, write_grid
     from ..grids.generate import add_rocks, generate_terrain
+    out_path(args.out)  # before the work: an empty --out
     x, y, z = generate_terrain(args.extent, args.spacing, args.roughness, args.correlation, seed=args.seed)
     rms = float((z ** 2).mean()) ** 0.5
     if args.rocks:
         z = add_rocks(x, y, z, args.rocks, args.rock_height, args.rock_width, seed=args.seed)
-    out = replace_file(args.out, lambda tmp: write_grid(tmp, x, y, z))
+    out = replace_file(args.out, lambda tmp: write_grid(tmp, x, y, z), extensions=WRITE_EXTENSIONS)
     stones = f", {args.rocks} stones" if args.rocks else ""
     print(f"wrote {out}: {len(x)} x {len(y)} grid, x in [{x[0]:g}, {x[-1]:g}], y in [{y[0]:g}, {y[-1]:g}] m, "
           f"sample RMS {rms:.4g} m (requested {args.roughness:g}){stones}, seed {args.seed}")
@@ -272,7 +273,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse with its errors as one ``wmr: error:`` line (no usage block) and exit status 1."""
 
     def error(self, message: str):
-        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+        # the error line starts `wmr: error:` already: a sub-command names itself without the prefix
+        command = self.prog.partition(" ")[2]
+        raise _UsageError(f"{command + ': ' if command else ''}{message} (see {self.prog} --help)")
 
 
 def main(argv=None) -> int:

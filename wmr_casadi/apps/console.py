@@ -125,8 +125,11 @@ def exit_stuck() -> None:
     removed (the earlier output files stay) and one error line says so, on file descriptor 2
     directly (the main thread may be in the middle of a write to sys.stderr).
     """
-    for tmp in list(PENDING):
-        shutil.rmtree(tmp, ignore_errors=True)
+    for tmp in list(PENDING):  # folders of OutputFolder, single files of replace_file
+        if tmp.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            tmp.unlink(missing_ok=True)
     os.write(2, b"wmr: error: interrupted during a long computation step (nothing computed yet "
                 b"to keep; no output written)\n")
     os._exit(130)

@@ -10,13 +10,20 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
+from ..errors import InputError
 from ..grids.files import read_dem
 from ..grids.survey import grid_survey
 from ..models.vehicle import VehicleParams
 from ..results.geojson import path_geojson
-from .outputs import replace_file, write_json
+from .outputs import out_path, replace_file, write_json
 
-__all__ = ["add_terrain_commands", "cmd_terrain_info", "cmd_terrain_show", "write_path_outputs", "info_lines"]
+__all__ = ["add_terrain_commands", "cmd_terrain_info", "cmd_terrain_show", "write_path_outputs", "info_lines",
+           "SHOW_EXTENSIONS"]
+
+#: The image formats of ``wmr terrain show`` (matplotlib's writers, by the extension of --out).
+SHOW_EXTENSIONS = (".png", ".pdf", ".svg")
 
 
 def _options(args) -> dict:
@@ -37,7 +44,9 @@ def info_lines(path: str | Path, **options) -> list:
     p = VehicleParams()
     wheel = 1.0 / (p.r1 + p.r2)
 
-    def step(a, b):
+    def step(a, b, n):
+        if n < 2:
+            return "none (one point)"
         # round-off of large coordinates (1e-9 m at 5e6 m) is no unevenness
         return f"{a:.6g} m" if math.isclose(a, b, rel_tol=1e-6) else f"{a:.6g} to {b:.6g} m"
 
@@ -46,7 +55,7 @@ def info_lines(path: str | Path, **options) -> list:
              f"CRS {g.crs or 'none (coordinates taken as metres)'}",
              f"grid {s['shape'][0]} x {s['shape'][1]} points, x in [{x0:.10g}, {x1:.10g}] m, "
              f"y in [{y0:.10g}, {y1:.10g}] m ({x1 - x0:.6g} x {y1 - y0:.6g} m)",
-             f"resolution dx {step(dx0, dx1)}, dy {step(dy0, dy1)}"]
+             f"resolution dx {step(dx0, dx1, len(g.x))}, dy {step(dy0, dy1, len(g.y))}"]
     zr = s["z_range"]
     lines.append(f"heights {zr[0]:.6g} to {zr[1]:.6g} m" if zr else "heights: none (every cell is a hole)")
     if s["holes"]:
@@ -76,9 +85,17 @@ def cmd_terrain_info(args) -> int:
 def cmd_terrain_show(args) -> int:
     import matplotlib.pyplot as plt
     from ..viz.maps import terrain_map
+    out = out_path(args.out)
     g = read_dem(args.file, keep_holes=True, **_options(args))
+    src = f"DEM file {str(args.file)!r}"
+    if len(g.x) < 2 or len(g.y) < 2:
+        raise InputError(f"{src}: holds {len(g.x)} x {len(g.y)} grid point(s); a map needs at least 2 x 2 "
+                         f"(`wmr terrain info` shows what it holds)")
+    if not np.isfinite(g.z).any():
+        raise InputError(f"{src}: every one of its {g.z.size} cells is a hole (NODATA, masked or NaN): there is "
+                         f"no height to show (`wmr terrain info` shows what it holds)")
     fig = terrain_map(g.x, g.y, g.z, title=Path(args.file).name, crs=g.crs)
-    out = replace_file(args.out, lambda tmp: fig.savefig(tmp, dpi=130))
+    out = replace_file(out, lambda tmp: fig.savefig(tmp, dpi=130), extensions=SHOW_EXTENSIONS)
     plt.close(fig)
     print(f"wrote {out}: hillshade of {len(g.x)} x {len(g.y)} points with contours and a scale bar")
     return 0
@@ -93,7 +110,7 @@ def add_terrain_commands(tsub) -> None:
         p.add_argument("file", help="DEM file (.npz, .asc, GeoTIFF, .hgt, ... any raster GDAL reads)")
         p.add_argument("--band", default=None, help="raster band number or name (default 1)")
         p.add_argument("--crs", default=None, help="projected CRS to reproject into (e.g. EPSG:32632)")
-    s.add_argument("--out", required=True, help="output image (.png)")
+    s.add_argument("--out", required=True, help="output image (.png, .pdf or .svg)")
     i.set_defaults(func=cmd_terrain_info)
     s.set_defaults(func=cmd_terrain_show)
 
