@@ -142,21 +142,28 @@ def test_mp4_needs_ffmpeg(tmp_path, wheel_traj, monkeypatch):
     with pytest.raises(InputError, match="ffmpeg"):
         animate(wheel_traj, tmp_path / "a.mp4", frames=2, **SMALL)
     assert not (tmp_path / "a.mp4").exists()
-    # with ffmpeg found, the MP4 goes to the ffmpeg writer (stood in for by Pillow here)
+    # with ffmpeg found, the MP4's frames go to the ffmpeg pipe (stood in for by a counter here)
     used = []
 
-    class FakeFFMpeg(animation.PillowWriter):
-        def __init__(self, fps):
+    class FakeFFMpeg:
+        def __init__(self, path, fps):
+            self.path = path
             used.append(fps)
-            super().__init__(fps=fps)
+            self.frames = []
+
+        def add(self, rgba):
+            self.frames.append(rgba.shape)
 
         def finish(self):                     # count the frames instead of encoding them
-            used.append(len(self._frames))
+            used.append(self.frames)
+
+        def abort(self):
+            used.append("aborted")
 
     monkeypatch.setattr(animation.shutil, "which", lambda name: "/usr/bin/ffmpeg")
-    monkeypatch.setattr(animation, "FFMpegWriter", FakeFFMpeg)
+    monkeypatch.setattr(animation, "_Mp4Frames", FakeFFMpeg)
     animate(wheel_traj, tmp_path / "b.mp4", frames=2, fps=7.0, **SMALL)
-    assert used == [7.0, 2]
+    assert used == [7.0, [(80, 100, 4)] * 2]                        # 2.5 x 2.0 in at 40 dpi, RGBA
 
 
 @pytest.mark.parametrize("name", ["a.png", "a", "a.gif.txt"])
