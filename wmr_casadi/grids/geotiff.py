@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, UnreadableFileError
+from ..resources import check_memory
 from .checks import increasing
 from .rasters import GDAL_HINT
 
@@ -43,7 +44,14 @@ def read_geotiff(path: Path, src: str, axes=None):
             page = tif.pages[0]
             tags = {t.code: t.value for t in page.tags.values()}
             masked = any(int(getattr(p, "subfiletype", 0)) & 4 for p in tif.pages[1:])
+            # the size the header declares, before any of it is read (the raster, its float64 copy, the NaN mask)
+            check_memory(float(np.prod(page.shape)) * (np.dtype(page.dtype).itemsize + 9),
+                         f"{src}: reading {' x '.join(map(str, page.shape))} cells (the size its header declares)",
+                         "crop it first (gdal_translate -srcwin), or read it with rasterio, which reads only "
+                         f"the window of a crop: {GDAL_HINT}")
             raster = page.asarray()
+    except InputError:
+        raise
     except Exception as exc:  # tifffile raises TiffFileError, ValueError, ... (and needs imagecodecs for LZW)
         reason = f"not a readable TIFF file without GDAL ({exc}); rasterio reads every compression: {GDAL_HINT}"
         raise UnreadableFileError(f"{src}: {reason}", path=path, reason=reason) from None

@@ -17,6 +17,8 @@ and the numpy readers of :mod:`wmr_casadi.grids.files` stand in where they can.
 """
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
 import warnings
 from dataclasses import dataclass
@@ -25,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileOpenError, InputError, InputTypeError, UnreadableFileError, describe
+from ..resources import check_memory
 
 __all__ = ["GDAL_HINT", "RasterGrid", "read_raster", "fill_holes", "rasterio_module", "utm_crs",
            "looks_like_degrees"]
@@ -85,7 +88,11 @@ def _need_rasterio(src: str, what: str):
 
 
 def utm_crs(lon: float, lat: float) -> str:
-    """``"EPSG:326zz"`` (north) or ``"EPSG:327zz"`` (south): the UTM zone holding ``(lon, lat)`` (degrees)."""
+    """``"EPSG:326zz"`` (north) or ``"EPSG:327zz"`` (south): the UTM zone holding ``(lon, lat)`` (degrees);
+    beyond UTM's band (84 degrees north, 80 south) the polar stereographic UPS, ``"EPSG:32661"`` or ``"EPSG:32761"``."""
+    if lat > 84.0 or lat < -80.0:
+        return "EPSG:32661" if lat > 0 else "EPSG:32761"
+    lon = lon - 360.0 if lon > 180.0 else lon + 360.0 if lon < -180.0 else lon  # across the antimeridian: 180.5
     zone = min(60, max(1, int(math.floor((lon + 180.0) / 6.0)) + 1))
     return f"EPSG:{(32600 if lat >= 0 else 32700) + zone}"
 
@@ -180,15 +187,61 @@ def _window(rio, ds, bounds, src: str):
 
 
 def _read_band(rio, ds, b: int, window, src: str):
-    """Heights as float64 with NaN where GDAL's mask (nodata in the band's type, masks) says no data."""
+    """Heights as float64 with NaN where GDAL's mask (nodata in the band's type, masks) says no data.
+
+    The size its header declares is checked against the memory limit before anything is read (a
+    header may declare far more cells than the file holds), and a GeoTIFF whose blocks end past the
+    end of the file is refused as truncated.
+    """
+    rows, cols = (ds.height, ds.width) if window is None else (int(window.height), int(window.width))
+    item = np.dtype(ds.dtypes[b - 1]).itemsize
+    # the band as read, its mask, the heights in float64 and their scaled copy
+    check_memory(float(rows) * cols * (item + 1 + 16), f"{src}: reading {rows} x {cols} cells of band {b} "
+                 f"(the size its header declares)", "crop it (`crop_x`, `crop_y`)")
+    _check_blocks(ds, b, src)
     try:
         data = ds.read(b, window=window, masked=True)
     except rio.errors.RasterioError as exc:  # a damaged or truncated file that GDAL could open
-        reason = f"GDAL cannot read band {b}: {exc.__cause__ or exc}"
+        reason = f"damaged or truncated: GDAL cannot read band {b} ({exc.__cause__ or exc})"
         raise UnreadableFileError(f"{src}: {reason}", path=ds.name, reason=reason) from None
     z = np.asarray(data.data, dtype=float) * float(ds.scales[b - 1]) + float(ds.offsets[b - 1])
     z[np.ma.getmaskarray(data)] = np.nan
     return z
+
+
+def _check_blocks(ds, b: int, src: str) -> None:
+    """Refuse a GeoTIFF whose last block of band ``b`` ends past the end of the file (GDAL's block offsets)."""
+    if ds.driver != "GTiff":
+        return
+    try:
+        (r, c), _ = list(ds.block_windows(b))[-1]
+        offset = int(ds.get_tag_item(f"BLOCK_OFFSET_{c}_{r}", "TIFF", bidx=b) or 0)
+        size = int(ds.get_tag_item(f"BLOCK_SIZE_{c}_{r}", "TIFF", bidx=b) or 0)
+        length = Path(ds.name).stat().st_size
+    except (OSError, ValueError, IndexError):  # not a local file, or no offsets to compare: the read will tell
+        return
+    if offset + size > length:
+        reason = (f"truncated: the file holds {length} bytes, but its header places the last block of band {b} "
+                  f"at bytes {offset} to {offset + size}")
+        raise UnreadableFileError(f"{src}: {reason}", path=ds.name, reason=reason)
+
+
+@contextlib.contextmanager
+def _gdal_warnings():
+    """The warnings GDAL logs (through rasterio's logger) while the block runs, as a list of texts."""
+    said: list = []
+
+    class Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            said.append(record.getMessage())
+
+    log = logging.getLogger("rasterio._env")
+    handler = Collect(logging.WARNING)
+    log.addHandler(handler)
+    try:
+        yield said
+    finally:
+        log.removeHandler(handler)
 
 
 def read_raster(path: str | Path, *, band=None, crop=None, crs=None, xy_scale: float | None = None,
@@ -235,12 +288,16 @@ def read_raster(path: str | Path, *, band=None, crop=None, crs=None, xy_scale: f
     src = f"DEM file {str(path)!r}"
     rio = _need_rasterio(src, "reading this raster")
     try:
-        with rio.Env(AAIGRID_DATATYPE="Float64"):  # GDAL reads ESRI ASCII grids as float32 otherwise
+        with rio.Env(AAIGRID_DATATYPE="Float64"), _gdal_warnings() as said:  # ASCII grids are float32 otherwise
             ds = rio.open(path)
     except Exception as exc:  # RasterioIOError for anything GDAL cannot open
         reason = f"GDAL cannot open it: {exc}"
         raise FileOpenError(f"{src}: {reason}", path=path, reason=reason) from None
     with ds:
+        lost = [m for m in said if "IO error" in m]  # a tag past the end of the file: GDAL ignores it
+        if lost:
+            reason = f"damaged or truncated: GDAL could not read all of its header ({lost[0].split(': ', 1)[-1]})"
+            raise UnreadableFileError(f"{src}: {reason}", path=path, reason=reason)
         b = _band_index(ds, band, src)
         t = ds.transform
         if t.b != 0 or t.d != 0:
@@ -315,6 +372,25 @@ def _edges(rio, ds, window, target, n: int = 64):
     return lefts.max(), bottoms.max(), rights.min(), tops.min()
 
 
+def _source_bounds(rio, ds, target, box, n: int = 21):
+    """The bounds (left, bottom, right, top) in the file's CRS of the rectangle ``box`` of ``target``.
+
+    Its sides are sampled (``n`` points each); longitudes are taken on the raster's side of the
+    antimeridian (a raster of 179.5 to 180.5 degrees: a point at -179.9 is 180.1 there), so that a
+    crop across 180 degrees holds the raster's columns on both sides of it.
+    """
+    left, bottom, right, top = box
+    t = np.linspace(0.0, 1.0, n)
+    xs = np.r_[left + (right - left) * t, np.full(n, right), right - (right - left) * t, np.full(n, left)]
+    ys = np.r_[np.full(n, bottom), bottom + (top - bottom) * t, np.full(n, top), top - (top - bottom) * t]
+    X, Y = (np.asarray(v, float) for v in rio.warp.transform(target, ds.crs, list(xs), list(ys)))
+    if ds.crs.is_geographic:
+        centre = (ds.bounds.left + ds.bounds.right) / 2
+        X = centre + (X - centre + 180.0) % 360.0 - 180.0
+    ok = np.isfinite(X) & np.isfinite(Y)
+    return X[ok].min(), Y[ok].min(), X[ok].max(), Y[ok].max()
+
+
 def _cell_metres(rio, ds, target, factor):
     """The smaller side (m) of a source cell at the raster's centre, measured in ``target``."""
     t = ds.transform
@@ -341,8 +417,7 @@ def _warp(rio, ds, b, crop, target, fill, keep_holes, src) -> RasterGrid:
             raise InputError(f"{src}: the crop {crop} (m, in {_crs_text(target)}) lies outside the raster, "
                              f"whose footprint there is x in [{inner[0] * factor:.10g}, {inner[2] * factor:.10g}], "
                              f"y in [{inner[1] * factor:.10g}, {inner[3] * factor:.10g}] m")
-        sb = rio.warp.transform_bounds(target, ds.crs, *box, densify_pts=21)
-        window = _window(rio, ds, sb, src)
+        window = _window(rio, ds, _source_bounds(rio, ds, target, box), src)
     zs = _read_band(rio, ds, b, window, src)
     filled = 0
     holes = np.isnan(zs)
@@ -365,8 +440,10 @@ def _warp(rio, ds, b, crop, target, fill, keep_holes, src) -> RasterGrid:
     xg = res * np.arange(math.ceil(left / res), math.floor(right / res) + 1)
     yg = res * np.arange(math.ceil(bottom / res), math.floor(top / res) + 1)
     if len(xg) < 2 or len(yg) < 2:
-        raise InputError(f"{src}: reprojected to {_crs_text(target)} at {res_m:g} m, the window holds "
-                         f"{len(xg)} x {len(yg)} grid points; crop a larger area")
+        raise InputError(f"{src}: reprojected to {_crs_text(target)} at {res_m:g} m, "
+                         f"{_no_rectangle(ds, (left, bottom, right, top), factor, box is not None)}")
+    check_memory(8.0 * 3 * len(xg) * len(yg), f"{src}: reprojecting to a grid of {len(xg)} x {len(yg)} points "
+                 f"({res_m:g} m)", "crop it (`crop_x`, `crop_y`)")
     dst_t = rio.transform.Affine(res, 0.0, xg[0] - res / 2, 0.0, -res, yg[-1] + res / 2)
     dst = np.full((len(yg), len(xg)), np.nan)
     rio.warp.reproject(source=zs, destination=dst, src_transform=ds.window_transform(window), src_crs=ds.crs,
@@ -376,6 +453,20 @@ def _warp(rio, ds, b, crop, target, fill, keep_holes, src) -> RasterGrid:
                   f"regular grid of {res_m:g} m ({len(xg)} x {len(yg)} points); set `crs` in [terrain] for another "
                   f"CRS, `resample` for another spacing", stacklevel=3)
     return RasterGrid(xg * factor, yg * factor, dst[::-1, :].T, _crs_text(target), ds.driver, filled)
+
+
+def _no_rectangle(ds, box, factor: float, cropped: bool) -> str:
+    """Why no grid of two points by two fits the reprojected raster: the pole, or its footprint's inner box."""
+    geo = ds.crs.is_geographic
+    if geo and max(abs(ds.bounds.top), abs(ds.bounds.bottom)) >= 90.0 - 1e-9:
+        return ("but the raster reaches a pole (latitude 90): its cells meet at one point there, so no rectangle "
+                "of grid points fits inside its footprint; crop the pole away (gdalwarp -te) or reproject it "
+                "yourself (gdalwarp -t_srs) before reading it")
+    w, h = (box[2] - box[0]) * factor, (box[3] - box[1]) * factor
+    what = "the crop" if cropped else "the raster's footprint"
+    return (f"and the largest rectangle of its axes inside {what} measures {max(w, 0.0):.4g} x {max(h, 0.0):.4g} m, "
+            f"less than two grid steps along {'x' if w < h else 'y'}; "
+            f"{'crop a larger area' if cropped else 'give `crs` a CRS in which the raster is less skewed'}")
 
 
 def fill_holes(z: np.ndarray, src: str = "DEM"):
