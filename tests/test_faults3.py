@@ -400,3 +400,77 @@ def test_terrain_show_refuses_a_single_point_and_an_all_nodata_raster(rio, tmp_p
     assert line == (f"wmr: error: DEM file {str(empty)!r}: every one of its 100 cells is a hole (NODATA, masked or "
                     f"NaN): there is no height to show (`wmr terrain info` shows what it holds)")
     assert not list(tmp_path.glob("*.png"))
+
+
+# ----------------------------------------------------------------------------------------------
+# 2 and 13. an interrupted sweep: its workers and compilers end with it, at once, the cache left clean
+# ----------------------------------------------------------------------------------------------
+
+def _processes_in(folder: Path) -> list:
+    """The processes whose working folder is inside ``folder`` (a compiler runs in its build folder)."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if Path(os.readlink(f"/proc/{pid}/cwd")).is_relative_to(folder):
+                found.append(open(f"/proc/{pid}/cmdline").read().replace("\0", " "))
+        except OSError:  # ended meanwhile, or not ours to see
+            pass
+    return found
+
+
+def _interrupt_when(proc, ready, after: float):
+    """SIGINT to ``proc`` ``after`` seconds once ``ready()`` holds: (seconds to its exit, stdout, stderr)."""
+    for _ in range(1200):
+        if ready() or proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    time.sleep(after)
+    try:
+        assert proc.poll() is None, proc.communicate()
+        tic = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+        return time.perf_counter() - tic, stdout, stderr
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_ctrl_c_of_a_sweep_ends_its_compilers_and_cleans_the_cache(tmp_path):
+    # before: the cc processes building wmr_dae_*.so ran on for about 20 s (re-parented to pid 1) and their
+    # temporary folders of 540 KB each stayed in the compiled-model cache
+    from wmr_casadi.simulation import jit
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    cache = tmp_path / "cache"  # a cold cache: each worker compiles its model (r1 is part of it)
+    env = dict(os.environ, MPLBACKEND="Agg", WMR_JIT_CACHE=str(cache))
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "sweep", str(PROBLEMS / "vehicle_case3_bumps.toml"),
+                             "--set", "vehicle.r1=0.0311,0.0321,0.0331,0.0341", "--workers", "2", "--out",
+                             str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    elapsed, _, stderr = _interrupt_when(proc, lambda: bool(_processes_in(cache)), 0.5)
+    assert elapsed < 2.0, elapsed  # a margin for a loaded machine
+    assert proc.returncode == 130 and stderr.splitlines()[-1].startswith("wmr: error: interrupted: kept the 0 of 4")
+    time.sleep(0.2)  # a killed process leaves /proc a moment after its parent has reaped it
+    assert _processes_in(cache) == []
+    assert [p.name for p in cache.iterdir() if p.name.startswith(jit.BUILD_PREFIX)] == []
+
+
+def test_an_interrupted_sweep_keeps_its_rows_and_draws_no_figure(tmp_path):
+    # before: a sweep with finished rows exited 1.1-1.4 s after Ctrl-C, drawing sweep.png meanwhile
+    scen = vehicle_scenario(tmp_path)
+    out = tmp_path / "o"
+    values = ",".join(f"{0.7 + 0.01 * k:.2f}" for k in range(40))  # 40 runs of 1 s, one worker
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", "sweep", str(scen), "--set",
+                             f"inputs.theta1_dot={values}", "--workers", "1", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, MPLBACKEND="Agg"))
+    def two_rows():  # the rows go to the folder's temporary sibling as they finish
+        return any(len(p.read_text().splitlines()) >= 3 for p in tmp_path.glob(".o.*.tmp/sweep.csv"))
+
+    elapsed, stdout, stderr = _interrupt_when(proc, two_rows, 0.0)
+    assert elapsed < 2.0, elapsed  # a margin for a loaded machine
+    assert proc.returncode == 130
+    rows = (out / "sweep.csv").read_text().splitlines()[1:]
+    assert 2 <= len(rows) < 40 and stderr.splitlines()[-1] == (f"wmr: error: interrupted: kept the {len(rows)} of "
+                                                               f"40 runs that finished in {out / 'sweep.csv'}")
+    assert not (out / "sweep.png").exists() and not list(tmp_path.glob(".o.*"))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import itertools
 import os
+import shutil
 import signal
 import time
 import tempfile
@@ -35,6 +36,7 @@ from ..errors import InputError, WmrError, describe
 from ..scenarios.plan import PlanScenario
 from ..scenarios.schema import UnknownKeyError, read_toml
 from ..scenarios.loader import scenario_from_dict
+from ..simulation.jit import remove_builds
 from .overrides import apply_overrides, key_parts, parse_set, value_text
 
 __all__ = ["Axis", "Sweep", "SweepResult", "run_sweep", "run_case", "run_pngs", "row_metrics", "COLUMNS", "PNGS"]
@@ -46,6 +48,9 @@ COLUMNS = ("success", "error", "t_final", "samples", "steps", "wall_time", "max_
 
 #: The key of a row that holds the run's figures as PNG bytes by name (``figures=True``; not a column).
 PNGS = "_pngs"
+
+#: Prefix of a worker's temporary folder of figures (then its process id and a dash).
+FIGURES_PREFIX = "wmr-sweep-figures-"
 
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT = 10.0
@@ -87,7 +92,7 @@ def run_pngs(traj) -> dict:
     Drawn where the run ran (a worker) and sent back as bytes, so that the calling process writes
     them into its output folder, on a Dask cluster too.
     """
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"{FIGURES_PREFIX}{os.getpid()}-") as tmp:  # see _end_workers
         traj.plot(tmp)
         return {png.stem: png.read_bytes() for png in sorted(Path(tmp).glob("*.png"))}
 
@@ -132,11 +137,30 @@ def run_case(data: dict, path: str, overrides: Sequence[tuple[str, Any]], figure
     return row
 
 
-def _ignore_sigint() -> None:
-    # Ctrl-C reaches the whole process group: the parent stops the sweep, the workers must not print tracebacks;
-    # SIGTERM (how the parent ends running workers) ends a worker at once, whatever handler it inherited
+def _worker_start() -> None:
+    # each worker leads a process group of its own, so that ending the group ends the compilers it runs
+    # too (see _end_workers); Ctrl-C is the parent's to handle (no tracebacks from the workers), and
+    # SIGTERM ends a worker at once, whatever handler it inherited
+    os.setpgid(0, 0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _end_workers(processes: Sequence) -> None:
+    """End the worker processes and everything they started (compilers), and remove the temporary
+    folders they leave: library builds in the compiled-model cache, figures in the system's temporary folder."""
+    for proc in processes:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the worker's own group: it and its compilers
+        except (ProcessLookupError, PermissionError):  # not yet a group of its own: it started nothing
+            proc.kill()
+    for proc in processes:  # gone before the caller exits: an orphan would hold its pipes open
+        proc.join(timeout=5.0)
+    pids = [proc.pid for proc in processes]
+    remove_builds(pids)
+    for pid in pids:
+        for tmp in Path(tempfile.gettempdir()).glob(f"{FIGURES_PREFIX}{pid}-*"):
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 # the sweep ---------------------------------------------------------------------------------------
@@ -380,7 +404,9 @@ class Sweep:
             result.rows.sort(key=lambda r: r["run"])
         if out is not None:
             result.to_csv(out / "sweep.csv")
-            if result.rows:
+            # an interrupted sweep keeps its table and ends at once: the figure (matplotlib's import and a
+            # draw, about a second) is left out
+            if result.rows and not result.interrupted:
                 import matplotlib.pyplot as plt
                 plt.close(result.plot(out / "sweep.png"))
         return result
@@ -388,7 +414,7 @@ class Sweep:
     def _run_local(self, workers: int, todo: list, cases: list, finish, figures: bool = False) -> None:
         # Python's default start method (fork on Linux up to 3.13): a script need not guard its sweep with
         # `if __name__ == "__main__"` there, while it must where processes are spawned (macOS, Windows)
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_ignore_sigint)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_worker_start)
         futures = {}
         try:
             futures = {pool.submit(run_case, self.data, str(self.path), cases[i][0], figures): i for i in todo}
@@ -404,10 +430,7 @@ class Sweep:
             # in Python 3.11), and the running ones are ended (no public API for that before 3.14)
             running = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in running:
-                proc.terminate()
-            for proc in running:  # gone before the caller exits: an orphan would hold its pipes open
-                proc.join(timeout=1.0)
+            _end_workers(running)
             raise
         pool.shutdown()
 

@@ -47,7 +47,7 @@ from typing import Callable, Sequence
 import casadi as ca
 
 __all__ = ["compiled", "compiled_library", "compiled_on_demand", "jit_enabled", "cache_dir", "compiler", "build_library", "LAST_FALLBACK",
-           "STATS", "CacheWarning", "verified"]
+           "STATS", "CacheWarning", "verified", "remove_builds", "BUILD_PREFIX"]
 
 #: Flags for the C compiler: -O1 compiled the vehicle model in half the time of -O2 and ran as fast.
 CFLAGS = ["-O1", "-fPIC", "-shared"]
@@ -57,6 +57,10 @@ LAST_FALLBACK: str | None = None
 
 #: Counters: libraries built, loaded from the cache, bad cache entries rebuilt, and the seconds spent compiling.
 STATS = {"built": 0, "cached": 0, "rebuilt": 0, "compile_time": 0.0}
+
+
+#: Prefix of the folders in the cache where a library is being built (then the process id and a dash).
+BUILD_PREFIX = ".build-"
 
 
 class CacheWarning(UserWarning):
@@ -362,12 +366,34 @@ def _index(tag: str, key: str | None, lib: str) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def remove_builds(pids) -> int:
+    """Remove the build folders that processes ``pids`` left in the cache (they were ended while compiling).
+
+    Parameters
+    ----------
+    pids : iterable of int
+        Processes that have ended.
+
+    Returns
+    -------
+    int
+        How many folders were removed.
+    """
+    removed = 0
+    for pid in pids:
+        for tmp in cache_dir().glob(f"{BUILD_PREFIX}{int(pid)}-*"):
+            shutil.rmtree(tmp, ignore_errors=True)
+            removed += 1
+    return removed
+
+
 def _build(cc: str, source: str, lib: Path) -> None:
     lib.parent.mkdir(parents=True, exist_ok=True)
     tic = time.perf_counter()
     # build in a private directory, then rename: processes compiling the same model at once
-    # never load a half-written library
-    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+    # never load a half-written library; its name holds the process id, so that whoever ends this
+    # process (a sweep ending its workers) can remove it (see remove_builds)
+    with tempfile.TemporaryDirectory(dir=lib.parent, prefix=f"{BUILD_PREFIX}{os.getpid()}-") as tmp:
         src = Path(tmp) / "model.c"
         src.write_text(source)
         out = Path(tmp) / lib.name
