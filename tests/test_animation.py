@@ -241,7 +241,7 @@ def test_cli_animate_writes_gif(tmp_path, wheel_traj, capsys):
 
 @pytest.mark.parametrize("make, extra, words", [
     (None, [], "does not exist"),
-    ("traj", ["--out", "x.png"], "extension must be one of .gif, .mp4"),
+    ("traj", ["--out", "x.png"], "x.png: unknown extension '.png'; allowed: .gif, .mp4"),
     ("traj", ["--frames", "1"], "--frames must be at least 2"),
     ("plan", [], "lacks the array"),
 ])

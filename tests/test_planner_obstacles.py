@@ -104,7 +104,7 @@ def test_obstacle_covering_the_goal_is_named(tmp_path):
 
 @pytest.mark.parametrize("table, pattern", [
     ({"vertices": [[0, 0], [1, 1], [1, 0], [0, 1]]}, r"must be a convex polygon"),
-    ({"center": [0, 0]}, r"`radius` must be a finite number > 0 \(m\), got None"),
+    ({"center": [0, 0]}, r"`radius` must be a finite number > 0 \(m, at most 1e\+08\), got None \(NoneType\)"),
     ({"center": [0, 0], "radius": 1, "vertices": [[0, 0], [1, 0], [0, 1]]}, r"give `center` and `radius`"),
     ({"center": [0, 0], "radius": 1, "colour": "red"}, r"\[obstacles\[0\]\] has unknown key\(s\) 'colour'"),
 ])

@@ -93,7 +93,8 @@ def test_a_file_gdal_cannot_open_or_read_is_the_librarys_error_naming_it(tmp_pat
     cases = {"garbage.tif": (b"not a tiff at all", FileOpenError, r"not a readable TIFF file \(.*GDAL cannot open it"),
              "garbage.hgt": (b"garbage" * 10, FileOpenError, r"unknown extension '.hgt' .* nor a raster: GDAL cannot "
                                                              r"open it"),
-             "truncated.tif": (data[:len(data) // 2], UnreadableFileError, r"GDAL cannot read band 1: .*failed")}
+             "truncated.tif": (data[:len(data) // 2], UnreadableFileError, r"truncated: the file holds \d+ bytes, but its "
+                                                                            r"header places the last block")}
     for name, (content, kind, pattern) in cases.items():
         path = tmp_path / name
         path.write_bytes(content)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 import os
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -114,6 +116,11 @@ def describe(value: Any) -> str:
     return f"{text} ({kind})"
 
 
+def is_number(value: Any) -> bool:
+    """True for a real number: a Python or numpy integer or float, never a bool (``True`` is no coordinate)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 def finite_number(value: Any, label: str) -> float:
     """``value`` as a float, or an error naming ``label`` if it is not a finite real number (bools refused).
 
@@ -124,11 +131,45 @@ def finite_number(value: Any, label: str) -> float:
     InputError
         ``value`` is NaN or infinite.
     """
-    if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
+    if not is_number(value):
         raise InputTypeError(f"{label} must be a number, got {describe(value)}")
     if not math.isfinite(value):
         raise InputError(f"{label} must be finite, got {echo(value)}")
     return float(value)
+
+
+_REMOTE = re.compile(r"^(?:[A-Za-z][A-Za-z0-9+.-]*://|/vsi[a-z0-9_]+/)")
+
+
+def file_path(value: Any, label: str) -> Path:
+    """``value`` as the local file's path it names; refused: not a path at all (None), or a remote file.
+
+    Parameters
+    ----------
+    value : str or os.PathLike
+        A file name.
+    label : str
+        What the file is, for messages (``"DEM file"``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InputTypeError
+        ``value`` is not a str or a path (None, a number).
+    InputError
+        ``value`` is a URL (``https://``, ``s3://``) or a GDAL virtual file system path (``/vsicurl/``):
+        only local files are read.
+    """
+    if isinstance(value, bytes) or not isinstance(value, (str, os.PathLike)):
+        raise InputTypeError(f"{label} must be a file name (a str or a Path), got {describe(value)}")
+    text = os.fspath(value)
+    if isinstance(value, str) and _REMOTE.match(text):
+        raise InputError(f"{label} {text!r} is a URL or a GDAL virtual file (/vsi...): only local files are "
+                         f"read; download it first (curl -O, or gdal_translate for a raster)")
+    return Path(text)
 
 
 def not_a_file(path: Any, label: str) -> InputError:

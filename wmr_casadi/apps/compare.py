@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 import numpy as np
 from ..models.description import VehicleDescription
-from ..errors import InputError, SimulationError, WmrError
+from ..errors import InputError, SimulationError, WmrError, echo
 from ..progress import Progress
 from ..simulation.integrators import IntegratorOptions
 from ..results.trajectory import Trajectory
@@ -145,7 +145,7 @@ def compare_designs(terrain: Terrain, inputs: Sequence, initial: dict, t_end: fl
     """
     prm = params or VehicleParams()
     if len(inputs) != 3:
-        raise InputError(f"`inputs` must be 3 signals (theta1_dot, theta2_dot, phi3_dot), got {inputs!r}")
+        raise InputError(f"`inputs` must be 3 signals (theta1_dot, theta2_dot, phi3_dot), got {echo(inputs)}")
     runs = {}
     for name in designs:
         desc = design(name, prm)

@@ -125,7 +125,7 @@ class Torus(Surface):
             if not isinstance(val, (int, float, np.integer, np.floating)) or isinstance(val, bool):
                 raise InputTypeError(f"torus `{key}` must be a number, got {describe(val)}")
             if not np.isfinite(val):
-                raise InputError(f"torus `{key}` must be finite, got {val!r}")
+                raise InputError(f"torus `{key}` must be finite, got {echo(val)}")
         if r1 <= 0:
             raise InputError(f"torus `r1` must be > 0 (tube radius), got {echo(r1)}")
         if r2 <= r1:

@@ -278,6 +278,13 @@ def write_asc(path: Path, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
                          f"x and y, got steps from {d.min():g} to {d.max():g} m")
     head = (f"ncols {len(x)}\nnrows {len(y)}\nxllcenter {x[0]:.17g}\nyllcenter {y[0]:.17g}\n"
             f"cellsize {cell:.17g}\n")
+    holes = np.isnan(z)
+    if holes.any():  # a hole is NODATA, which every reader knows (GDAL reads `nan` as 0)
+        nodata = -9999.0
+        while np.any(z == nodata):
+            nodata *= 10.0
+        head += f"NODATA_value {nodata:.17g}\n"
+        z = np.where(holes, nodata, z)
     with open(path, "w") as fh:
         fh.write(head)
         np.savetxt(fh, z[:, ::-1].T, fmt="%.17g")  # first row = largest y (north)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
 from .splines import check_axis_values
 
 __all__ = ["positive", "number_pair", "crop_arg", "axes_arg", "axes_for", "as_grid", "increasing"]
@@ -29,7 +29,7 @@ def positive(value, name: str) -> float:
     if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
         raise InputTypeError(f"`{name}` must be a number, got {describe(value)}")
     if not (math.isfinite(value) and value > 0):
-        raise InputError(f"`{name}` must be a finite number > 0, got {value!r}")
+        raise InputError(f"`{name}` must be a finite number > 0, got {echo(value)}")
     return float(value)
 
 

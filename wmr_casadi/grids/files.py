@@ -65,7 +65,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import FileOpenError, InputError, InputTypeError, describe, not_a_file
+from ..errors import FileOpenError, InputError, InputTypeError, describe, echo, file_path, not_a_file
 from ..resources import check_memory
 from .ascii import read_asc, read_csv, write_asc, write_csv
 from .checks import as_grid, axes_arg, crop_arg, number_pair, positive
@@ -250,7 +250,7 @@ def read_dem(path: str | Path, *, x=None, y=None, origin=None, spacing=None, cro
         regular grid, holes (NaN or NODATA cells), bad options.  Messages name the file and, where
         it applies, the line.
     """
-    path = Path(path)
+    path = file_path(path, "DEM file")
     src = f"DEM file {str(path)!r}"
     if not path.is_file():
         raise not_a_file(path, src)
@@ -445,19 +445,31 @@ def write_grid(path: str | Path, x, y, z) -> Path:
     y : array_like, shape (ny,)
         Strictly increasing ordinates (m).
     z : array_like, shape (nx, ny)
-        Heights (m), ``z[i, j]`` at ``(x[i], y[j])``.
+        Heights (m), ``z[i, j]`` at ``(x[i], y[j])``; NaN for a hole (``NODATA_value`` in ``.asc``).
 
     Returns
     -------
     Path
         The file written.
+
+    Raises
+    ------
+    InputError
+        An unknown extension, a bad grid, an infinite height, or no height at all (every one NaN).
     """
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in WRITERS:
         raise InputError(f"cannot write terrain file {str(path)!r}: unknown extension {path.suffix!r}; "
                          f"allowed: {', '.join(WRITE_EXTENSIONS)}")
-    x, y, z = as_grid(x, y, z, f"terrain for {str(path)!r}")
+    src = f"terrain for {str(path)!r}"
+    x, y, z = as_grid(x, y, z, src)
+    if np.isinf(z).any():
+        i, j = np.argwhere(np.isinf(z))[0]
+        raise InputError(f"{src}: `z` must be finite or NaN (a hole), got {echo(z[i, j])} at (x, y) = "
+                         f"({x[i]:.10g}, {y[j]:.10g})")
+    if np.isnan(z).all():
+        raise InputError(f"{src}: every height is NaN: there is nothing to write")
     path.parent.mkdir(parents=True, exist_ok=True)
     WRITERS[ext](path, x, y, z)
     return path

@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
+from ..resources import check_memory
 from .splines import regular_axis
 
 __all__ = ["generate_terrain", "add_rocks", "MAX_CELLS"]
@@ -34,11 +35,11 @@ def _number(value, name: str, *, positive: bool = False, nonnegative: bool = Fal
     if not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
         raise InputTypeError(f"`{name}` must be a number, got {describe(value)}")
     if not math.isfinite(value):
-        raise InputError(f"`{name}` must be finite, got {value!r}")
+        raise InputError(f"`{name}` must be finite, got {echo(value)}")
     if positive and value <= 0:
-        raise InputError(f"`{name}` must be > 0 m, got {value!r}")
+        raise InputError(f"`{name}` must be > 0 m, got {echo(value)}")
     if nonnegative and value < 0:
-        raise InputError(f"`{name}` must be >= 0 m, got {value!r}")
+        raise InputError(f"`{name}` must be >= 0 m, got {echo(value)}")
     return float(value)
 
 
@@ -143,7 +144,8 @@ def add_rocks(x, y, z, count: int, height=(0.03, 0.09), width=(0.05, 0.10), seed
     count : int
         Number of stones, >= 0.
     height, width : pair of float
-        Ranges (m) of the stones' heights and base widths, ``0 < min <= max``.
+        Ranges (m) of the stones' heights and base widths, ``0 < min <= max``; the narrowest stone
+        spans at least two grid steps (else it could fall between the grid points and vanish).
     seed : int
         Seed of ``numpy.random.default_rng``.
     keep_clear : tuple ((x0, x1), (y0, y1)), optional
@@ -152,6 +154,12 @@ def add_rocks(x, y, z, count: int, height=(0.03, 0.09), width=(0.05, 0.10), seed
     Returns
     -------
     ndarray, shape (nx, ny)
+
+    Raises
+    ------
+    InputError
+        A bad count, range or seed; stones narrower than two grid steps; or more stones than the
+        memory limit lets be placed at once (:func:`~wmr_casadi.resources.check_memory`).
     """
     if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 0:
         raise InputTypeError(f"`rocks` must be a non-negative integer, got {describe(count)}")
@@ -160,18 +168,35 @@ def add_rocks(x, y, z, count: int, height=(0.03, 0.09), width=(0.05, 0.10), seed
     (h0, h1), (w0, w1) = _pair(height, "rock_height"), _pair(width, "rock_width")
     x, y = np.asarray(x, float), np.asarray(y, float)
     out = np.array(z, float, copy=True)
+    if count == 0:
+        return out
+    step = max(float(np.diff(x).max()) if len(x) > 1 else 0.0, float(np.diff(y).max()) if len(y) > 1 else 0.0)
+    if w0 < 2 * step * (1 - 1e-9):  # an arange grid's steps are a little uneven: round-off is no narrower stone
+        raise InputError(f"`rock_width` min = {w0:g} m is narrower than two grid steps (2 x {step:g} m): such a "
+                         f"stone can fall between the grid points and vanish; give stones at least {2 * step:g} m "
+                         f"wide, or a finer `spacing` (a fifth of the narrowest stone or finer)")
+    # the grid points a stone of the widest kind can cover along each axis, and the work of placing them all
+    kx, ky = (int(np.max(np.searchsorted(a, a + w1, side="right") - np.arange(len(a)))) + 1 for a in (x, y))
+    check_memory(8.0 * (6 * count + 4 * count * kx * ky),
+                 f"`rocks` = {count} stones of up to {kx} x {ky} grid points each",
+                 "give fewer stones, narrower ones or a coarser `spacing`")
     rng = np.random.default_rng(int(seed) + 7919)  # not the same stream as the field of the same seed
-    placed = 0
-    while placed < count:
-        cx, cy = rng.uniform(x[0], x[-1]), rng.uniform(y[0], y[-1])
-        A, w = rng.uniform(h0, h1), rng.uniform(w0, w1)
+    stones = np.empty((0, 4))
+    while len(stones) < count:  # (cx, cy, A, w) per stone, drawn in that order; those in keep_clear redrawn
+        draw = rng.random((count - len(stones), 4)) * [x[-1] - x[0], y[-1] - y[0], h1 - h0, w1 - w0] + \
+            [x[0], y[0], h0, w0]
         if keep_clear is not None:
             (a0, a1), (b0, b1) = keep_clear
-            if a0 <= cx <= a1 and b0 <= cy <= b1:
-                continue
-        placed += 1
-        i = slice(np.searchsorted(x, cx - w / 2), np.searchsorted(x, cx + w / 2, side="right"))
-        j = slice(np.searchsorted(y, cy - w / 2), np.searchsorted(y, cy + w / 2, side="right"))
-        r2 = ((x[i, None] - cx) ** 2 + (y[None, j] - cy) ** 2) * (2.0 / w) ** 2
-        out[i, j] += A * np.clip(1.0 - r2, 0.0, None) ** 3
+            draw = draw[~((a0 <= draw[:, 0]) & (draw[:, 0] <= a1) & (b0 <= draw[:, 1]) & (draw[:, 1] <= b1))]
+        stones = np.concatenate([stones, draw])
+    cx, cy, A, w = stones.T
+    i = np.searchsorted(x, cx - w / 2)[:, None] + np.arange(kx)    # (count, kx): the stone's columns
+    j = np.searchsorted(y, cy - w / 2)[:, None] + np.arange(ky)
+    i_ok, j_ok = i < len(x), j < len(y)
+    i, j = np.minimum(i, len(x) - 1), np.minimum(j, len(y) - 1)
+    r2 = ((x[i] - cx[:, None]) ** 2)[:, :, None] + ((y[j] - cy[:, None]) ** 2)[:, None, :]
+    bump = A[:, None, None] * np.clip(1.0 - r2 * (2.0 / w[:, None, None]) ** 2, 0.0, None) ** 3
+    bump *= i_ok[:, :, None] & j_ok[:, None, :]
+    cells = i[:, :, None] * len(y) + j[:, None, :]
+    out += np.bincount(cells.ravel(), weights=bump.ravel(), minlength=out.size).reshape(out.shape)
     return out

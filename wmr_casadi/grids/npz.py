@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, UnreadableFileError, not_a_file
+from ..errors import InputError, UnreadableFileError, file_path, not_a_file
 from .checks import axes_for
 
 __all__ = ["load_dem", "read_npz", "read_npy", "write_npz"]
@@ -31,7 +31,7 @@ def load_dem(path: str | Path):
     InputError
         A missing file, a single array, missing or unreadable arrays.
     """
-    path = Path(path)
+    path = file_path(path, "DEM file")
     src = f"DEM file {str(path)!r}"
     if not path.is_file():
         raise not_a_file(path, src)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, echo
 from ..progress import Progress
 from ..resources import check_memory
 
@@ -25,11 +25,11 @@ def ways_out(degree: int) -> str:
 def check_axis_values(arr: np.ndarray, key: str, source: str) -> None:
     """Raise unless the grid axis ``arr`` (shape (n,), float) is finite and strictly increasing."""
     if not np.all(np.isfinite(arr)):
-        raise InputError(f"{source}: `{key}` must be finite, got {arr[~np.isfinite(arr)][0]!r}")
+        raise InputError(f"{source}: `{key}` must be finite, got {echo(arr[~np.isfinite(arr)][0])}")
     steps = np.diff(arr)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
-        raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {arr[k]!r} "
+        raise InputError(f"{source}: `{key}` must be strictly increasing, but {key}[{k}] = {echo(arr[k])} "
                          f"and {key}[{k + 1}] = {arr[k + 1]!r}")
 
 

@@ -13,7 +13,7 @@ from typing import Any, Sequence
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
 
 __all__ = ["Signal", "as_signal", "breakpoints"]
 
@@ -131,7 +131,7 @@ def _numbers(seq: Any, name: str) -> list:
         if not _is_number(x):
             raise InputTypeError(f"`{name}[{k}]` must be a number, got {describe(x)}")
         if not np.isfinite(x):
-            raise InputError(f"`{name}[{k}]` must be finite, got {x!r}")
+            raise InputError(f"`{name}[{k}]` must be finite, got {echo(x)}")
         out.append(float(x))
     return out
 

@@ -59,7 +59,7 @@ import numpy as np
 from ..geometry.clearance import Clearance, contact_for_pose
 from ..geometry.contact import ContactModel
 from .description import VehicleDescription, Wheel
-from ..errors import InputError, PlacementError, SimulationError, echo
+from ..errors import InputError, PlacementError, SimulationError, echo, is_number
 from ..status import Status
 from ..geometry.surfaces import Torus
 from ..geometry.terrain import JetTerrain, Terrain
@@ -117,9 +117,10 @@ class VehicleParams:
     def validate(self) -> None:
         for key in ("la", "ls", "r1", "r2", "gamma"):
             val = getattr(self, key)
-            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val) or val <= 0:
-                raise InputError(f"vehicle `{key}` must be a positive number, got {val!r}")
-        if self.p_ahead is not None and (not isinstance(self.p_ahead, (int, float)) or not math.isfinite(self.p_ahead)):
+            if not is_number(val) or not math.isfinite(val) or val <= 0:
+                raise InputError(f"vehicle `{key}` must be a positive number, got {echo(val)}")
+            setattr(self, key, float(val))  # a numpy scalar as a plain float, for the model's graph
+        if self.p_ahead is not None and (not is_number(self.p_ahead) or not math.isfinite(self.p_ahead)):
             raise InputError(f"vehicle `p_ahead` must be a number, got {echo(self.p_ahead)}")
         if self.r2 + self.r1 >= self.la:
             raise InputError(f"vehicle: the rear wheels would overlap: r1 + r2 = {self.r1 + self.r2:g} "
@@ -424,8 +425,8 @@ class Vehicle:
         given = {k: v for k, v in (("phi3", phi3), ("delta1", delta1), ("delta2", delta2)) if v is not None}
         given.update(joints)
         for key, val in (("x", x), ("y", y), ("heading", heading), *given.items()):
-            if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
-                raise InputError(f"placement `{key}` must be a finite number, got {val!r}")
+            if not is_number(val) or not math.isfinite(val):
+                raise InputError(f"placement `{key}` must be a finite number, got {echo(val)}")
         desc = self.description
         settable = [n for n, kind, _, _ in desc.joints if kind != "spin"]
         for key, val in given.items():
@@ -435,7 +436,8 @@ class Vehicle:
                 raise InputError(f"placement: vehicle '{desc.name}' has no joint `{key}` to set; "
                                  f"its settable joints: {settable}")
         tic = time.perf_counter()
-        x, y = self.terrain.to_local(x, y)
+        heading = float(heading)
+        x, y = self.terrain.to_local(float(x), float(y))
         W = self.nw
         jval = np.array([float(given.get(n, 0.0)) if kind != "spin" else 0.0 for n, kind, _, _ in desc.joints])
         per = desc.per_wheel(jval)

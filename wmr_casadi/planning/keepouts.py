@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, InputTypeError, describe, finite_number
+from ..errors import InputError, InputTypeError, describe, echo, finite_number
 from ..geometry.dem import DEMTerrain
 from ..geometry.terrain import Terrain
 from ..grids.survey import principal_curvatures
@@ -137,7 +137,7 @@ def keepouts_from_terrain(terrain: Terrain, avoid_slope_above: float | None = No
     if not isinstance(keepout_max_polygons, (int, np.integer)) or isinstance(keepout_max_polygons, bool):
         raise InputTypeError(f"`keepout_max_polygons` must be an integer >= 1, got {describe(keepout_max_polygons)}")
     if keepout_max_polygons < 1:
-        raise InputError(f"`keepout_max_polygons` must be an integer >= 1, got {keepout_max_polygons!r}")
+        raise InputError(f"`keepout_max_polygons` must be an integer >= 1, got {echo(keepout_max_polygons)}")
     if not limits:
         return ()
     keys = " and ".join(f"`{_WHAT[k][0]}`" for k in limits)
@@ -172,7 +172,7 @@ def _positive(value, key: str, optional: bool = False):
         return None
     v = finite_number(value, f"`{key}`")
     if v <= 0:
-        raise InputError(f"`{key}` must be > 0, got {value!r}")
+        raise InputError(f"`{key}` must be > 0, got {echo(value)}")
     return v
 
 
@@ -195,6 +195,12 @@ def _sample_axes(terrain: Terrain, region, spacing, keys: str) -> tuple:
         reg = np.column_stack([np.maximum(reg[:, 0], dom[:, 0]), np.minimum(reg[:, 1], dom[:, 1])])
         if not (reg[0, 0] < reg[0, 1] and reg[1, 0] < reg[1, 1]):
             raise InputError(f"`region` {describe(region)} does not overlap the terrain ({terrain.describe_domain()})")
+    sides = reg[:, 1] - reg[:, 0]
+    if spacing is not None and spacing > sides.min() / 3:
+        raise InputError(f"`keepout_spacing` = {spacing:g} m is too coarse for the {sides[0]:.4g} x {sides[1]:.4g} m "
+                         f"it samples: it must be at most {sides.min() / 3:.4g} m (four points along each side), and "
+                         f"finer than the slopes and hollows to keep out of (the default is {DEFAULT_SPACING:g} m, or "
+                         f"a DEM's own grid)")
     if spacing is None and isinstance(terrain, DEMTerrain):
         axes = [a[(a >= lo) & (a <= hi)] for a, (lo, hi) in zip((terrain.x, terrain.y), reg)]
     else:
@@ -243,8 +249,8 @@ def _dilate(mask: np.ndarray, reach: float, dx: float, dy: float) -> np.ndarray:
     out = mask.copy()
     na, nb = int(reach // dx), int(reach // dy)
     nx, ny = mask.shape
-    for a in range(-na, na + 1):
-        for b in range(-nb, nb + 1):
+    for a in range(-min(na, nx - 1), min(na, nx - 1) + 1):  # a shift past the grid reaches no point of it
+        for b in range(-min(nb, ny - 1), min(nb, ny - 1) + 1):
             if (a or b) and (a * dx) ** 2 + (b * dy) ** 2 <= reach ** 2:
                 src = mask[max(0, -a):nx - max(0, a), max(0, -b):ny - max(0, b)]
                 out[max(0, a):nx - max(0, -a), max(0, b):ny - max(0, -b)] |= src

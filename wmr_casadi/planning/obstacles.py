@@ -13,10 +13,15 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, describe, echo, is_number
 from ..geometry.terrain import Terrain
 
-__all__ = ["Obstacle", "clearance", "signed_distance", "point_text", "check_clear"]
+__all__ = ["Obstacle", "clearance", "signed_distance", "point_text", "check_clear", "check_on_terrain",
+           "MAX_COORDINATE"]
+
+#: Largest coordinate or radius of an obstacle (m): farther than any point of the Earth from a CRS's
+#: origin; larger numbers overflow the planner's separating lines.
+MAX_COORDINATE = 1.0e8
 
 
 @dataclass(frozen=True)
@@ -40,32 +45,33 @@ class Obstacle:
     def __post_init__(self):
         if (self.vertices is None) == (self.center is None):
             raise InputError(f"obstacle: give `center` and `radius` (a disc) or `vertices` (a convex polygon), "
-                             f"got center = {self.center!r}, vertices = {self.vertices!r}")
+                             f"got center = {echo(self.center)}, vertices = {echo(self.vertices)}")
         if self.vertices is None:
-            c = np.asarray(self.center, float)
-            if c.shape != (2,) or not np.all(np.isfinite(c)):
-                raise InputError(f"obstacle `center` must be [x, y] (m), got {self.center!r}")
+            object.__setattr__(self, "center", _point(self.center, "obstacle `center`"))
             r = self.radius
-            if not isinstance(r, (int, float)) or isinstance(r, bool) or not math.isfinite(r) or r <= 0:
-                raise InputError(f"obstacle `radius` must be a finite number > 0 (m), got {r!r}")
-            object.__setattr__(self, "center", (float(c[0]), float(c[1])))
+            if not is_number(r) or not math.isfinite(r) or not 0 < r <= MAX_COORDINATE:
+                raise InputError(f"obstacle `radius` must be a finite number > 0 (m, at most {MAX_COORDINATE:g}), "
+                                 f"got {describe(r)}")
             object.__setattr__(self, "radius", float(r))
             return
         if self.radius is not None:
-            raise InputError(f"obstacle: a polygon takes no `radius`, got {self.radius!r}")
-        try:
-            v = np.asarray(self.vertices, float)
-        except (TypeError, ValueError):
-            v = np.zeros((0,))
-        if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3 or not np.all(np.isfinite(v)):
-            raise InputError(f"obstacle `vertices` must be at least 3 points [x, y] (m), got {self.vertices!r}")
+            raise InputError(f"obstacle: a polygon takes no `radius`, got {echo(self.radius)}")
+        raw = self.vertices
+        if not isinstance(raw, (list, tuple, np.ndarray)) or len(raw) < 3:
+            raise InputError(f"obstacle `vertices` must be at least 3 points [x, y] (m), got {describe(raw)}")
+        v = np.array([_point(p, f"obstacle `vertices[{k}]`") for k, p in enumerate(raw)])
         e = np.roll(v, -1, axis=0) - v
-        cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+        f = np.roll(e, -1, axis=0)
+        cross = e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0]
+        # the turns at the corners: all one way, and once round in all (a pentagram turns all one way too,
+        # twice round; a square traced twice likewise)
+        winding = float(np.sum(np.arctan2(cross, np.einsum("ij,ij->i", e, f)))) / (2 * math.pi)
+        if not (np.all(cross > 0) or np.all(cross < 0)) or abs(abs(winding) - 1.0) > 1e-6:
+            why = (f"its edges cross (they wind {abs(winding):.0f} times round)" if np.all(cross > 0) or np.all(cross < 0)
+                   else "its corners are not all turns one way (corners in order, no three in a line)")
+            raise InputError(f"obstacle `vertices` must be a convex polygon: {why}, got {echo(v.tolist())}")
         if np.all(cross < 0):
             v = v[::-1]
-        elif not np.all(cross > 0):
-            raise InputError(f"obstacle `vertices` must be a convex polygon (corners in order, no three in a line), "
-                             f"got {self.vertices!r}")
         object.__setattr__(self, "vertices", tuple((float(a), float(b)) for a, b in v))
 
     @property
@@ -101,6 +107,51 @@ class Obstacle:
         if self.vertices is None:
             return f"disc at {xy(*self.center)}, radius {self.radius:g} m"
         return "polygon " + ", ".join(xy(a, b) for a, b in self.vertices)
+
+
+def _point(value, label: str) -> tuple:
+    """``value`` as ``(x, y)`` of two finite real numbers of at most :data:`MAX_COORDINATE` (bools refused)."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(is_number(c) for c in value):
+        raise InputError(f"{label} must be [x, y], two numbers (m), got {describe(value)}")
+    if not all(math.isfinite(c) and abs(c) <= MAX_COORDINATE for c in value):
+        raise InputError(f"{label} must be finite numbers of at most {MAX_COORDINATE:g} m, got {echo(value)}")
+    return float(value[0]), float(value[1])
+
+
+def check_on_terrain(obstacles, terrain: Terrain) -> None:
+    """Refuse an obstacle that lies wholly outside a bounded terrain.
+
+    The contacts stay on the terrain, so the footprint never meets such an obstacle: it is a mistake
+    of coordinates (local ones on a DEM in UTM, or the other way round).
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+        In the terrain's coordinates.
+    terrain : Terrain
+
+    Raises
+    ------
+    InputError
+        Naming the first such obstacle, in the file's coordinates, and the terrain's extent.
+    """
+    if not terrain.bounded():
+        return
+    (x0, x1), (y0, y1) = terrain.domain
+    for k, o in enumerate(obstacles):
+        if o.vertices is None:
+            (cx, cy), r = o.center, o.radius
+            lo, hi = (cx, cy), (cx, cy)
+        else:
+            v = np.asarray(o.vertices)
+            lo, hi, r = v.min(axis=0), v.max(axis=0), 0.0
+        gap = math.hypot(max(x0 - hi[0], 0.0, lo[0] - x1), max(y0 - hi[1], 0.0, lo[1] - y1)) - r
+        if gap > 0:
+            raise InputError(f"obstacle {k + 1} ({o.describe(terrain)}) lies {gap:.4g} m outside the terrain "
+                             f"({terrain.describe_domain()}): the platform never meets it there; give its "
+                             f"coordinates in the terrain file's numbers, as the start's and the goal's")
 
 
 def point_text(terrain: Terrain | None = None) -> Callable:

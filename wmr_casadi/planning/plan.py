@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from ..models.signals import Signal
-from ..results.trajectory import Trajectory
+from ..results.trajectory import Trajectory, npz_path
 from .settings import Goal, Limits
 
 __all__ = ["Plan"]
@@ -186,9 +186,9 @@ class Plan:
         Returns
         -------
         Path
+            The file written: ``path``, with ``.npz`` appended if it does not end so.
         """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = npz_path(path, "plan")
         states = np.array(self.states, dtype=float, copy=True)
         for k, name in enumerate(self.state_names):
             if name.startswith(("ug", "vg")):

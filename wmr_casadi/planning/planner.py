@@ -24,16 +24,17 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, describe, is_number
 from ..geometry.terrain import JetTerrain
 from ..interrupts import interruptible
 from ..models.vehicle import Placement, Vehicle
 from ..progress import as_progress
 from ..simulation.integrators import IntegratorOptions
 from . import validation
+from .arguments import check_closure, check_construction, check_placement, check_replan
 from .guess import forward_inputs, initial_guess, placement_of, shifted_guess, shifted_multipliers
 from .keepouts import keepouts_from_terrain
-from .obstacles import Obstacle, check_clear, clearance, point_text
+from .obstacles import Obstacle, check_clear, check_on_terrain, clearance, point_text
 from .plan import Plan
 from .settings import Goal, Limits, PlannerSettings
 from .solve import check_linear_solver, plan_of_solution, run_solver
@@ -76,6 +77,7 @@ class Planner:
                  sim_options: IntegratorOptions | None = None, dt_out: float = 0.01,
                  joint_limits: Mapping[str, float] | None = None, obstacles: Sequence[Obstacle] = (),
                  keepouts: Sequence[Obstacle] | None = None):
+        check_construction(vehicle, goal, limits, settings, sim_options, dt_out)
         self.vehicle, self.goal, self.limits = vehicle, goal, limits
         self.obstacles = tuple(obstacles) + tuple(keepouts or ())
         self._make_keepouts = keepouts is None
@@ -96,6 +98,7 @@ class Planner:
         for j, o in enumerate(self.obstacles):
             if not isinstance(o, Obstacle):
                 raise InputError(f"obstacles[{j}] must be an Obstacle, got {type(o).__name__}")
+        check_on_terrain(self.obstacles, self.vehicle.terrain)
         goal = self._local_goal(self.goal)   # validated, in the terrain's coordinates, clear of the obstacles
         if self._make_keepouts:   # each keep-out checks the goal itself, naming why it keeps out
             self.obstacles += keepouts_from_terrain(
@@ -129,9 +132,8 @@ class Planner:
             if name not in named:
                 raise InputError(f"limits: `{name}` is not a tilt or steering joint or an input of vehicle "
                                  f"'{self.vehicle.description.name}'; limits by name: {named}")
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) \
-                    or value <= 0:
-                raise InputError(f"limits `{name}` must be a finite number > 0, got {value!r}")
+            if not is_number(value) or not math.isfinite(value) or value <= 0:
+                raise InputError(f"limits `{name}` must be a finite number > 0, got {describe(value)}")
 
     def joint_bounds(self, kind: str) -> np.ndarray:
         """The limit of each free joint of ``kind`` ('tilt' or 'steer'), shape (n_kind,), in state order:
@@ -306,12 +308,30 @@ class Planner:
         -------
         Plan
             Its times start at 0 (now).
+
+        Raises
+        ------
+        InputTypeError, InputError
+            A bad argument, a state off the closure (:mod:`~wmr_casadi.planning.arguments`); a call that
+            raises leaves the planner as it was.
         """
+        t, kept = check_replan(previous, t, self._transcription.N, self._transcription.d), (self.goal, self.vehicle)
+        try:
+            return self._replan(state, t, previous, validate, progress, goal, terrain)
+        except BaseException:  # the goal and the map as they were
+            if self.vehicle is not kept[1]:
+                self.set_terrain(kept[1].terrain)
+            self.goal, self.vehicle = kept
+            self._transcription.set_goal(kept[0])
+            raise
+
+    def _replan(self, state, t: float, previous: Plan, validate, progress, goal, terrain) -> Plan:
         if goal is not None:
             self.set_goal(goal)
         if terrain is not None:
             self.set_terrain(terrain)
         placement = self.placement_of(state)
+        check_closure(placement, self.vehicle)
         guess = self.shifted_guess(previous, float(t), placement.x0)
         tr = self._transcription
         tr.set_limits(*tr.backed_off_limits())
@@ -438,6 +458,7 @@ def check_start(vehicle: Vehicle, placement: Placement, obstacles: Sequence[Obst
         terrain keep-out included) than ``limits.obstacle_margin``, or if the smallest singular value
         of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of its largest.
     """
+    check_placement(vehicle, placement)
     veh, lay = vehicle, vehicle.layout
     x0 = np.asarray(placement.x0, float)
     footprint = np.array([x0[lay.ground_point(i)] for i in range(veh.nw)])[None]

@@ -19,7 +19,13 @@ from ..errors import InputError
 from .plan import Plan
 from .settings import Goal, PlannerSettings
 
-__all__ = ["IterationReport", "Solvers", "check_linear_solver", "plan_of_solution", "run_solver"]
+__all__ = ["IterationReport", "Solvers", "check_linear_solver", "plan_of_solution", "run_solver", "HSL_SYMBOLS"]
+
+
+#: What an HSL library defines for each solver (the Fortran routine or the C interface that IPOPT calls).
+HSL_SYMBOLS = {"ma27": ("ma27ad_", "ma27ad"), "ma57": ("ma57ad_", "ma57ad"),
+               "ma77": ("ma77_analyse_d", "ma77_default_control_d"), "ma86": ("ma86_analyse_d", "ma86_default_control_d"),
+               "ma97": ("ma97_analyse_d", "ma97_default_control_d")}
 
 
 def check_linear_solver(settings: PlannerSettings) -> None:
@@ -41,11 +47,17 @@ def check_linear_solver(settings: PlannerSettings) -> None:
         return
     lib = s.hsllib or "libhsl.so"  # IPOPT's default name
     try:
-        ctypes.CDLL(lib)
+        handle = ctypes.CDLL(lib)
     except OSError as err:
         raise InputError(f"[planner] `linear_solver` = {s.linear_solver!r} needs the HSL library, and "
                          f"`hsllib` = {lib!r} could not be loaded ({err}); give the path of libhsl.so "
                          f"(or libcoinhsl.so) as `hsllib`, or use 'mumps', which comes with CasADi") from None
+    # a library that loads but is not HSL (IPOPT then reports Invalid_Option after its iterations)
+    symbols = HSL_SYMBOLS[s.linear_solver]
+    if not any(hasattr(handle, name) for name in symbols):
+        raise InputError(f"[planner] `hsllib` = {lib!r} is not an HSL library with {s.linear_solver}: it does not "
+                         f"define {' or '.join(symbols)}; give the path of libhsl.so (or libcoinhsl.so), or use "
+                         f"`linear_solver` = 'mumps', which comes with CasADi")
 
 
 class IterationReport(ca.Callback):

@@ -9,11 +9,41 @@ import numpy as np
 
 from .audit import SlipAudit, audit_poses, clearance_check
 from .metrics import RunMetrics, run_metrics
-from ..errors import InputError, not_a_file
+from ..errors import InputError, file_path, not_a_file
 from ..layout import StateLayout
 from ..status import Status, status_of
 
-__all__ = ["Trajectory"]
+__all__ = ["Trajectory", "npz_path"]
+
+
+def npz_path(path: str | Path, what: str = "trajectory") -> Path:
+    """The file an ``.npz`` writer writes for ``path``: ``path`` itself if it ends in ``.npz``, else
+    ``path`` with ``.npz`` appended (as ``numpy.savez`` does), its folder made if missing.
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        What is written, for the message (``"trajectory"``, ``"plan"``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InputError
+        If ``path`` or the file it names is a folder (numpy would write ``out.npz`` beside a folder ``out``).
+    """
+    given = Path(path)
+    if given.is_dir():
+        raise InputError(f"{what} file {str(given)!r} is a folder; give a file name ({str(given / (what + '.npz'))!r})")
+    target = given if given.suffix == ".npz" else given.with_name(given.name + ".npz")
+    if target.is_dir():
+        raise InputError(f"{what} file {str(target)!r} (numpy adds .npz to {str(given)!r}) is a folder; give "
+                         f"another file name")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return target
 
 #: Arrays written by :meth:`Trajectory.to_npz` when present (W wheels, N samples).
 NPZ_KEYS = ("t", "r1", "r2", "wheel_R", "wheel_center", "contact_point", "ground_normal", "contact_coords",
@@ -314,9 +344,18 @@ class Trajectory:
         ``terrain_y`` (m,), ``terrain_z`` (n, m), its heights around the motion
         (see :meth:`terrain_grid`), so that the file alone can be animated;
         and the run's ``success``, ``status`` and ``message`` (0-d arrays).
+
+        Returns
+        -------
+        Path
+            The file written: ``path``, with ``.npz`` appended if it does not end so (:func:`npz_path`).
+
+        Raises
+        ------
+        InputError
+            If ``path`` (or it with ``.npz``) is a folder.
         """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = npz_path(path, "trajectory")
         np.savez(path, **self.arrays())
         return path
 
@@ -370,7 +409,7 @@ class Trajectory:
             If the file does not exist, is not an ``.npz`` archive, lacks a
             required array, or its arrays have inconsistent shapes.
         """
-        path = Path(path)
+        path = file_path(path, "trajectory file")
         if not path.is_file():
             raise not_a_file(path, f"trajectory file {str(path)!r}")
         with open(path, "rb") as fh:

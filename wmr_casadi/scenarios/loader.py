@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, file_path
 from .schema import read_toml
 from .sections import terrain_progress
 from .vehicle import is_planning, vehicle_scenario
@@ -26,7 +26,7 @@ def load_scenario(path: str | Path, progress=None):
     -------
     WheelScenario or VehicleScenario or PlanScenario
     """
-    path = Path(path)
+    path = file_path(path, "scenario file")
     with terrain_progress(progress):
         return scenario_from_dict(read_toml(path), path)
 

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Iterator
 import numpy as np
-from ..errors import InputError, InputTypeError, WmrError, describe
+from ..errors import InputError, InputTypeError, WmrError, describe, file_path
 from ..simulation.integrators import IntegratorOptions
 from ..geometry.dem import DEMTerrain
 from ..geometry.expressions import ExpressionTerrain
@@ -64,7 +64,8 @@ def build_terrain(sec: Section, base: Path) -> Terrain:
         elif kind == "dem":
             file = sec.string("file", required=True)
             degree = sec.integer("degree", 3, allowed=(3, 5))
-            path = (base / file) if not Path(file).is_absolute() else Path(file)
+            file = file_path(file, f"{sec.source}: [terrain] `file`")  # a URL is no file name to join
+            path = (base / file) if not file.is_absolute() else file
             t = DEMTerrain.from_file(path, degree=degree, progress=_FIT_PROGRESS.get(), **dem_file_options(sec))
         else:
             t = ExpressionTerrain(sec.string("z", required=True), domain=sec.domain())

@@ -148,7 +148,7 @@ def read_vehicle_parts(data: dict, path: Path) -> VehicleParts:
                              f"theta1_dot and theta2_dot")
         phi3 = steering_for_rates(inputs[0].value[0], inputs[1].value[0], params.la, params.ls)
     elif not isinstance(phi3, (int, float)) or isinstance(phi3, bool) or not math.isfinite(phi3):
-        raise InputError(f"{src}: [initial] `phi3` must be a number (rad) or \"coordinated\", got {phi3!r}")
+        raise InputError(f"{src}: [initial] `phi3` must be a number (rad) or \"coordinated\", got {echo(phi3)}")
     initial["phi3"] = float(phi3)
     ini.done()
     t_end, dt_out, opts = simulation_section(data, src, 20.0)

@@ -25,13 +25,14 @@ import numpy as np
 from ..errors import SimulationError
 from ..interrupts import Interrupted
 from ..status import Status
-from ..fields import Settings, setting
 from ..geometry.clearance import Candidate, contact_for_pose, torus_points
 from .dae import scaled_dae
+from .event_settings import EventSettings, EventsAttribute, event_settings
 from .integrators import GridRun, IntegratorOptions, add_steps, run_grid
 from .second_contacts import SampleHit, SecondContacts, WheelCandidate
 
-__all__ = ["EventSettings", "ContactEvent", "EventModel", "EventRun", "run_with_events", "with_events",
+__all__ = ["EventSettings", "event_settings", "EventsAttribute", "ContactEvent", "EventModel", "EventRun",
+           "run_with_events", "with_events",
            "CHUNK", "OPENING"]
 
 #: Least opening rate of the old point per m/s of centre speed (1/s): far below a real lift-off, above round-off
@@ -40,28 +41,6 @@ OPENING = 1e-6
 CHUNK = 25
 #: Steps per output interval on rough ground, 100x the ~20 one takes: bounds a failure's cost (hard ones are split)
 ROUGH_STEPS = 2000
-
-
-@dataclass
-class EventSettings(Settings):
-    """How second contacts are searched for and located."""
-
-    LABEL = "contact events"
-
-    enabled: bool = setting(True)
-    """Search for second contacts and transfer the contact there (off: one contact point for ever)."""
-    grid_u: int = setting(13, minimum=3)
-    """Coarse grid points over the tube angle ``u`` in [0, pi]."""
-    grid_v: int = setting(49, minimum=5)
-    """Coarse grid points over the wheel angle ``v`` on the lower half of the wheel."""
-    refine_below: float = setting(0.03, above=0)
-    """Coarse basins whose clearance on the grid is below this (m) are refined by Newton; it bounds how much
-    the grid can overestimate a minimum between its points (about ``curvature * spacing^2 / 2``)."""
-    clearance_tol: float = setting(1e-10, above=0)
-    """The root finding aims at ``|clearance| <= clearance_tol`` (m) at the new point; a transfer it cannot
-    locate to ten times this stops the run (status ``'integrator'``, saying so)."""
-    max_events: int = setting(1000, minimum=0)
-    """Most transfers in one run (a run that needs more stops with status ``'events'``)."""
 
 
 @dataclass
@@ -338,7 +317,7 @@ def run_with_events(model: EventModel, x0, z0, times: np.ndarray, settings: Even
         If a wheel is already inside the ground at the start (a point of its torus other than its
         contact below the terrain): there is nothing to integrate.
     """
-    s = settings or EventSettings()
+    s = EventSettings() if settings is None else event_settings(settings)
     s.validate()
     times = np.asarray(times, float)
     x0 = np.asarray(x0, float).ravel()

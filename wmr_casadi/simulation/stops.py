@@ -151,7 +151,9 @@ def curvature_note(contact, q, floor: float = StopChecks.kmin_floor) -> str:
     # taken before the singular point itself (an integrator failure on the way), the ground is less curved
     # than the wheel there: say so, not more
     how = "more curved than the wheel" if ground >= wheel - floor else "approaching the wheel's curvature"
-    return (f"the ground at (x, y) = ({q[2]:.4g}, {q[3]:.4g}) is {how}: concave curvature "
+    ground_xy = getattr(contact.ground, "describe_point", None)  # the file's coordinates, as every message gives
+    at = ground_xy(q[2], q[3], ".4g") if ground_xy is not None else f"({q[2]:.4g}, {q[3]:.4g})"
+    return (f"the ground at (x, y) = {at} is {how}: concave curvature "
             f"{ground:.3g} 1/m against the wheel's {wheel:.3g} 1/m in that direction (K1 + K* smallest "
             f"eigenvalue {w[0]:.3g} 1/m)")
 

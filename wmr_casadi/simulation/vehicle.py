@@ -8,7 +8,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 from ..models.description import VehicleDescription
-from ..errors import InputError, InputTypeError, describe
+from ..errors import InputError, InputTypeError, describe, echo
 from .dae import eliminate_linear, spline_dae
 from .integrators import IntegratorOptions
 from ..results.trajectory import Trajectory
@@ -20,7 +20,7 @@ from ..interrupts import Interrupted
 from ..status import Status
 from ..models.vehicle import Placement, Vehicle, VehicleParams
 from .jit import compiled
-from .events import EventModel, EventSettings, run_with_events, with_events
+from .events import EventModel, EventSettings, EventsAttribute, run_with_events, with_events
 
 
 class VehicleSimulator:
@@ -36,10 +36,13 @@ class VehicleSimulator:
     options : IntegratorOptions, optional
     """
 
+    #: How second contacts are found and located: an EventSettings, or a bool for its ``enabled``
+    events = EventsAttribute()
+
     def __init__(self, vehicle: Vehicle, inputs: Sequence, options: IntegratorOptions | None = None):
         names = vehicle.input_names
         if not isinstance(inputs, (list, tuple)) or len(inputs) != len(names):
-            raise InputError(f"`inputs` must be {len(names)} signals ({', '.join(names)}), got {inputs!r}")
+            raise InputError(f"`inputs` must be {len(names)} signals ({', '.join(names)}), got {echo(inputs)}")
         self.vehicle = vehicle
         self.inputs = [as_signal(s, n) for s, n in zip(inputs, names)]
         self.options = options or IntegratorOptions()

@@ -29,7 +29,7 @@ from .stops import (StopChecks, becoming_singular, first_stop, interrupted_run, 
                     unidentified)
 from ..interrupts import Interrupted
 from ..status import Status
-from .events import EventModel, EventSettings, run_with_events, with_events
+from .events import EventModel, EventSettings, EventsAttribute, run_with_events, with_events
 
 __all__ = ["WheelSimulator", "simulate_wheel", "output_grid", "PAPER_WHEEL_Q0"]
 
@@ -50,6 +50,9 @@ class WheelSimulator:
     options : IntegratorOptions, optional
     """
 
+    #: How second contacts are found and located: an EventSettings, or a bool for its ``enabled``
+    events = EventsAttribute()
+
     def __init__(self, wheel: Torus, terrain: Terrain, omega: Sequence, options: IntegratorOptions | None = None):
         if not isinstance(wheel, Torus):
             raise InputError(f"`wheel` must be a Torus, got {type(wheel).__name__}")
@@ -58,7 +61,7 @@ class WheelSimulator:
         if isinstance(omega, np.ndarray):
             omega = omega.tolist()
         if not isinstance(omega, (list, tuple)) or len(omega) != 3:
-            raise InputError(f"`omega` must be 3 signals (wx, wy, wz), got {omega!r}")
+            raise InputError(f"`omega` must be 3 signals (wx, wy, wz), got {echo(omega)}")
         self.wheel, self.terrain = wheel, terrain
         self.omega = [as_signal(s, f"omega[{k}]") for k, s in enumerate(omega)]
         self.options = options or IntegratorOptions()

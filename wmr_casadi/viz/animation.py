@@ -116,7 +116,7 @@ def frame_indices(t: np.ndarray, frames: Optional[int] = None, fps: float = 20.0
 def _positive(val, name: str) -> float:
     if not isinstance(val, (int, float, np.integer, np.floating)) or isinstance(val, bool) \
             or not np.isfinite(val) or val <= 0:
-        raise InputError(f"`{name}` must be a positive number, got {val!r}")
+        raise InputError(f"`{name}` must be a positive number, got {echo(val)}")
     return float(val)
 
 
