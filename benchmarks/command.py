@@ -10,7 +10,8 @@ temporary ``PYTHONPYCACHEPREFIX``, whether or not the shell sets ``PYTHONDONTWRI
   alone and the bare interpreter with numpy and CasADi (``python -c "import numpy, casadi"``);
 * in a fresh process: the stages of the command (import, scenario, run, files) and each figure,
   drawn and written as ``wmr simulate`` does, the first time (what one command pays, font loading
-  included) and the best of ``REPEAT`` further times, in CPU time (``time.process_time``).
+  included) and the best of ``REPEAT`` further times, in CPU time (``time.process_time``);
+* ``wmr animate`` of the run over 20 s (401 frames) as a process (``--animate`` runs this part alone).
 
 The machine may be shared: the load average is printed with the figures.
 """
@@ -136,15 +137,37 @@ def stages(repeat: int = REPEAT) -> None:
     print(f"  {'all figures (path map included)':42s} {1e3 * figures:7.0f} ms  {1e3 * best:7.0f} ms")
 
 
+def animation(pycache: str, repeat: int = 2) -> None:
+    """``wmr animate`` of case 3 over 20 s (401 frames at 20 fps, the default real-time playback) as a process."""
+    env = environment(pycache)
+    text = CASE.read_text().replace('file = "bumps.npz"', f'file = "{(ROOT / "problems" / "bumps.npz").as_posix()}"')
+    assert "t_end = 10.0" in text
+    with tempfile.TemporaryDirectory() as tmp:
+        scen = Path(tmp) / "case3_20s.toml"
+        scen.write_text(text.replace("t_end = 10.0", "t_end = 20.0"))
+        subprocess.run([sys.executable, "-m", "wmr_casadi.apps.cli", "simulate", str(scen), "--out", tmp,
+                        "--no-figures", "--quiet"], check=True, capture_output=True, cwd=ROOT, env=env)
+        wall, cpu = run_process(["-m", "wmr_casadi.apps.cli", "animate", str(Path(tmp) / "trajectory.npz"), "--out",
+                                 str(Path(tmp) / "run.gif"), "--quiet"], repeat, env)
+        size = (Path(tmp) / "run.gif").stat().st_size
+    print(f"\nwmr animate of {CASE.name} over 20 s (401 frames, GIF of {size / 2 ** 20:.1f} MB), best of {repeat}: "
+          f"wall {wall:5.2f} s   cpu {cpu:5.2f} s")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--stages":
         stages()
+        return
+    if len(sys.argv) > 1 and sys.argv[1] == "--animate":
+        with tempfile.TemporaryDirectory() as pycache:
+            animation(pycache)
         return
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} on {os.cpu_count()} CPUs")
     with tempfile.TemporaryDirectory() as pycache:
         processes(pycache)
         # the stages in a fresh process, so that the first figure pays what a command pays
         subprocess.run([sys.executable, __file__, "--stages"], check=True, cwd=ROOT, env=environment(pycache))
+        animation(pycache)
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} at the end")
 
 

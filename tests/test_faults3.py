@@ -474,3 +474,22 @@ def test_an_interrupted_sweep_keeps_its_rows_and_draws_no_figure(tmp_path):
     assert 2 <= len(rows) < 40 and stderr.splitlines()[-1] == (f"wmr: error: interrupted: kept the {len(rows)} of "
                                                                f"40 runs that finished in {out / 'sweep.csv'}")
     assert not (out / "sweep.png").exists() and not list(tmp_path.glob(".o.*"))
+
+
+@pytest.mark.parametrize("entry", [["-m", "wmr_casadi.apps.cli"],
+                                   ["-c", "import sys; from wmr_casadi.apps.launch import main; sys.exit(main())"]])
+def test_a_signal_while_the_modules_load_is_one_line_and_130(tmp_path, entry):
+    # found by the generated interrupts: Ctrl-C in the first second (numpy and CasADi loading, before the
+    # command's handlers) printed a traceback and exited with -2
+    long = (PROBLEMS / "vehicle_case1_flat.toml").read_text().replace("t_end = 20.0", "t_end = 1000000.0") \
+        .replace("dt_out = 0.01", "dt_out = 20.0")
+    (tmp_path / "long.toml").write_text(long)
+    proc = subprocess.Popen([sys.executable, *entry, "simulate", str(tmp_path / "long.toml"), "--out",
+                             str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, MPLBACKEND="Agg"))
+    time.sleep(0.3)  # the imports take about a second; whatever phase the signal meets, the answer is the same
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    (line,) = stderr.splitlines()
+    assert line.startswith("wmr: error: interrupted") and "Traceback" not in stderr

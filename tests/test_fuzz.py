@@ -14,7 +14,27 @@ Scenario files come from a grammar: a valid base document of each kind, then one
 mutations (a key set to a valid or an invalid value, a key or a section removed, an unknown one
 added).  DEM files are grids with NaN, non-monotone or repeated axes, tiny or huge grids, wrong
 shapes, in ``.npz``, ``.csv`` and ``.asc``.  Command lines are drawn from the commands, their
-options and good and bad values.
+options and good and bad values (an empty ``--out``, ``/dev/null``, a dangling link, a URL), and
+nothing may appear beside ``--out``.
+
+The surfaces of issue 24 have generators of their own:
+
+* ``[[obstacles]]`` tables (discs and polygons with booleans, NaN, huge or far coordinates, stars,
+  squares traced twice) and the keep-out settings of ``[limits]``, planned by ``wmr plan``;
+* GeoTIFF headers (truncated files, a declared 100000 x 100000 grid in a megabyte, 1 x 1, all
+  NODATA, a polar cap, the antimeridian with crops across it, no CRS, rotated) read by ``terrain
+  info``, ``terrain show`` and ``simulate``; a single output file must be as it was or a whole new
+  one, with no temporary file beside it (:func:`check_single_file`);
+* ``wmr terrain generate`` options (stones, their sizes, spacings, outputs), with one more property:
+  stones never vanish (on flat ground the highest point is at least an eighth of the lowest stone);
+* ``Planner.replan`` arguments (states off the closure or of the wrong kind, times, plans, goals) in
+  Python, with the properties of a library call (:func:`check_api_call`): it returns or raises one of
+  the library's errors, in one line without numpy reprs, and a call that raises changes nothing;
+* Ctrl-C at a random moment of a sweep that compiles, an animation, a simulation and a terrain
+  generation (in a subprocess): exit status 0, 1 or 130 and no process left working in the model
+  cache, no temporary folder in it or beside an output (:func:`check_interrupt`, which counts them).
+
+Each new property is checked against deliberately broken variants (``test_the_*_catch_*``).
 
 Budget: a small, derandomized one by default (``make test``, under a minute); ``make fuzz`` sets
 ``WMR_FUZZ_EXAMPLES`` (examples per generator) for a large random one.  The CLI runs in-process
@@ -44,7 +64,7 @@ from hypothesis import strategies as st
 
 from helpers import dump_toml
 from wmr_casadi.apps import cli
-from wmr_casadi.errors import InputError
+from wmr_casadi.errors import InputError, WmrError
 from wmr_casadi.results.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,7 +74,8 @@ FUZZ = int(os.environ.get("WMR_FUZZ_EXAMPLES", "0") or 0)
 SUBPROCESS = os.environ.get("WMR_FUZZ_SUBPROCESS", "") == "1"
 #: Seconds a case may take (its model build included).
 LIMIT = float(os.environ.get("WMR_FUZZ_LIMIT", "40"))
-SMALL = {"scenario": 14, "dem": 10, "argv": 16}
+SMALL = {"scenario": 14, "dem": 10, "argv": 16, "obstacles": 6, "raster": 10, "generate": 10, "replan": 12,
+         "interrupt": 3}
 
 
 def budget(kind: str):
@@ -357,20 +378,24 @@ def memory_limit(size: str):
 # command lines
 # ----------------------------------------------------------------------------------------------
 
-FILES = ["{wheel}", "{missing}", "{folder}", "{text}", "{npz}", PROBLEMS / "plan_flat_side.toml", ""]
+FILES = ["{wheel}", "{missing}", "{folder}", "{text}", "{npz}", PROBLEMS / "plan_flat_side.toml", "",
+         "https://example.com/a.toml"]
 OPTIONS = {
-    "simulate": [["--out", "{out}"], ["--quiet"], ["--out"], ["--bogus"], ["--out", "{text}"]],
+    "simulate": [["--out", "{out}"], ["--quiet"], ["--out"], ["--bogus"], ["--out", "{text}"], ["--out", ""],
+                 ["--out", " "], ["--out", "{dangling}"], ["--out", "/dev/null"], ["--no-figures"]],
     "plan": [["--out", "{out}"], ["--quiet"]],
     "compare": [["--out", "{out}"]],
     "sweep": [["--out", "{out}"], ["--workers", "1"], ["--workers", "0"], ["--workers", "x"],
               ["--set", "simulation.t_end=0.05,0.1"], ["--set", "nokey=1"], ["--set", "wheel.r1="],
               ["--set", "wheel.r1=[1,"], ["--set", "wheel.r1=abc,0.05"], ["--terrain", "{missing}"]],
     "animate": [["--out", "{out}/a.gif"], ["--frames", "1"], ["--frames", "3"], ["--fps", "-1"],
-                ["--out", "{out}/a.xyz"], ["--speed", "0"]],
+                ["--out", "{out}/a.xyz"], ["--speed", "0"], ["--out", ""], ["--out", "/dev/null"], ["--out", "{out}/a"],
+                ["--out", "{dangling}"]],
     "terrain": [["generate"], ["--extent", "0", "1", "0", "1"], ["--extent", "1", "0", "0", "1"], ["--spacing", "0.1"],
                 ["--spacing", "0"], ["--spacing", "nan"], ["--roughness", "0.01"], ["--roughness", "-1"],
                 ["--correlation", "0.3"], ["--seed", "3"], ["--out", "{out}/t.npz"], ["--out", "{out}/t.xyz"],
-                ["info"], ["bogus"]],
+                ["info"], ["bogus"], ["--rocks", "5"], ["--rocks", "1000000000000"], ["--rock-width", "1e-6", "1e-6"],
+                ["--out", ""], ["--out", "/dev/null"], ["show", "{npz}", "--out", "{out}/m.png"]],
 }
 
 
@@ -401,12 +426,16 @@ def test_generated_command_lines(argv):
         (tmp / "text.txt").write_text("not a scenario")
         (tmp / "run.npz").write_bytes(b"not an npz")
         out, before = prepared_out(tmp)
+        (tmp / "dangling").symlink_to(tmp / "nowhere")
         names = {"wheel": wheel, "missing": tmp / "missing.toml", "folder": tmp / "folder", "text": tmp / "text.txt",
-                 "npz": tmp / "run.npz", "out": out}
+                 "npz": tmp / "run.npz", "out": out, "dangling": tmp / "dangling"}
         argv = [str(a).format(**names) for a in argv]
-        res = run_wmr(argv, tmp)
+        with memory_limit("300M"):  # a million million stones are refused by the guard, at once
+            res = run_wmr(argv, tmp)
         command = argv[0] if argv and argv[0] in COMPLETE else None
         check_properties(res, out, before, command)
+        assert sorted(p.name for p in tmp.iterdir()) == sorted(["dangling", "folder", "out", "run.npz", "text.txt",
+                                                                "wheel.toml"]), "a file or folder beside --out"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -464,6 +493,481 @@ def test_the_time_limit_stops_a_hanging_case(tmp_path, monkeypatch):
     assert res.code is None and res.elapsed < 2
     with pytest.raises(AssertionError, match="did not end within"):
         check_properties(res)
+
+
+# ----------------------------------------------------------------------------------------------
+# round 3 (issue 24): obstacles and keep-outs, raster headers, generator options, re-plans, interrupts
+# ----------------------------------------------------------------------------------------------
+
+#: A planning base on a bounded analytic terrain (a Gaussian mound aside the path), so that keep-outs apply.
+OBSTACLE_BASE = {**json.loads(json.dumps(BASES["plan"])),
+                 "terrain": {"kind": "expression", "z": "0.3*exp(-((x - 2)**2 + (y - 3)**2)/0.3)",
+                             "domain": [[-3.0, 3.0], [-1.5, 4.0]]}}
+OBSTACLE_BASE["planner"]["max_iter"] = 60  # the base plan converges (31 iterations): a case may reach the files
+STAR = [[math.cos(math.pi / 2 + 4 * math.pi * k / 5) + 2.0, math.sin(math.pi / 2 + 4 * math.pi * k / 5) + 2.0]
+        for k in range(5)]
+COORDINATE = st.one_of(st.floats(-3, 3, allow_nan=False),
+                       st.sampled_from([True, False, float("nan"), float("inf"), 1e308, -7e5, 5e6, "1", [1.0]]))
+POINT = st.one_of(st.lists(COORDINATE, min_size=2, max_size=2), st.sampled_from([[], [0.0], [1.0, 2.0, 3.0], "a", 1.0]))
+OBSTACLE = st.one_of(
+    st.fixed_dictionaries({"center": POINT, "radius": st.one_of(st.floats(0.01, 0.5), BAD)}),
+    st.fixed_dictionaries({"vertices": st.one_of(st.lists(POINT, max_size=6),
+                                                 st.sampled_from([STAR, [[2, 2], [3, 2], [3, 3], [2, 3]] * 2,
+                                                                  [[2, 2], [3, 2], [2.5, 3]], [[2, 2], [3, 3], [3, 2], [2, 3]],
+                                                                  [[2, 2], [2, 2], [3, 3]], "square"]))}),
+    st.sampled_from([{"center": [2.0, 2.0], "radius": 0.3, "vertices": [[0, 0], [1, 0], [0, 1]]},
+                     {"center": [2.0, 2.0], "radius": 0.3, "colour": "red"}, {}, {"center": [0.3, 0.5], "radius": 0.2}]))
+KEEPOUT_KEYS = {"avoid_slope_above": [0.3, 0.6, 0, -1, True, float("nan"), "steep"],
+                "avoid_curvature_above": [3.33, 0, "x"],
+                "keepout_spacing": [0.1, 0.25, 2.0, 5.0, 100.0, 0, -0.1, float("inf")],
+                "keepout_overreach": [0.3, 1e-9, -1, "far"], "keepout_max_polygons": [1, 64, 0, 2.5, True],
+                "obstacle_margin": [0.0, 0.1, -1, 1e9]}
+
+
+@st.composite
+def obstacle_documents(draw):
+    doc = json.loads(json.dumps(OBSTACLE_BASE))
+    doc["obstacles"] = draw(st.lists(OBSTACLE, max_size=3))
+    for key in draw(st.lists(st.sampled_from(sorted(KEEPOUT_KEYS)), max_size=3, unique=True)):
+        doc["limits"][key] = draw(st.sampled_from(KEEPOUT_KEYS[key]))
+    return doc
+
+
+def plan_text(doc: dict) -> str:
+    return dump_toml({s: t for s, t in doc.items() if isinstance(t, dict) or s == "obstacles"})
+
+
+@budget("obstacles")
+@given(doc=obstacle_documents())
+def test_generated_obstacles_and_keepouts(doc):
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        scen = tmp / "plan.toml"
+        scen.write_text(plan_text(doc))
+        out, before = prepared_out(tmp)
+        check_properties(run_wmr(["plan", scen, "--out", out, "--quiet"], tmp), out, before, "plan")
+
+
+def check_single_file(res: Outcome, path: Path, before: bytes | None, complete) -> None:
+    """The CLI properties of a command that writes one file ``path``: it is as it was (``before``, None for
+    none), or a complete new one (``complete(path)`` reads it), and no temporary file is left beside it."""
+    check_properties(res)
+    left = [p.name for p in path.parent.glob(f".{path.stem}.*")]
+    assert not left, f"temporary files left beside {path.name}: {left}"
+    now = path.read_bytes() if path.is_file() else None
+    if now != before:
+        assert res.code == 0, f"{path.name} changed by a command that failed"
+        complete(path)
+
+
+def whole_png(path: Path) -> None:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[-8:-4] == b"IEND", f"{path.name} is not a whole PNG"
+
+
+RASTER_FAULTS = ["none", "truncated_half", "truncated_header", "huge_declared", "one_by_one", "all_nodata", "polar",
+                 "antimeridian", "no_crs", "rotated", "holes", "garbage", "empty_file"]
+
+
+@st.composite
+def raster_cases(draw):
+    fault = draw(st.sampled_from(RASTER_FAULTS))
+    command = draw(st.sampled_from(["info", "show", "simulate"]))
+    crop = draw(st.sampled_from([None, "inside", "across_180", "outside"]))
+    return fault, command, crop
+
+
+def write_raster(path: Path, fault: str) -> tuple:
+    """A GeoTIFF with ``fault``; returns the centre (x, y) of its grid in its CRS (UTM for a geographic one)."""
+    import rasterio
+    from rasterio.transform import Affine, from_origin
+    from rasterio.warp import transform as warp
+    crs, nodata, shape = "EPSG:32632", None, (10, 12)
+    transform = from_origin(500000.0, 5000010.0, 1.0, 1.0)
+    z = 0.02 * np.sin(np.arange(shape[0] * shape[1]).reshape(shape) / 7.0)
+    if fault == "huge_declared":  # a header of 100000 x 100000 cells in a file of a megabyte
+        with rasterio.open(path, "w", driver="GTiff", width=100000, height=100000, count=1, dtype="float32", crs=crs,
+                           transform=transform, tiled=True, compress="deflate", sparse_ok=True) as ds:
+            ds.write(np.ones((256, 256), "float32"), 1, window=rasterio.windows.Window(0, 0, 256, 256))
+        return 500005.0, 5000005.0
+    if fault == "one_by_one":
+        z = z[:1, :1]
+    elif fault == "all_nodata":
+        z, nodata = np.full(shape, -9999.0), -9999.0
+    elif fault == "holes":
+        z[3, 4], nodata = -9999.0, -9999.0
+    elif fault in ("polar", "antimeridian"):
+        crs, z = "EPSG:4326", 0.02 * np.sin(np.arange(90 * 120).reshape(90, 120) / 7.0)
+        transform = from_origin(-180.0, 90.0, 3.0, 1.0 / 90) if fault == "polar" else \
+            from_origin(179.5, -39.0, 1.0 / 120, 1.0 / 90)
+    elif fault == "no_crs":
+        crs = None
+    elif fault == "rotated":
+        transform = Affine(1.0, 0.2, 500000.0, 0.1, -1.0, 5000010.0)
+    if fault in ("garbage", "empty_file"):
+        path.write_bytes(b"" if fault == "empty_file" else b"II*\x00 not a tiff" * 5)
+        return 500005.0, 5000005.0
+    with rasterio.open(path, "w", driver="GTiff", width=z.shape[1], height=z.shape[0], count=1, dtype="float64", crs=crs,
+                       transform=transform, nodata=nodata) as ds:
+        ds.write(z, 1)
+    if fault.startswith("truncated"):
+        data = path.read_bytes()
+        path.write_bytes(data[:len(data) // 2] if fault == "truncated_half" else data[:300])
+    if fault == "antimeridian":
+        (x,), (y,) = warp("EPSG:4326", "EPSG:32760", [180.0], [-39.5])
+        return x, y
+    return 500006.0, 5000005.0
+
+
+@budget("raster")
+@given(case=raster_cases())
+def test_generated_raster_headers(case):
+    pytest.importorskip("rasterio")
+    fault, command, crop = case
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        dem = tmp / "dem.tif"
+        cx, cy = write_raster(dem, fault)
+        window = {None: None, "inside": [[cx - 3.0, cx + 3.0], [cy - 3.0, cy + 3.0]],
+                  "across_180": [[cx - 4000.0, cx + 4000.0], [cy - 3000.0, cy + 3000.0]],
+                  "outside": [[cx + 1e6, cx + 1e6 + 5.0], [cy, cy + 5.0]]}[crop]
+        with memory_limit("300M"):
+            if command == "simulate":
+                doc = json.loads(json.dumps(BASES["wheel"]))
+                doc["terrain"] = {"kind": "dem", "file": dem.name, **({"crop_x": window[0], "crop_y": window[1]}
+                                                                      if window else {})}
+                doc["initial"].update(ug=cx, vg=cy)
+                doc["simulation"]["t_end"] = 0.05
+                (tmp / "s.toml").write_text(toml_text(doc))
+                out, before = prepared_out(tmp)
+                check_properties(run_wmr(["simulate", tmp / "s.toml", "--out", out, "--quiet"], tmp), out, before,
+                                 "simulate")
+            elif command == "show":
+                png = tmp / "map.png"
+                png.write_bytes(b"an older map")
+                res = run_wmr(["terrain", "show", dem, "--out", png], tmp)
+                check_single_file(res, png, b"an older map", whole_png)
+            else:
+                check_properties(run_wmr(["terrain", "info", dem], tmp))
+
+
+GENERATE_OPTIONS = {
+    "--extent": [["0", "2", "0", "2"], ["0", "1", "0", "1"], ["2", "0", "0", "1"], ["0", "nan", "0", "1"]],
+    "--spacing": [["0.05"], ["0.02"], ["0"], ["-1"], ["inf"]],
+    "--roughness": [["0"], ["0.01"], ["-0.1"]],
+    "--correlation": [["0.3"], ["0"], ["1e-9"]],
+    "--seed": [["0"], ["7"], ["-1"], ["1.5"]],
+    "--rocks": [["0"], ["5"], ["40"], ["-3"], ["1000000000000"], ["x"]],
+    "--rock-height": [["0.03", "0.09"], ["0.09", "0.03"], ["0", "0.1"], ["nan", "1"]],
+    "--rock-width": [["0.1", "0.2"], ["1e-6", "1e-6"], ["0.2", "0.1"], ["0.05", "0.05"], ["-1", "1"]],
+    "--out": [["{t}.npz"], ["{t}.asc"], ["{t}.csv"], ["{t}.xyz"], [""], ["{t}"], ["/dev/null"], ["{folder}"]],
+}
+REQUIRED = ("--extent", "--spacing", "--roughness", "--correlation", "--out")
+
+
+@st.composite
+def generate_lines(draw):
+    keys = [k for k in GENERATE_OPTIONS if k in REQUIRED and draw(st.integers(0, 9)) < 9]  # now and then one left out
+    keys += draw(st.lists(st.sampled_from([k for k in GENERATE_OPTIONS if k not in REQUIRED]), max_size=4, unique=True))
+    return [a for k in keys for a in [k, *draw(st.sampled_from(GENERATE_OPTIONS[k]))]]
+
+
+def check_stones(argv: list, path: Path) -> None:
+    """A terrain file written by ``argv`` reads back, and its stones did not vanish: on flat ground (roughness 0)
+    with stones, a grid point is lifted by at least an eighth of the lowest stone's height."""
+    from wmr_casadi.grids.files import read_grid
+    _, _, z = read_grid(path)
+    opts = {argv[k]: argv[k + 1:k + 3] for k in range(len(argv)) if argv[k].startswith("--")}
+    rocks = int(opts.get("--rocks", ["0"])[0])
+    if float(opts["--roughness"][0]) == 0 and rocks > 0:
+        lowest = float(opts.get("--rock-height", ["0.03"])[0])
+        assert z.max() >= lowest / 8 * (1 - 1e-9), f"{rocks} stones, but the highest point is {z.max():.3g} m"
+
+
+@budget("generate")
+@given(argv=generate_lines())
+def test_generated_terrain_generator_options(argv):
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        (tmp / "folder").mkdir()
+        argv = [a.format(t=tmp / "t", folder=tmp / "folder") for a in argv]
+        target = next((Path(argv[k + 1]) for k in range(len(argv) - 1) if argv[k] == "--out"), None)
+        files = target is not None and target.suffix in (".npz", ".asc", ".csv")
+        if files:
+            np.savez(tmp / "older.npz", x=[0.0, 1.0], y=[0.0, 1.0], z=np.zeros((2, 2)))
+            target.write_bytes((tmp / "older.npz").read_bytes())
+        before = target.read_bytes() if files else None
+        with memory_limit("300M"):
+            res = run_wmr(["terrain", "generate", *argv], tmp)
+        if files:
+            check_single_file(res, target, before, lambda p: check_stones(argv, p))
+        else:
+            check_properties(res)
+        assert not [p for p in tmp.iterdir() if p.name.startswith(".")], "a temporary file left in the folder"
+
+
+# re-plans: the Python API, with its own properties ------------------------------------------------
+
+def check_api_call(call, planner) -> object:
+    """Run ``call()`` and assert the properties of a library call: it returns, or raises one of the library's
+    errors (never AttributeError, IndexError, a bare TypeError) with a one-line message free of numpy reprs;
+    one that raises leaves the planner's goal, vehicle and NLP parameters as they were."""
+    goal, vehicle, params = planner.goal, planner.vehicle, np.array(planner._parameters(), copy=True)
+    try:
+        return call()
+    except BaseException as exc:  # noqa: BLE001 - every exception is judged here
+        assert isinstance(exc, WmrError), f"{type(exc).__name__}: {exc}"
+        text = str(exc)
+        assert text and "\n" not in text and "np." not in text and "array(" not in text, text
+        assert planner.goal is goal and planner.vehicle is vehicle, "a call that raised changed the planner"
+        assert np.array_equal(planner._parameters(), params), "a call that raised changed the NLP's parameters"
+        return exc
+
+
+@pytest.fixture(scope="module")
+def replan_case():
+    from wmr_casadi import FlatTerrain, Goal, Limits, Planner, PlannerSettings, Vehicle
+    veh = Vehicle(FlatTerrain())
+    planner = Planner(veh, Goal(0.0, 1.0, 0.05), Limits(tilt=0.1),
+                      PlannerSettings(intervals=6, degree=2, max_iter=60, threads=1, jit=False))
+    plan = planner.solve(veh.place(0.0, 0.0, math.pi / 2, phi3=0.0))
+    assert plan.solver_converged, plan.message
+    return planner, plan
+
+
+@st.composite
+def replan_arguments(draw):
+    state = draw(st.one_of(st.tuples(st.integers(0, 6), st.integers(0, 20), st.sampled_from([0.0, 1e-3, 0.05, 0.3,
+                                                                                             float("nan")])),
+                           st.sampled_from(["short", "none", "strings", "trajectory"])))
+    t = draw(st.one_of(st.floats(-1, 3, allow_nan=False),
+                       st.sampled_from([float("nan"), float("inf"), -5, True, "1", None, np.float32(0.2), np.int64(1)])))
+    previous = draw(st.sampled_from(["plan", "plan", "none", "trajectory", "empty_plan"]))
+    goal = draw(st.sampled_from([None, None, (0.1, 1.0), (0.0, 1.2, 1.0), (np.float64(0.05), 1.0), (1e308, 0.0),
+                                 "goal"]))
+    return state, t, previous, goal
+
+
+@budget("replan")
+@given(args=replan_arguments())
+def test_generated_replan_arguments(replan_case, args):
+    from wmr_casadi import Goal
+    from wmr_casadi.planning.plan import Plan
+    planner, plan = replan_case
+    state, t, previous, goal = args
+    if isinstance(state, tuple):
+        k, comp, d = state
+        state = np.array(plan.states[k], float)
+        state[comp] += d
+    else:
+        state = {"short": plan.states[2][:-1], "none": None, "strings": ["a"] * len(plan.states[2]),
+                 "trajectory": plan.simulation}[state]
+    previous = {"plan": plan, "none": None, "trajectory": plan.simulation,
+                "empty_plan": Plan(success=False, status="", message="", t=plan.t, inputs=plan.inputs,
+                                   states=plan.states, platform_p=plan.platform_p, final_time=1.0, objective=0.0,
+                                   iterations=0, solve_time=0.0, goal=plan.goal, limits=plan.limits)}[previous]
+    if isinstance(goal, tuple):
+        goal = Goal(*goal[:2], 0.05, heading=goal[2] if len(goal) > 2 else None)
+
+    def call():
+        return planner.replan(state, t, previous, validate=False, goal=goal)
+
+    try:
+        got = check_api_call(call, planner)
+    finally:
+        planner.set_goal(Goal(0.0, 1.0, 0.05))  # the next case starts from the planner's own goal
+    assert isinstance(got, (Plan, WmrError)), type(got)
+
+
+# interrupts: what a signal leaves behind -----------------------------------------------------------
+
+def processes_in(folder: Path) -> list:
+    """The processes whose working folder is inside ``folder`` (compilers run in their build folders)."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if Path(os.readlink(f"/proc/{pid}/cwd")).is_relative_to(folder):
+                found.append(pid)
+        except OSError:  # ended meanwhile, or not ours to see
+            pass
+    return found
+
+
+def check_interrupt(code: int | None, stderr: str, folders: dict) -> None:
+    """After a signal: exit status 0, 1 or 130 (with one error line unless 0), no process left working in the
+    model cache, no temporary folder in it (``.build-*``) nor beside an output (``.NAME.*``)."""
+    assert code in (0, 1, 130), f"exit status {code}: {stderr!r}"
+    if code:
+        lines = stderr.splitlines()
+        assert lines and lines[-1].startswith("wmr: error:") and "Traceback" not in stderr, stderr
+    cache = folders["cache"]
+    for _ in range(20):  # a killed process leaves /proc a moment after it is reaped
+        if not processes_in(cache):
+            break
+        time.sleep(0.05)
+    assert not processes_in(cache), "processes left running in the model cache"
+    assert not list(cache.glob(".build-*")) if cache.is_dir() else True, "build folders left in the model cache"
+    for out in folders["outputs"]:
+        assert not list(out.parent.glob(f".{out.stem}.*")), f"temporary files left beside {out.name}"
+
+
+INTERRUPTED = {
+    "sweep": lambda d: ["sweep", PROBLEMS / "vehicle_case3_bumps.toml", "--set", "vehicle.r1=0.0311,0.0321,0.0331",
+                        "--workers", "2", "--out", d / "o"],
+    "animate": lambda d: ["animate", d / "run.npz", "--out", d / "run.gif"],
+    "simulate": lambda d: ["simulate", d / "long.toml", "--out", d / "o", "--quiet"],
+    "generate": lambda d: ["terrain", "generate", "--extent", "0", "60", "0", "60", "--spacing", "0.02", "--roughness",
+                           "0.01", "--correlation", "0.3", "--rocks", "3000", "--out", d / "t.npz"],
+}
+
+
+def interrupted_run(argv: list, folder: Path, cache: Path, delay: float) -> tuple:
+    env = dict(os.environ, MPLBACKEND="Agg", WMR_JIT_CACHE=str(cache))
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_casadi.apps.cli", *map(str, argv)], cwd=folder, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, stderr = proc.communicate(timeout=LIMIT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, stderr
+
+
+@budget("interrupt")
+@given(command=st.sampled_from(sorted(INTERRUPTED)), delay=st.floats(0.5, 4.0))
+def test_generated_interrupts_leave_nothing_behind(command, delay):
+    from wmr_casadi.simulation import jit
+    if command == "sweep" and jit.compiler() is None:
+        pytest.skip("no C compiler: nothing to leave running")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cache = tmp / "cache"   # cold: the sweep's workers compile
+        if command == "animate":
+            from wmr_casadi import FlatTerrain, Vehicle, VehicleSimulator
+            veh = Vehicle(FlatTerrain())
+            VehicleSimulator(veh, [0.7, 0.1, 0.0]).simulate(veh.place(0.0, 0.5, math.pi / 2), 20.0, 0.05).to_npz(
+                tmp / "run.npz")
+        if command == "simulate":
+            (tmp / "long.toml").write_text((PROBLEMS / "vehicle_case1_flat.toml").read_text()
+                                           .replace("t_end = 20.0", "t_end = 1000000.0")
+                                           .replace("dt_out = 0.01", "dt_out = 20.0"))
+        argv = INTERRUPTED[command](tmp)
+        code, stderr = interrupted_run(argv, tmp, cache, delay)
+        outputs = [tmp / "o", tmp / "run.gif", tmp / "t.npz"]
+        check_interrupt(code, stderr, {"cache": cache, "outputs": outputs})
+
+
+# the new properties catch broken variants ----------------------------------------------------------
+
+def test_the_single_file_property_catches_a_half_written_or_stray_file(tmp_path):
+    png = tmp_path / "map.png"
+    png.write_bytes(b"an older map")
+    ok = Outcome(0, "", "", 0.1)
+    png.write_bytes(b"\x89PNG\r\n\x1a\nhalf")                  # replaced by half a file
+    with pytest.raises(AssertionError, match="not a whole PNG"):
+        check_single_file(ok, png, b"an older map", whole_png)
+    png.write_bytes(b"an older map")
+    (tmp_path / ".map.x1y2.tmp.png").write_bytes(b"left")     # a temporary file left
+    with pytest.raises(AssertionError, match="temporary files left"):
+        check_single_file(ok, png, b"an older map", whole_png)
+    (tmp_path / ".map.x1y2.tmp.png").unlink()
+    png.write_bytes(b"changed")                                 # changed by a command that failed
+    with pytest.raises(AssertionError, match="changed by a command that failed"):
+        check_single_file(Outcome(1, "", "wmr: error: bad\n", 0.1), png, b"an older map", whole_png)
+
+
+def test_the_stones_property_catches_vanishing_stones(tmp_path, monkeypatch):
+    # the generator before issue 24 reported "20 stones" of 1e-6 m on a 0.05 m grid, all heights 0
+    from wmr_casadi.grids import generate
+    argv = ["--extent", "0", "2", "0", "2", "--spacing", "0.05", "--roughness", "0", "--correlation", "0.3",
+            "--rocks", "20", "--rock-width", "1e-6", "1e-6", "--out", str(tmp_path / "t.npz")]
+    if SUBPROCESS:
+        pytest.skip("the vanishing generator is patched in-process")
+    monkeypatch.setattr(generate, "add_rocks", lambda x, y, z, *a, **kw: np.zeros_like(z))
+    res = run_wmr(["terrain", "generate", *argv], tmp_path)
+    assert res.code == 0
+    with pytest.raises(AssertionError, match="20 stones, but the highest point is 0 m"):
+        check_single_file(res, tmp_path / "t.npz", None, lambda p: check_stones(argv, p))
+
+
+@pytest.mark.parametrize("breakage", ["attribute_error", "goal_changed", "numpy_repr", "two_lines"])
+def test_the_api_properties_catch_a_broken_replan(replan_case, monkeypatch, breakage):
+    from wmr_casadi import Goal
+    from wmr_casadi.errors import InputError, WmrError
+    planner, plan = replan_case
+
+    def broken(state, t, previous, validate=True, progress=None, goal=None, terrain=None):
+        if breakage == "attribute_error":       # replan(previous=None) before issue 24
+            return previous.warm_start
+        if breakage == "goal_changed":          # a failed replan with a goal set it first
+            planner.set_goal(goal)
+            raise InputError("replan: `state` must be 21 finite numbers")
+        if breakage == "numpy_repr":
+            raise InputError(f"replan: `t` must be >= 0, got {np.float64(t)!r}")
+        raise InputError("replan: bad\nsecond line")
+
+    monkeypatch.setattr(planner, "replan", broken)
+    try:
+        with pytest.raises(AssertionError):
+            check_api_call(lambda: planner.replan(plan.states[2], -1.5, None, goal=Goal(0.3, 2.0)), planner)
+    finally:
+        monkeypatch.undo()
+        planner.set_goal(Goal(0.0, 1.0, 0.05))
+
+
+@pytest.mark.parametrize("breakage", ["child_left", "build_folder_left", "temporary_output_left", "exit_3"])
+def test_the_interrupt_properties_catch_what_a_signal_leaves(tmp_path, breakage):
+    # a stand-in command that, on SIGINT, leaves what an interrupted sweep left before issue 24
+    cache, out = tmp_path / "cache", tmp_path / "o"
+    cache.mkdir()
+    (cache / "building").mkdir()
+    script = f"""
+import os, signal, subprocess, sys, time
+child = subprocess.Popen(["sleep", "30"], cwd={str(cache / 'building')!r}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if {breakage == 'child_left'!r} else None
+def stop(*a):
+    if {breakage == 'build_folder_left'!r}:
+        os.mkdir({str(cache / '.build-999-x')!r})
+    if {breakage == 'temporary_output_left'!r}:
+        os.mkdir({str(tmp_path / '.o.abc.tmp')!r})
+    print("wmr: error: interrupted", file=sys.stderr)
+    os._exit(3 if {breakage == 'exit_3'!r} else 130)
+signal.signal(signal.SIGINT, stop)
+print("ready", flush=True)
+time.sleep(30)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == "ready\n"
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=30)
+        with pytest.raises(AssertionError):
+            check_interrupt(proc.returncode, stderr, {"cache": cache, "outputs": [out]})
+    finally:
+        for pid in processes_in(cache):
+            os.kill(int(pid), signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_the_obstacle_properties_catch_an_internal_error(tmp_path, monkeypatch):
+    # an obstacle check that fails as a Python error (the kind of the pentagram's signed distance) is exit 3
+    from wmr_casadi.planning import obstacles
+    if SUBPROCESS:
+        pytest.skip("the broken obstacle is patched in-process")
+
+    def broken(self):
+        raise AttributeError("'list' object has no attribute 'shape'")
+
+    monkeypatch.setattr(obstacles.Obstacle, "__post_init__", broken)
+    doc = json.loads(json.dumps(OBSTACLE_BASE))
+    doc["obstacles"] = [{"vertices": STAR}]
+    (tmp_path / "plan.toml").write_text(plan_text(doc))
+    out, before = prepared_out(tmp_path)
+    res = run_wmr(["plan", tmp_path / "plan.toml", "--out", out], tmp_path)
+    with pytest.raises(AssertionError, match="exit status 3"):
+        check_properties(res, out, before, "plan")
 
 
 # ----------------------------------------------------------------------------------------------

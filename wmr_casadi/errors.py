@@ -108,7 +108,11 @@ def echo(value: Any) -> str:
 
 
 def describe(value: Any) -> str:
-    """Short echo of a bad value for an error message: ``'abc' (str)``, ``-2.4 (float)``."""
+    """Short echo of a bad value for an error message: ``'abc' (str)``, ``-2.4 (float)``; an object of
+    another kind by its class alone (``a Trajectory``), whose repr would be long and say little."""
+    plain_kinds = (type(None), bool, int, float, complex, str, bytes, list, tuple, dict, set, np.generic, np.ndarray)
+    if not isinstance(value, plain_kinds):
+        return f"a {type(value).__name__}"
     text = echo(value)
     if len(text) > 60:
         text = text[:57] + "..."

@@ -6,6 +6,17 @@ exit status and no traceback; ``--debug`` shows the traceback.
 """
 from __future__ import annotations
 
+if __name__ == "__main__":  # run as the program: a signal while the modules below load ends it at once
+    import os as _os
+    import signal as _signal
+
+    def _early_interrupt(signum, frame):
+        _os.write(2, b"wmr: error: interrupted (no output written)\n")
+        _os._exit(130)
+
+    _signal.signal(_signal.SIGINT, _early_interrupt)
+    _signal.signal(_signal.SIGTERM, _early_interrupt)
+
 import argparse
 import os
 import sys

@@ -32,7 +32,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..errors import InputError, WmrError, describe
+from ..errors import InputError, WmrError, describe, file_path
 from ..scenarios.plan import PlanScenario
 from ..scenarios.schema import UnknownKeyError, read_toml
 from ..scenarios.loader import scenario_from_dict
@@ -262,8 +262,9 @@ class Sweep:
 
     def __init__(self, file: str | Path, sets: Sequence[str] | Mapping[str, Sequence] = (),
                  terrain: Sequence[str | Path] = ()):
-        self.path = Path(file).resolve()  # workers elsewhere (Dask) resolve relative terrain files from it
-        self.data = read_toml(Path(file))
+        file = file_path(file, "scenario file")
+        self.path = file.resolve()  # workers elsewhere (Dask) resolve relative terrain files from it
+        self.data = read_toml(file)
         items = list(sets.items()) if isinstance(sets, Mapping) else [parse_set(s) for s in sets]
         self.axes: list[Axis] = []
         for key, values in items:

@@ -31,9 +31,7 @@ CLOSURE_TOLERANCE = 1.0 / 3.0
 
 def _kind(value: Any, cls: type, name: str, hint: str = "") -> None:
     if not isinstance(value, cls):
-        plain = value is None or isinstance(value, (bool, int, float, str, list, tuple, dict, np.generic))
-        got = describe(value) if plain else f"a {type(value).__name__}"
-        raise InputTypeError(f"`{name}` must be a {cls.__name__}{hint}, got {got}")
+        raise InputTypeError(f"`{name}` must be a {cls.__name__}{hint}, got {describe(value)}")
 
 
 def check_construction(vehicle: Any, goal: Any, limits: Any, settings: Any, sim_options: Any, dt_out: Any) -> None:

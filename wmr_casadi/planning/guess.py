@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..errors import InputError, SimulationError
+from ..errors import InputError, InputTypeError, SimulationError, describe
 from ..models.vehicle import Placement, Vehicle
 from ..simulation.integrators import IntegratorOptions
 from ..simulation.vehicle import VehicleSimulator
@@ -165,7 +165,12 @@ def placement_of(vehicle: Vehicle, state) -> Placement:
         If ``state`` is not ``nx`` finite numbers.
     """
     veh = vehicle
-    x = np.asarray(state, float).ravel()
+    try:
+        x = np.asarray(state, float).ravel()
+    except (TypeError, ValueError):  # not numbers at all: a Trajectory, strings
+        raise InputTypeError(f"replan: `state` must be {veh.nx} finite numbers (the state "
+                             f"{veh.layout.state_names[0]}, ..., {veh.layout.state_names[-1]}), got "
+                             f"{describe(state)}") from None
     if x.shape != (veh.nx,) or not np.all(np.isfinite(x)):
         raise InputError(f"replan: `state` must be {veh.nx} finite numbers (the state {veh.layout.state_names[0]}, "
                          f"..., {veh.layout.state_names[-1]}), got shape {x.shape}")
