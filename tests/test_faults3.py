@@ -152,6 +152,23 @@ def test_a_folder_that_cannot_be_written_is_named(tmp_path, monkeypatch, capsys)
         locked.chmod(0o755)
 
 
+def test_a_folder_of_ones_own_in_a_locked_parent_is_written(tmp_path, monkeypatch):
+    # `--out .` in a home folder: the temporary sibling cannot be made in its parent (/home), so the files
+    # are built inside the folder itself, hidden, and renamed within it
+    out = tmp_path / "mine"
+    out.mkdir()
+    real = outputs.tempfile.mkdtemp
+
+    def mkdtemp(**kw):
+        if Path(kw["dir"]) == tmp_path:
+            raise PermissionError(13, "Permission denied")
+        return real(**kw)
+
+    monkeypatch.setattr(outputs.tempfile, "mkdtemp", mkdtemp)
+    assert cli.main(["simulate", str(wheel_scenario(tmp_path)), "--out", str(out), "--no-figures", "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "path.geojson", "trajectory.npz"]
+
+
 @pytest.mark.parametrize("mask", [0o022, 0o027])
 def test_files_get_the_users_umask_everywhere(tmp_path, mask):
     # before: `terrain generate` and `terrain show` wrote 0600 under umask 022 (mkstemp's mode), `simulate` 0644

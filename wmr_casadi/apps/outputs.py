@@ -88,7 +88,7 @@ def user_mode() -> int:
     return 0o666 & ~mask
 
 
-def _writable_ancestor(path: Path) -> Path | None:
+def _locked_ancestor(path: Path) -> Path | None:
     """The nearest existing folder at or above ``path``, if it is not writable (else None)."""
     here = next((a for a in (path, *path.parents) if a.exists()), None)
     return here if here is not None and here.is_dir() and not os.access(here, os.W_OK | os.X_OK) else None
@@ -96,7 +96,7 @@ def _writable_ancestor(path: Path) -> Path | None:
 
 def _cannot_create(option: str, out: Path, folder: Path, exc: OSError) -> InputError:
     """The error for a folder that cannot be made under ``folder``: which existing folder refuses, and why."""
-    denied = _writable_ancestor(folder)
+    denied = _locked_ancestor(folder)
     if denied is not None or isinstance(exc, PermissionError):
         where = denied or next((a for a in (folder, *folder.parents) if a.exists()), folder)
         return InputError(f"{option} {out}: cannot create it: the folder {where}/ is not writable "
@@ -233,9 +233,16 @@ class OutputFolder:
         try:
             parent.mkdir(parents=True, exist_ok=True)
             self.dir = Path(tempfile.mkdtemp(prefix=f".{self.out.absolute().name}.", suffix=".tmp", dir=parent))
-            PENDING.add(self.dir)
         except OSError as exc:
-            raise _cannot_create("--out", self.out, parent, exc) from None
+            # a folder the user may write in whose parent is not theirs (`--out .` in a home folder): the
+            # files are built inside it, hidden, and renamed within it
+            if not (self.out.is_dir() and os.access(self.out, os.W_OK | os.X_OK)):
+                raise _cannot_create("--out", self.out, parent, exc) from None
+            try:
+                self.dir = Path(tempfile.mkdtemp(prefix=".wmr-tmp.", suffix=".tmp", dir=self.out))
+            except OSError as inner:
+                raise _cannot_create("--out", self.out, self.out, inner) from None
+        PENDING.add(self.dir)
 
     def __truediv__(self, name: str) -> Path:
         return self.dir / name
