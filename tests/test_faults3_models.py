@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from wmr_casadi import (DEMTerrain, FlatTerrain, Goal, Limits, Planner, PlannerSettings, Torus, Trajectory,
-                        Vehicle, VehicleParams, VehicleSimulator, WheelSimulator, load_scenario)
+                        Vehicle, VehicleParams, WheelSimulator, load_scenario)
 from wmr_casadi.errors import InputError, InputTypeError, PlacementError
 from wmr_casadi.geometry.contact import ContactModel
 from wmr_casadi.geometry.expressions import ExpressionTerrain

@@ -895,7 +895,7 @@ def test_the_stones_property_catches_vanishing_stones(tmp_path, monkeypatch):
 @pytest.mark.parametrize("breakage", ["attribute_error", "goal_changed", "numpy_repr", "two_lines"])
 def test_the_api_properties_catch_a_broken_replan(replan_case, monkeypatch, breakage):
     from wmr_casadi import Goal
-    from wmr_casadi.errors import InputError, WmrError
+    from wmr_casadi.errors import InputError
     planner, plan = replan_case
 
     def broken(state, t, previous, validate=True, progress=None, goal=None, terrain=None):
