@@ -49,6 +49,7 @@ import io
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -708,6 +709,10 @@ def test_generated_terrain_generator_options(argv):
 
 # re-plans: the Python API, with its own properties ------------------------------------------------
 
+#: How numpy prints its scalars and arrays (``np.float64(1.5)``, ``array([1.])``), never in a message.
+NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex|str)\w*\(|\barray\(")
+
+
 def check_api_call(call, planner) -> object:
     """Run ``call()`` and assert the properties of a library call: it returns, or raises one of the library's
     errors (never AttributeError, IndexError, a bare TypeError) with a one-line message free of numpy reprs;
@@ -718,7 +723,7 @@ def check_api_call(call, planner) -> object:
     except BaseException as exc:  # noqa: BLE001 - every exception is judged here
         assert isinstance(exc, WmrError), f"{type(exc).__name__}: {exc}"
         text = str(exc)
-        assert text and "\n" not in text and "np." not in text and "array(" not in text, text
+        assert text and "\n" not in text and not NUMPY_REPR.search(text), text
         assert planner.goal is goal and planner.vehicle is vehicle, "a call that raised changed the planner"
         assert np.array_equal(planner._parameters(), params), "a call that raised changed the NLP's parameters"
         return exc
