@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..models.vehicle import Placement, Vehicle
+from .arguments import check_placement
 from .obstacles import Obstacle, clearance, point_text
 
 __all__ = ["check_start"]
@@ -39,6 +40,7 @@ def check_start(vehicle: Vehicle, placement: Placement, obstacles: Sequence[Obst
         terrain keep-out included) than ``limits.obstacle_margin``, or if the smallest singular value
         of the velocity system ``A(x0)`` (nz, nz) is below 1e-6 of its largest.
     """
+    check_placement(vehicle, placement)
     veh, lay = vehicle, vehicle.layout
     x0 = np.asarray(placement.x0, float)
     footprint = np.array([x0[lay.ground_point(i)] for i in range(veh.nw)])[None]
