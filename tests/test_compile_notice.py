@@ -14,7 +14,7 @@ PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
 def test_a_cold_cache_means_a_compile_and_a_cached_block_does_not(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path / "jit"))   # never the real cache
     monkeypatch.delenv("WMR_JIT", raising=False)
     veh = Vehicle(DEMTerrain.from_file(PROBLEMS / "bumps.npz"))
     if not collocation.jit.jit_enabled():   # no compiler here: nothing is ever compiled
@@ -32,5 +32,5 @@ def test_a_cold_cache_means_a_compile_and_a_cached_block_does_not(tmp_path, monk
 
 
 def test_an_analytic_terrain_compiles_nothing(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path / "jit"))   # never the real cache
     assert compile_needed(Vehicle(FlatTerrain()), 3, 4) is None

@@ -88,7 +88,7 @@ def test_the_page_works_with_a_plan_and_without_the_ground(tmp_path, case3):
 
 
 def test_simulate_writes_view_html_only_with_figures(tmp_path, case3):
-    from wmr_casadi.apps.outputs import OWNS, OutputFolder
+    from wmr_casadi.apps.outputs import MANIFEST, OWNS, OutputFolder
     assert OutputFolder(tmp_path, OWNS["simulate"]).owned("view.html")
     assert OutputFolder(tmp_path, OWNS["plan"]).owned("view.html")
     names = {p.name for p in case3.iterdir()}
@@ -101,7 +101,7 @@ def test_simulate_writes_view_html_only_with_figures(tmp_path, case3):
     assert run_cli("simulate", scen, "--out", out, "--quiet").returncode == 0
     assert (out / "view.html").is_file()
     assert run_cli("simulate", scen, "--out", out, "--quiet", "--no-figures").returncode == 0
-    assert sorted(p.name for p in out.iterdir()) == ["path.geojson", "trajectory.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "path.geojson", "trajectory.npz"]
 
 
 def test_wmr_view_of_a_run_with_the_dem_file_as_ground(tmp_path, case3):
