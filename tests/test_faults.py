@@ -390,7 +390,7 @@ def test_warnings_are_one_line_each_and_only_the_librarys(monkeypatch, capsys):
         "wmr: warning: compiled model x.so is damaged (its bytes)", "wmr: error: bad scenario"]
 
 
-@pytest.mark.skipif(jit.compiler() is None, reason="no C compiler")
+@pytest.mark.needs_compiler
 def test_a_damaged_cache_entry_is_one_warning_line_in_the_cli(tmp_path):
     env = dict(os.environ, WMR_JIT_CACHE=str(tmp_path / "cache"), WMR_JIT="1", MPLBACKEND="Agg")
     wheel = scenario_copy(tmp_path, "wheel_bumps.toml", ("t_end = 10.0", "t_end = 0.5"))

@@ -15,7 +15,7 @@ import pytest
 
 from wmr_casadi.simulation import jit
 
-pytestmark = pytest.mark.skipif(jit.compiler() is None, reason="no C compiler")
+pytestmark = pytest.mark.needs_compiler
 
 SCRIPT = textwrap.dedent("""
     import json, warnings

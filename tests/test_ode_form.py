@@ -22,7 +22,6 @@ from wmr_casadi.errors import InputError, SimulationError
 from wmr_casadi.simulation.integrators import IntegratorOptions
 from wmr_casadi.scenarios.loader import load_scenario
 from wmr_casadi.geometry.dem import DEMTerrain
-from wmr_casadi.geometry.terrain import FlatTerrain
 from wmr_casadi.models.vehicle import Vehicle
 from wmr_casadi.simulation.vehicle import VehicleSimulator
 from helpers import tol_unit
@@ -96,11 +95,6 @@ def test_least_slip_design_through_the_ode_form():
     assert np.allclose(b.joints, a.joints, rtol=0, atol=bound)
     # the least slip speeds themselves: velocities, so gamma times the state bound
     assert np.allclose(b.slip_speed, a.slip_speed, rtol=0, atol=10 * veh.description.gamma * bound)
-
-
-@pytest.fixture(scope="module")
-def flat_vehicle():
-    return Vehicle(FlatTerrain())
 
 
 def test_ode_form_reports_a_singular_velocity_system(flat_vehicle):

@@ -54,11 +54,6 @@ PHYSICS_GROUPS = ("dynamics", "no-slip", "continuity", "closure")
 # --------------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def flat_vehicle():
-    return Vehicle(FlatTerrain())
-
-
-@pytest.fixture(scope="module")
 def start(flat_vehicle):
     return flat_vehicle.place(*START, 0.0)
 

@@ -16,12 +16,10 @@ import pytest
 from wmr_casadi.errors import InputError
 from wmr_casadi.planning import collocation
 from wmr_casadi.scenarios.loader import load_scenario
-from wmr_casadi.simulation import jit
 
 BUMPS_TILT = Path(__file__).resolve().parents[1] / "problems" / "plan_bumps_tilt.toml"
 
-pytestmark = pytest.mark.skipif(jit.compiler() is None or not jit.jit_enabled(),
-                                reason="needs a C compiler and WMR_JIT not 0")
+pytestmark = pytest.mark.needs_compiler
 
 
 def _solve(compile_: bool):

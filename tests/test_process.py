@@ -217,7 +217,7 @@ print(json.dumps({"lib": lib, "value": float(g([2.0, 3.0])), "built": len(built)
 """
 
 
-@pytest.mark.skipif(jit.compiler() is None, reason="no C compiler")
+@pytest.mark.needs_compiler
 def test_a_damaged_library_found_by_the_index_is_rebuilt(tmp_path):
     env = dict(os.environ, WMR_JIT_CACHE=str(tmp_path / "cache"), WMR_JIT="1")
     script = tmp_path / "probe.py"  # a file: compiled_on_demand knows `build` by its source file
@@ -253,7 +253,7 @@ print(json.dumps({"hash": h.hexdigest(), "stats": jit.STATS, "samples": len(traj
 """
 
 
-@pytest.mark.skipif(jit.compiler() is None, reason="no C compiler")
+@pytest.mark.needs_compiler
 def test_a_run_from_the_cache_is_bitwise_the_run_that_built_it(tmp_path):
     data = tomllib.loads((PROBLEMS / "vehicle_case3_bumps.toml").read_text())
     data["simulation"]["t_end"] = 1.0

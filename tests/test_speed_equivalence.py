@@ -175,7 +175,7 @@ def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
         assert np.allclose(ode, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
-@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+@pytest.mark.needs_compiler
 @pytest.mark.parametrize("uniform", [True, False])
 @pytest.mark.parametrize("degree", [3, 5])
 def test_compiled_span_lookup_returns_the_rows_of_span_table(uniform, degree):
@@ -211,7 +211,7 @@ def test_compiled_span_lookup_returns_the_rows_of_span_table(uniform, degree):
         fun[0](P[:ns].T, tab)
 
 
-@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+@pytest.mark.needs_compiler
 def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
     """The C signals the compiled model calls against Signal.expr (SX) and its time derivative."""
     sigs = [as_signal(0.7), as_signal({"poly": [0.1, -0.4, 0.25, 0.03]}),
@@ -238,7 +238,7 @@ def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
         fun[0](0.5, sid + 1000)
 
 
-@pytest.mark.skipif(lookups.externals(20, 1, 1) is None, reason="needs a C compiler")
+@pytest.mark.needs_compiler
 def test_with_a_compiler_the_dem_model_is_one_compiled_call():
     """What the integrator evaluates on a DEM: one call of the compiled model (no interpolant
     or wrapper in CasADi's virtual machine), and the interpolant path without jit."""

@@ -415,11 +415,6 @@ def test_gruebler_count_three_dof_for_three_inputs(terrain, cfg, request):
 # 4. Placement
 # --------------------------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def flat_vehicle():
-    return Vehicle(FlatTerrain())
-
-
 def placed_traj(veh, pl):
     return VehicleSimulator(veh, [0.0, 0.0, 0.0]).trajectory(np.array([0.0]), pl.x0[None, :])
 
