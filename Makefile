@@ -7,7 +7,7 @@ LAB_STAMP := $(VENV)/.installed-lab
 DEMO_SCENARIO ?= problems/vehicle_case3_bumps.toml
 DEMO_OUT ?= demo_output
 
-.PHONY: install test fuzz demo bench lab clean
+.PHONY: install test test-fast fuzz demo bench lab clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,11 @@ install: $(STAMP)
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+# the edit loop: the tests with no tier marker (pyproject.toml registers them); `make test` runs all
+FAST_TIER := not slow and not notebook and not subprocess and not compile
+test-fast: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -m "$(FAST_TIER)"
 
 # the generated bad-input suite with a large random budget (`make test` runs a small, fixed one);
 # FUZZ_EXAMPLES cases per generator, each in its own `wmr` process

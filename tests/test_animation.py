@@ -127,6 +127,7 @@ def test_default_frame_count_is_real_time_playback(tmp_path, wheel_traj):
     assert Image.open(out).n_frames == 9
 
 
+@pytest.mark.compile
 def test_vehicle_gif_from_npz_alone(tmp_path, vehicle_traj):
     path = vehicle_traj.to_npz(tmp_path / "trajectory.npz")
     tr = Trajectory.from_npz(path)
@@ -166,6 +167,7 @@ def test_bad_output_extension(tmp_path, wheel_traj, name):
 
 
 # ------------------------------------------------------------------ npz round trip
+@pytest.mark.compile
 def test_npz_round_trip_is_exact(tmp_path, vehicle_traj):
     tr = vehicle_traj
     path = tr.to_npz(tmp_path / "v.npz")

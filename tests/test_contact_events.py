@@ -215,6 +215,8 @@ def _ground_checks(traj, terrain):
     assert slip <= 1.0 and share > 0.5, (slip, share)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_vehicle_on_a_rocky_field_climbs_stones_and_comes_down():
     terrain = _rocky()
     traj = _drive(terrain, 20.0, 0.02)
@@ -227,6 +229,8 @@ def test_vehicle_on_a_rocky_field_climbs_stones_and_comes_down():
     _ground_checks(traj, terrain)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_vehicle_on_a_rough_field():
     from wmr_casadi import DEMTerrain
     from wmr_casadi.grids.generate import generate_terrain
@@ -246,6 +250,8 @@ def _one_stone():
     return DEMTerrain(x, y, 0.05 * np.clip(1 - r2, 0, None) ** 3, degree=5)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("backwards", [False, True])
 def test_wheel_climbs_a_stone_and_comes_down_either_way(backwards):
     terrain = _one_stone()
@@ -262,6 +268,7 @@ def test_wheel_climbs_a_stone_and_comes_down_either_way(backwards):
     _ground_checks(traj, terrain)
 
 
+@pytest.mark.slow
 def test_a_wheel_turning_on_the_spot_into_a_stone_is_wedged():
     """Spinning about the ground normal, the wheel's flank sweeps into a stone: rolling on the stone would
     push the first point into the ground.  The stop names the wheel, the time and both points; the time
@@ -294,6 +301,8 @@ def test_a_wheel_turning_on_the_spot_into_a_stone_is_wedged():
     assert len(traj.t) == int(t_wedge / 0.01) + 1          # the samples up to the wedge are kept
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_6dof_vehicle_transfers_too():
     """The same loop serves every description: the 6-DOF vehicle (all wheels steered and tilted) on a
     curve, with a stone on wheel 1's path (where its centre is at 6 s on flat ground)."""
@@ -313,6 +322,7 @@ def test_the_6dof_vehicle_transfers_too():
     _ground_checks(traj, terrain)
 
 
+@pytest.mark.slow
 def test_contact_events_round_trip_through_trajectory_npz(tmp_path):
     from wmr_casadi import Trajectory
     _, _, traj = _wheel("bump")
@@ -323,6 +333,7 @@ def test_contact_events_round_trip_through_trajectory_npz(tmp_path):
     assert "contact transfers: 2 (wheel 1 2)" in traj.summary()
 
 
+@pytest.mark.subprocess
 def test_terrain_generate_adds_seeded_stones(tmp_path):
     from helpers import run_cli
     args = ["terrain", "generate", "--extent", "0", "2", "0", "2", "--spacing", "0.01", "--roughness", "0",
@@ -341,6 +352,8 @@ def test_terrain_generate_adds_seeded_stones(tmp_path):
     assert math.pi * 0.025 ** 2 / 4 <= area <= 5 * math.pi * 0.05 ** 2
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_wheel_placed_into_a_stone_is_refused_at_the_start():
     """Newton alone makes each wheel touch at its contact; a stone 5 cm ahead of wheel 1's contact then
     reaches into its torus (the torus is 4 mm above the ground there), and a run from there cannot start.
@@ -374,6 +387,7 @@ def _at_rest(traj, terrain):
     assert cc.max_penetration <= 1e-6 and cc.max_gap <= 1e-6, (cc.max_penetration, cc.max_gap)
 
 
+@pytest.mark.compile
 def test_placement_on_rough_ground_rests_each_wheel_on_the_highest_point():
     """On a generated rough field (RMS 5 cm, correlation 0.15 m: hollows more curved than the wheels) the
     placement equations alone put wheel 2 at a point whose clearance is not a minimum (K1 + K* not

@@ -111,6 +111,7 @@ def flat_comparison():
                            5.0)
 
 
+@pytest.mark.compile
 def test_flat_ground_all_designs_slip_free(flat_comparison):
     for name in DESIGNS:
         run = flat_comparison.runs[name]
@@ -137,6 +138,7 @@ def bumps_comparison():
     return compare_designs(scen.terrain, scen.inputs, scen.initial, 5.0, params=scen.params)
 
 
+@pytest.mark.compile
 def test_bumps_slip_free_designs_pass_the_audit(bumps_comparison):
     for name in SLIP_FREE:
         run = bumps_comparison.runs[name]
@@ -154,6 +156,7 @@ def test_bumps_slip_free_designs_pass_the_audit(bumps_comparison):
     assert f["axle_length_max"] - f["axle_length_min"] > 1e-4
 
 
+@pytest.mark.compile
 def test_bumps_locked_and_fixed_designs_slip_well_above_the_floor(bumps_comparison):
     floor = max(bumps_comparison.runs[n].trajectory.audit().max_relative_slip for n in SLIP_FREE)
     for name in MUST_SLIP:
@@ -195,6 +198,7 @@ def _slip_numpy(traj, k, z, u, desc):
     return np.array(out)
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("name", ["torus_locked", "disk_fixed_axle"])
 def test_least_slip_is_least(bumps_comparison, name):
     run = bumps_comparison.runs[name]
@@ -261,6 +265,7 @@ def six_dof_run():
     return scen, scen.run()
 
 
+@pytest.mark.compile
 def test_six_dof_slip_free_closure_and_tilts(six_dof_run):
     scen, traj = six_dof_run
     assert traj.success
@@ -277,6 +282,7 @@ def test_six_dof_slip_free_closure_and_tilts(six_dof_run):
     assert np.all(np.max(np.abs(traj.joints[:, 3:6]), axis=0) > 1e-3)
 
 
+@pytest.mark.compile
 def test_six_dof_instantaneous_dof_count(six_dof_run):
     scen, traj = six_dof_run
     veh = scen.vehicle()
@@ -289,6 +295,7 @@ def test_six_dof_instantaneous_dof_count(six_dof_run):
     assert 15 - int(np.sum(s > 1e-8 * s[0])) == 6 == len(scen.inputs)
 
 
+@pytest.mark.compile
 def test_six_dof_repeats_the_three_dof_motion():
     # the 3-DOF vehicle's motion is a motion of the 6-DOF mechanism (phi1 = phi2 = 0, delta3 = 0):
     # driving the 6-DOF vehicle with the 3-DOF run's joint rates (theta3' from the velocity
@@ -315,6 +322,7 @@ def test_six_dof_repeats_the_three_dof_motion():
 # 5. wmr compare
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
 def test_wmr_compare_writes_json_table_and_figure(tmp_path, capsys):
     src = (PROBLEMS / "compare_bumps.toml").read_text().replace("t_end = 10.0", "t_end = 2.0")
     f = tmp_path / "cmp.toml"
@@ -348,6 +356,7 @@ def test_wmr_compare_rejects_a_wheel_file(tmp_path, capsys):
 # 6. The planner works from a description: the 2-input VLA with its caster
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
 def test_planner_on_the_vla_caster_straight_goal_is_full_speed():
     # P's forward speed is at most rho * wheel_rate (rho = the disk radius r1 + r2), reached only
     # with both rear rates at the limit, so as for the paper's vehicle the fastest plan to a goal
@@ -410,6 +419,7 @@ t_end = 2.0
 """
 
 
+@pytest.mark.compile
 def test_custom_vehicle_file_is_the_vla_caster_design(tmp_path):
     # the file spells out disk_vla_caster for the paper's geometry (mounts relative to P = ls/3
     # ahead of the axle midpoint, disk radius r1 + r2, caster trail 0.1 ls): same motion

@@ -39,6 +39,7 @@ def reference(scen, inputs, x, y, heading, t_end, phi3=0.0):
     return VehicleSimulator(veh, inputs, scen.options).simulate(placement, t_end, scen.dt_out)
 
 
+@pytest.mark.compile
 def test_a_slider_value_re_simulates_as_the_simulator_does(case3):
     ex = Explorer(case3, tilt_limit=0.05)
     assert set(ex.sliders) == {"theta1_dot", "theta2_dot", "phi3_dot", "x", "y", "heading", "phi3", "delta1", "delta2",
@@ -77,6 +78,7 @@ def test_a_slider_value_re_simulates_as_the_simulator_does(case3):
     assert scen.inputs[1].value == (0.45,)
 
 
+@pytest.mark.compile
 def test_table_inputs_get_a_slider_per_knot(case3):
     import dataclasses
     from wmr_casadi.models.signals import Signal
@@ -91,6 +93,7 @@ def test_table_inputs_get_a_slider_per_knot(case3):
     assert np.array_equal(ex.trajectory.platform_p[-1], ref.platform_p[-1])
 
 
+@pytest.mark.compile
 def test_a_run_that_stops_shows_its_message_and_an_error_keeps_the_last_motion(case3):
     ex = Explorer(case3)
     # from y = 4.8 the front wheel (1 m ahead of P) leaves the terrain (y <= 6) within 3 s

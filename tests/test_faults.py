@@ -75,6 +75,9 @@ def signal_and_wait(proc: subprocess.Popen, sig) -> tuple:
             proc.kill()
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_simulate_at_once_and_keeps_the_partial_trajectory(tmp_path, sig):
     # before: SIGINT was taken for an integrator failure and the run redone sample by sample from
@@ -103,6 +106,8 @@ def test_a_signal_stops_simulate_at_once_and_keeps_the_partial_trajectory(tmp_pa
     assert not list(tmp_path.glob(".o.*.tmp"))  # nothing left behind
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_a_signal_during_a_long_c_call_ends_the_command_at_once(tmp_path):
     """A signal that arrives while the main thread is inside one long call into C (here LAPACK fitting a
     4000 x 4000 DEM, tens of seconds in which Python runs no handler) still ends the command within the
@@ -129,6 +134,7 @@ def test_a_signal_during_a_long_c_call_ends_the_command_at_once(tmp_path):
     assert not list(tmp_path.glob(".o.*.tmp"))
 
 
+@pytest.mark.compile
 def test_keyboard_interrupt_propagates_from_simulate_with_the_run_so_far(tmp_path, monkeypatch):
     # before: the KeyboardInterrupt was swallowed by IDAS (IDA_RES_FAIL) and the run retried step by step
     scen = load_scenario(long_run(tmp_path))
@@ -187,6 +193,7 @@ def test_a_callers_own_sigint_handler_is_counted_only_when_it_raises():
         signal.signal(signal.SIGINT, old)
 
 
+@pytest.mark.compile
 def test_an_interrupt_by_the_callers_own_handler_ends_simulate_with_the_run_so_far(tmp_path, monkeypatch):
     """IDAS reports the interrupt as a failure whose text alone names it; the count tells it instead."""
     scen = load_scenario(long_run(tmp_path))
@@ -215,6 +222,7 @@ def test_an_interrupt_by_the_callers_own_handler_ends_simulate_with_the_run_so_f
     assert isinstance(part, Trajectory) and part.status == "interrupted" and len(part.t) >= 2
 
 
+@pytest.mark.compile
 def test_keyboard_interrupt_propagates_from_the_planner(tmp_path):
     # before: IPOPT swallowed it and the plan came back "infeasible ... NonIpopt_Exception_Thrown"
     scen = load_scenario(PROBLEMS / "plan_bumps_tilt.toml")
@@ -248,6 +256,9 @@ def test_keyboard_interrupt_propagates_from_the_planner(tmp_path):
 # 6. outputs
 # ----------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_a_failed_plan_leaves_no_older_trajectory_and_writes_strict_json(tmp_path):
     # before: the older trajectory.npz stayed beside the new plan.npz, and summary.json held NaN
     scen = scenario_copy(tmp_path, "plan_flat_side.toml", ("[planner]", "[planner]\nmax_iter = 1"))
@@ -263,6 +274,8 @@ def test_a_failed_plan_leaves_no_older_trajectory_and_writes_strict_json(tmp_pat
     assert summary["success"] is False and summary["goal_error_simulation"] is None
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_wheel_run_in_a_vehicle_folder_removes_the_vehicle_figures(tmp_path):
     # before: the vehicle's tilts.png stayed beside the wheel's figures
     out = tmp_path / "o"
@@ -277,6 +290,7 @@ def test_a_wheel_run_in_a_vehicle_folder_removes_the_vehicle_figures(tmp_path):
     assert list(out.glob("*.png"))
 
 
+@pytest.mark.compile
 def test_a_command_that_fails_while_writing_leaves_the_earlier_files_intact(tmp_path, monkeypatch, capsys):
     # before: the new trajectory.npz replaced the old one, then the figures failed: a mixed folder
     out = tmp_path / "o"
@@ -297,6 +311,7 @@ def test_a_command_that_fails_while_writing_leaves_the_earlier_files_intact(tmp_
     assert line.startswith("wmr: error: no space left on device (") and "Errno" not in line
 
 
+@pytest.mark.subprocess
 def test_an_unwritable_out_says_what_and_where(tmp_path):
     # before: "[Errno 20] Not a directory: ..."
     blocker = tmp_path / "file"
@@ -309,6 +324,7 @@ def test_an_unwritable_out_says_what_and_where(tmp_path):
     assert "exists and is not a folder" in assert_one_error_line(proc, 1)
 
 
+@pytest.mark.subprocess
 def test_the_default_out_is_said_in_the_wrote_line(tmp_path):
     # before: --out silently defaulted to ./out, only --help said so
     wheel = scenario_copy(tmp_path, "wheel_flat.toml", ("t_end = 10.0", "t_end = 0.5"))
@@ -352,6 +368,7 @@ def test_numpy_values_are_echoed_as_plain_numbers():
     assert str(exc.value) == "`x` must be finite, got nan"
 
 
+@pytest.mark.subprocess
 def test_a_directory_is_not_reported_as_missing(tmp_path):
     # before: "scenario file '...' does not exist" for a folder
     line = assert_one_error_line(run_cli("simulate", tmp_path, "--out", tmp_path / "o"), 1)
@@ -371,6 +388,7 @@ def test_simulate_none_is_a_type_error_naming_the_argument():
         WheelSimulator(Torus(0.05, 0.25), FlatTerrain(), [1.0, 0.0, 0.5]).simulate(None)
 
 
+@pytest.mark.subprocess
 def test_the_planner_section_is_named_once(tmp_path):
     scen = scenario_copy(tmp_path, "plan_flat_side.toml", ("intervals = ", "intervals = 1 #"))
     line = assert_one_error_line(run_cli("plan", scen, "--out", tmp_path / "o"), 1)
@@ -390,6 +408,9 @@ def test_warnings_are_one_line_each_and_only_the_librarys(monkeypatch, capsys):
         "wmr: warning: compiled model x.so is damaged (its bytes)", "wmr: error: bad scenario"]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 @pytest.mark.needs_compiler
 def test_a_damaged_cache_entry_is_one_warning_line_in_the_cli(tmp_path):
     env = dict(os.environ, WMR_JIT_CACHE=str(tmp_path / "cache"), WMR_JIT="1", MPLBACKEND="Agg")
@@ -409,6 +430,7 @@ def test_a_damaged_cache_entry_is_one_warning_line_in_the_cli(tmp_path):
 # 5. a goal at the start
 # ----------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
 def test_the_comparison_drive_of_a_plan_shorter_than_dt_out_runs(tmp_path):
     # before: "`dt_out` = 0.01 must not exceed `t_end` = 0.00999999090909091" from the straight drive
     # that `wmr plan` simulates beside a plan that stays at its start
@@ -432,6 +454,8 @@ def test_load_scenario_reports_a_dem_fit():
     assert "fitting the" in buf.getvalue() and "DEM spline" in buf.getvalue()
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_an_unresolved_audit_is_said_in_the_summary_and_the_sweep(tmp_path):
     # before: case 1 at 100x its rates, sampled at 0.01 s, reported a relative slip of 2.2e-2 as slip
     fast = scenario_copy(tmp_path, "vehicle_case1_flat.toml", ("theta1_dot = 0.7", "theta1_dot = 70.0"),
@@ -444,6 +468,8 @@ def test_an_unresolved_audit_is_said_in_the_summary_and_the_sweep(tmp_path):
     assert row["success"] and row["audit_resolved"] is False and row["max_slip"] is None
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 @pytest.mark.parametrize("sets", [["inputs.theta1_dot={poly=[0.5,0.01]},0.5"], ["vehicle.r1=abc,0.05"]])
 def test_a_sweep_of_mixed_values_writes_its_figure(tmp_path, sets):
     # before: "0.5 is not in list" after both runs, and no sweep.png

@@ -131,6 +131,8 @@ def planned(tmp_path_factory):
     return code, out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_utm_plan_writes_every_output_in_the_files_coordinates(planned, capsys):
     code, out = planned
     assert code == 0

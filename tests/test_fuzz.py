@@ -243,6 +243,7 @@ def toml_text(doc: dict) -> str:
     return dump_toml({s: t for s, t in doc.items() if isinstance(t, dict)})
 
 
+@pytest.mark.slow
 @budget("scenario")
 @given(case=scenario_documents())
 def test_generated_scenario_files(case):

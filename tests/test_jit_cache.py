@@ -15,7 +15,7 @@ import pytest
 
 from wmr_casadi.simulation import jit
 
-pytestmark = pytest.mark.needs_compiler
+pytestmark = [pytest.mark.needs_compiler, pytest.mark.compile]
 
 SCRIPT = textwrap.dedent("""
     import json, warnings
@@ -42,6 +42,7 @@ def run_probe(cache):
 EXPECTED = float(ca.sin(1.0)) * 2.0
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("damage", ["truncate", "overwrite", "no_checksum"])
 def test_damaged_library_is_rebuilt_not_loaded(tmp_path, damage):
     first = run_probe(tmp_path)

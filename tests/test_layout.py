@@ -53,6 +53,7 @@ def test_the_layout_of_a_trajectory_file_is_read_back_from_the_joint_names():
         StateLayout.from_joint_names(3, ("theta1", "delta4"))
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("kind", ["6dof", "custom"])
 def test_the_sweep_row_takes_every_tilt_joint_and_only_those(kind):
     """The sweep's max_tilt is the largest |delta_i| over the vehicle's tilt joints, found by name

@@ -42,6 +42,7 @@ def test_local_origin_rule():
     np.testing.assert_array_equal(local_origin(x - SHIFT[0], y), [-560100.0, -2.0 // 100 * 100])
 
 
+@pytest.mark.compile
 def test_drive_in_utm_equals_the_local_drive(tmp_path):
     x, y, z = bumps()
     local = DEMTerrain(x, y, z)

@@ -22,6 +22,8 @@ from wmr_casadi.apps.compare import compare_designs
 from wmr_casadi.apps.sweep import row_metrics
 from wmr_casadi.scenarios.loader import load_scenario
 
+pytestmark = pytest.mark.compile
+
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 

@@ -43,7 +43,7 @@ def dem_vehicle():
     return veh, veh.place(0.4, 0.6, math.pi / 2)
 
 
-@pytest.mark.parametrize("jit_on", [False, True])
+@pytest.mark.parametrize("jit_on", [False, pytest.param(True, marks=pytest.mark.compile)])
 def test_ode_right_hand_side_and_jacobian_match_the_bspline_model(dem_vehicle, jit_on):
     veh, pl = dem_vehicle
     sim = VehicleSimulator(veh, U, IntegratorOptions(form="ode", jit=jit_on))
@@ -62,6 +62,7 @@ def test_ode_right_hand_side_and_jacobian_match_the_bspline_model(dem_vehicle, j
         assert np.allclose(J, J_ref, rtol=0, atol=1e-11 * np.abs(J_ref).max())
 
 
+@pytest.mark.compile
 def test_ode_and_dae_runs_agree_and_the_ode_run_is_slip_free_at_the_samples(dem_vehicle):
     veh, pl = dem_vehicle
     opts = IntegratorOptions()
@@ -80,6 +81,7 @@ def test_ode_and_dae_runs_agree_and_the_ode_run_is_slip_free_at_the_samples(dem_
     assert np.allclose(np.array(veh.slip_speed(X[k], z_k, U)).ravel(), b.slip_speed[k], rtol=0, atol=1e-12)
 
 
+@pytest.mark.compile
 def test_least_slip_design_through_the_ode_form():
     # least slip: z holds one KKT multiplier a wheel too (still linear in z); same motion both ways
     scen = load_scenario(PROBLEMS / "compare_bumps.toml")
@@ -97,6 +99,8 @@ def test_least_slip_design_through_the_ode_form():
     assert np.allclose(b.slip_speed, a.slip_speed, rtol=0, atol=10 * veh.description.gamma * bound)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_ode_form_reports_a_singular_velocity_system(flat_vehicle):
     veh = flat_vehicle
     ode = IntegratorOptions(form="ode")
@@ -112,6 +116,7 @@ def test_ode_form_reports_a_singular_velocity_system(flat_vehicle):
     assert 2.0 - 0.02 <= part.t[-1] <= 2.0 and "\n" not in part.message
 
 
+@pytest.mark.compile
 def test_ode_form_failure_names_cvodes(flat_vehicle):
     pl = flat_vehicle.place(0.0, 0.5, math.pi / 2)
     part = VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(form="ode", max_num_steps=3)).simulate(

@@ -71,6 +71,9 @@ def scenario(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_every_figure_is_a_whole_png_of_its_size_drawn_without_pyplot(scenario, tmp_path):
     out = tmp_path / "out"
     loaded = _probe("simulate", scenario, "--out", out, "--quiet")
@@ -90,6 +93,9 @@ def test_every_figure_is_a_whole_png_of_its_size_drawn_without_pyplot(scenario, 
     np.testing.assert_allclose(line, P, rtol=0, atol=5e-7)  # written to 6 decimals
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_no_figures_writes_the_data_only_loads_no_matplotlib_and_drops_the_old_figures(scenario, tmp_path):
     out = tmp_path / "out"
     proc = run_cli("simulate", scenario, "--out", out, "--quiet")
@@ -109,6 +115,8 @@ def test_no_figures_writes_the_data_only_loads_no_matplotlib_and_drops_the_old_f
     json.loads((out / "path.geojson").read_text())
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_no_figures_is_said_in_the_wrote_line(scenario, tmp_path):
     proc = run_cli("simulate", scenario, "--out", tmp_path / "o", "--quiet", "--no-figures")
     assert proc.returncode == 0, proc.stderr

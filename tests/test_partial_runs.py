@@ -147,7 +147,9 @@ def _wheel_into_a_trough():
     return sim.simulate((np.pi / 2, 3 * np.pi / 2, 0.0, 0.0, -np.pi), t_end=4.0, dt_out=0.01)
 
 
-@pytest.mark.parametrize("case, status", [(_steering_into_the_singularity, "singular_velocity"),
+@pytest.mark.slow
+@pytest.mark.parametrize("case, status", [pytest.param(_steering_into_the_singularity, "singular_velocity",
+                                                       marks=pytest.mark.compile),
                                           (_wheel_into_a_trough, "singular_contact")])
 def test_a_simulation_that_fails_stops_where_it_did_with_fewer_calls(monkeypatch, case, status):
     new, calls_new = _run(monkeypatch, False, case)

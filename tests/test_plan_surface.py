@@ -128,6 +128,7 @@ def test_bad_surface_settings_are_refused():
         plan_surface(FlatTerrain(), desc, "closing")
 
 
+@pytest.mark.slow
 def test_the_intervals_resolve_the_surface_and_a_coarse_choice_is_warned_about():
     rocky = DEMTerrain.from_file(PROBLEMS / "rocky_field.npz", degree=5)
     veh = _vehicle(rocky)

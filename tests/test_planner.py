@@ -113,6 +113,8 @@ def goal_distance(p, goal):
 # 1. straight ahead: minimum time = straight at the rate limit (closed form)
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("wheel_rate, distance, intervals", [(2.0, 4.0, 20), (1.3, 2.5, 16)])
 def test_straight_goal_minimum_time_is_full_speed(flat_vehicle, start, wheel_rate, distance, intervals):
     # P's speed on flat ground is rho sqrt(((a + b)/2)^2 + (p (a - b)/(2 la))^2) (p = 0.5 m ahead of
@@ -167,6 +169,8 @@ def side_plans(flat_vehicle, start):
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("N", [10, 20, 40])
 def test_side_goal_plan_is_slip_free_and_reaches_the_goal(side_plans, N):
     planner, plan = side_plans[N]
@@ -188,6 +192,8 @@ def test_side_goal_plan_is_slip_free_and_reaches_the_goal(side_plans, N):
     assert math.atan2(fwd[1], fwd[0]) < math.pi / 2 - 0.1
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_plan_and_resimulation_converge_as_N_grows(side_plans):
     # deviation = largest distance between planned and re-simulated P at the nodes.  Radau with
     # d = 3 has stage order 3 and node order 2d - 1 = 5 for smooth problems; the inputs are only
@@ -206,6 +212,8 @@ def test_plan_and_resimulation_converge_as_N_grows(side_plans):
     assert T[20] == pytest.approx(T[40], rel=1e-3)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_warm_start_converges_faster_to_the_same_plan(side_plans, start):
     planner, cold = side_plans[20]
     warm = planner.solve(start, warm=cold)
@@ -237,6 +245,8 @@ def coordinated_plan(flat_vehicle, start):
     return planner, planner.solve(start)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_coordinated_steering_keeps_tilts_zero_and_obeys_eq10(coordinated_plan):
     planner, plan = coordinated_plan
     assert plan.success and plan.solver_converged, plan.message
@@ -283,6 +293,8 @@ def test_coordinated_steering_keeps_tilts_zero_and_obeys_eq10(coordinated_plan):
     np.testing.assert_allclose(tan_phi, eq10, rtol=0, atol=bound + 1e-7)   # ... so eq. 10 holds
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_success_means_resimulated_tilt_within_the_limit(coordinated_plan):
     planner, plan = coordinated_plan
     assert plan.success
@@ -305,6 +317,8 @@ def bumps_case():
     return scen, plan, straight
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_straight_drive_breaks_the_tilt_limit_on_the_bumps(bumps_case):
     scen, plan, straight = bumps_case
     # the obvious inputs: equal rear rates at the limit, no steering (compare_inputs)
@@ -315,6 +329,8 @@ def test_straight_drive_breaks_the_tilt_limit_on_the_bumps(bumps_case):
     assert_slip_free(straight)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_plan_keeps_the_tilts_within_the_limit_on_the_bumps(bumps_case):
     scen, plan, straight = bumps_case
     assert plan.success and plan.solver_converged, plan.message
@@ -339,6 +355,8 @@ def test_plan_keeps_the_tilts_within_the_limit_on_the_bumps(bumps_case):
 # 8. effort objective: constant speed (closed form)
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("distance, T, intervals", [(3.0, 8.0, 20), (2.0, 4.0, 12)])
 def test_minimum_effort_straight_drive_is_constant_speed(flat_vehicle, start, distance, T, intervals):
     # Effort = T * mean over [0, T] of (a/W)^2 + (b/W)^2 + (phi3'/Ws)^2 (trapezoid over the nodes).
@@ -391,6 +409,8 @@ def test_bad_planner_settings_name_the_key(flat_vehicle, kwargs, key):
         Planner(flat_vehicle, Goal(0.0, 3.0, 0.02), Limits(), PlannerSettings(**kwargs))
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_unreachable_goal_is_reported_infeasible(flat_vehicle, start):
     # goal 30 m ahead, at most t_max = 5 s at rho * wheel_rate = 0.6 m/s: 3 m < 30 m
     t_max, w = 5.0, 2.0
@@ -432,6 +452,7 @@ def _max_iter_plan_toml(vehicle, placement, tmp_path):
     return scen.planner(vehicle).solve(placement)
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("route", ["settings", "toml"])
 def test_iteration_limit_is_reported_not_converged(flat_vehicle, start, tmp_path, route):
     plan = (_max_iter_plan_api(flat_vehicle, start) if route == "settings"

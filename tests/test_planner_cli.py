@@ -20,6 +20,8 @@ from wmr_casadi.results.audit import audit_poses
 from wmr_casadi.geometry.terrain import FlatTerrain
 from helpers import assert_one_error_line, run_cli, write_toml
 
+pytestmark = pytest.mark.subprocess
+
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FLAT_SIDE = PROBLEMS / "plan_flat_side.toml"
 RHO = 0.3
@@ -47,6 +49,8 @@ def flat_side_run(tmp_path_factory):
     return proc, out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_cli_plan_succeeds(flat_side_run):
     proc, out = flat_side_run
     assert proc.returncode == 0, proc.stderr
@@ -58,6 +62,8 @@ def test_cli_plan_succeeds(flat_side_run):
         assert data[:8] == PNG and len(data) > 1000, name
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_cli_plan_npz(flat_side_run):
     proc, out = flat_side_run
     assert proc.returncode == 0, proc.stderr
@@ -91,6 +97,8 @@ def test_cli_plan_npz(flat_side_run):
     assert np.max(np.abs(data["states"][:, 20])) <= lim["steering"]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_cli_trajectory_npz_and_summary(flat_side_run):
     proc, out = flat_side_run
     assert proc.returncode == 0, proc.stderr
@@ -164,6 +172,8 @@ def infeasible_run(tmp_path_factory):
     return run_cli("plan", f, "--out", out), out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_cli_infeasible_plan_one_error_line_and_best_iterate(infeasible_run):
     proc, out = infeasible_run
     line = assert_one_error_line(proc)
@@ -180,6 +190,8 @@ def test_cli_infeasible_plan_one_error_line_and_best_iterate(infeasible_run):
     assert s["success"] is False and s["solver_status"] == m.group(1)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_cli_infeasible_plan_lists_only_files_it_wrote(infeasible_run):
     proc, out = infeasible_run
     assert proc.returncode == 1

@@ -31,6 +31,8 @@ def _solve(compile_: bool):
     return planner, plan, planner._solver.stats()
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_compiled_and_uncompiled_nlps_give_the_same_iterates():
     p_vm, plan_vm, st_vm = _solve(False)
     p_c, plan_c, st_c = _solve(True)
@@ -46,6 +48,7 @@ def test_compiled_and_uncompiled_nlps_give_the_same_iterates():
     assert np.max(np.abs(x_c - x_vm)) <= 1e-10 * np.max(np.abs(x_vm))
 
 
+@pytest.mark.compile
 def test_a_warm_cache_builds_no_graph(monkeypatch):
     scen = load_scenario(BUMPS_TILT)
     veh = scen.vehicle()
@@ -78,6 +81,8 @@ def test_an_hsl_solver_without_its_library_is_refused_by_name(tmp_path):
     assert repr(str(missing)) in msg and "'mumps'" in msg, msg
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_another_linear_solver_finds_the_same_plan():
     """SPRAL (shipped with CasADi, as MUMPS is) factorises the same KKT systems: the converged plan
     is the same local solution, to the solver's tolerance (tol 1e-8 on the scaled KKT error)."""

@@ -21,9 +21,12 @@ from wmr_casadi.geometry.dem import DEMTerrain
 from wmr_casadi.geometry.expressions import ExpressionTerrain
 from wmr_casadi.models.vehicle import Vehicle
 
+pytestmark = pytest.mark.compile
+
 BUMPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "problems" / "bumps.npz"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("terrain, parameters", [(DEMTerrain.from_file(BUMPS), False), (DEMTerrain.from_file(BUMPS), True),
                                                  (ExpressionTerrain("0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y"), False)],
                          ids=["dem", "dem-coefficients-as-parameters", "expression"])
@@ -68,6 +71,7 @@ def test_assembled_jacobian_and_hessian_equal_direct_ad(terrain, parameters):
     assert np.max(np.abs(H_ours - H_fd)) <= 1e-6 * scale
 
 
+@pytest.mark.slow
 def test_assembled_hessian_equals_casadi_hessian_on_an_analytic_terrain():
     # without spline call nodes CasADi can take the whole NLP's Hessian itself: exact agreement
     veh = Vehicle(ExpressionTerrain("0.05*sin(0.8*x+0.3)*cos(0.6*y) + 0.02*x*y"))

@@ -233,6 +233,8 @@ def test_a_keepout_covering_the_start_or_the_goal_is_named(tmp_path, where, poin
         load_scenario(_file(tmp_path, {"avoid_slope_above": SLOPE, "keepout_spacing": STEP}, **kw))
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_plan_drives_around_the_steep_mound_and_its_footprint_keeps_out():
     path = ROOT / "problems" / "plan_keepout_slope.toml"
     scen = load_scenario(path)
@@ -266,6 +268,7 @@ def test_a_plan_drives_around_the_steep_mound_and_its_footprint_keeps_out():
     assert np.allclose(polys[0].get_xy()[:-1], ko[0].vertices)          # closed: the first corner again at the end
 
 
+@pytest.mark.slow
 def test_a_planner_given_the_limits_in_python_makes_the_same_keepouts_as_the_file():
     # the keys are Limits fields: Planner(limits=Limits(avoid_slope_above=...)) makes the keep-outs itself
     from wmr_casadi.planning.planner import Planner

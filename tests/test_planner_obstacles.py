@@ -63,6 +63,8 @@ def _plan(path):
     return plan, plan.simulation.contact_point[:, :, :2]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_disc_on_the_straight_line_is_avoided_by_the_margin(tmp_path):
     center, radius = np.array([0.2, 3.0]), 0.3
     assert abs(0.0 - center[0]) < radius                     # the line of P crosses the disc
@@ -79,6 +81,8 @@ def test_disc_on_the_straight_line_is_avoided_by_the_margin(tmp_path):
     assert len(discs) == 1 and discs[0].center == pytest.approx(tuple(center)) and discs[0].radius == radius
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_polygon_on_the_straight_line_is_avoided_by_the_margin(tmp_path):
     verts = np.array([[-0.1, 2.7], [0.5, 2.7], [0.2, 3.3]])
     plan, tri = _plan(_file(tmp_path, [{"vertices": verts.tolist()}]))

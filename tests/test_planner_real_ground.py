@@ -100,6 +100,8 @@ def test_the_read_grid_is_the_written_one_with_its_void_filled(tmp_path):
     np.testing.assert_allclose(gz[~void], z[~void].astype(np.float32), rtol=0, atol=1e-7)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("name", ["utm", "local"])
 def test_a_plan_on_rough_utm_ground_keeps_its_limits_and_is_slip_free(plans, name):
     plan = plans[name]
@@ -116,6 +118,8 @@ def test_a_plan_on_rough_utm_ground_keeps_its_limits_and_is_slip_free(plans, nam
     assert audit.max_contact_residual <= 1e-9, audit.summary()
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_utm_plan_is_the_local_plan_moved_by_the_origin(plans):
     utm, local = plans["utm"], plans["local"]
     assert utm.iterations == local.iterations

@@ -22,6 +22,8 @@ import pytest
 from wmr_casadi.errors import InputError
 from wmr_casadi.scenarios.loader import load_scenario
 
+pytestmark = pytest.mark.compile
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -62,6 +64,7 @@ def test_replan_refuses_a_state_of_the_wrong_size(bumps_plan):
         planner.replan(plan.states[3][:-1], plan.t[3], plan)
 
 
+@pytest.mark.slow
 def test_closed_loop_example_reaches_its_goal_keeping_its_limits():
     spec = importlib.util.spec_from_file_location("closed_loop_example", ROOT / "examples" / "closed_loop.py")
     example = importlib.util.module_from_spec(spec)
@@ -143,6 +146,7 @@ def _mound_dem(terrain, height=0.03):
                       origin=terrain.origin)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("parameters", [False, True], ids=["rebuilt", "coefficients-as-parameters"])
 def test_set_terrain_solves_the_nlp_of_a_planner_built_on_that_terrain(parameters):
     from wmr_casadi.models.vehicle import Vehicle

@@ -62,6 +62,7 @@ def _resimulated_peak(plan, name: str) -> float:
     return float(np.max(np.abs(traj.joints[:, list(traj.joint_names).index(name)])))
 
 
+@pytest.mark.compile
 def test_vla_caster_plans_from_a_custom_file_and_its_resimulation_keeps_the_caster_limit():
     scen, veh, placement, plan = _plan_file(PROBLEMS / "plan_vla_caster.toml")
     assert veh.input_names == ("theta1_dot", "theta2_dot")        # the actuated joints of the description
@@ -79,6 +80,8 @@ def test_vla_caster_plans_from_a_custom_file_and_its_resimulation_keeps_the_cast
     assert _audited_slip(veh, placement, plan) <= 1e-6
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_6dof_vehicle_plans_from_a_file_and_its_resimulation_keeps_every_tilt_limit():
     scen, veh, placement, plan = _plan_file(PROBLEMS / "plan_6dof_bumps.toml")
     assert veh.input_names == ("theta1_dot", "theta2_dot", "theta3_dot", "phi1_dot", "phi2_dot", "phi3_dot")

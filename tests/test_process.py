@@ -87,6 +87,8 @@ def loaded_by(*argv) -> dict:
     return json.loads(run_python(COMMAND_PROBE, json.dumps([str(a) for a in argv])).stdout.splitlines()[-1])
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_simulate_without_figures_loads_no_matplotlib_planner_or_rasterio(tmp_path):
     out = tmp_path / "o"
     probe = loaded_by("simulate", PROBLEMS / "vehicle_case3_bumps.toml", "--no-figures", "--out", out, "--quiet")
@@ -97,12 +99,14 @@ def test_simulate_without_figures_loads_no_matplotlib_planner_or_rasterio(tmp_pa
     assert sorted(p.name for p in out.iterdir()) == ["path.geojson", "trajectory.npz"]
 
 
+@pytest.mark.subprocess
 def test_a_planning_file_given_to_simulate_is_refused_as_before(tmp_path):
     # reading a planning file imports the planner (its [planner] section is checked with it)
     probe = loaded_by("simulate", PROBLEMS / "plan_flat_side.toml", "--out", tmp_path / "o", "--quiet")
     assert probe["code"] == 1 and "wmr_casadi.planning.planner" in probe["modules"]
 
 
+@pytest.mark.subprocess
 def test_import_of_the_package_loads_no_layer_and_names_load_on_use():
     code = """
 import json, sys
@@ -142,6 +146,9 @@ def _short_case1(tmp_path: Path) -> Path:
     return write_toml(tmp_path / "case1.toml", data)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_sweep_draws_each_runs_figures_only_with_figures(tmp_path):
     from wmr_casadi.viz.plots import VEHICLE_FIGURES  # the figures `wmr simulate` writes of a vehicle run
     scen, out = _short_case1(tmp_path), tmp_path / "o"
@@ -172,6 +179,7 @@ def _probe(expr):
     return x, ca.Function("od_probe", [x], [expr(x)])
 
 
+@pytest.mark.compile
 def test_compiled_on_demand_builds_only_when_the_cache_lacks_the_library(tmp_path, monkeypatch):
     monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path))
     monkeypatch.setattr(jit, "_loaded", {})  # as in a new process
@@ -217,6 +225,8 @@ print(json.dumps({"lib": lib, "value": float(g([2.0, 3.0])), "built": len(built)
 """
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 @pytest.mark.needs_compiler
 def test_a_damaged_library_found_by_the_index_is_rebuilt(tmp_path):
     env = dict(os.environ, WMR_JIT_CACHE=str(tmp_path / "cache"), WMR_JIT="1")
@@ -253,6 +263,9 @@ print(json.dumps({"hash": h.hexdigest(), "stats": jit.STATS, "samples": len(traj
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 @pytest.mark.needs_compiler
 def test_a_run_from_the_cache_is_bitwise_the_run_that_built_it(tmp_path):
     data = tomllib.loads((PROBLEMS / "vehicle_case3_bumps.toml").read_text())

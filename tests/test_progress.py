@@ -102,6 +102,7 @@ def bumps_wheel():
     return WheelSimulator(Torus(0.05, 0.25), DEMTerrain.from_file(PROBLEMS / "bumps.npz"), omega=[1.0, 0.0, 0.5])
 
 
+@pytest.mark.compile
 def test_wheel_progress_reports_time_and_steps(bumps_wheel):
     s = FakeTTY()
     tr = bumps_wheel.simulate(t_end=4.0, dt_out=0.01, progress=Progress(stream=s, delay=0, interval=0))
@@ -119,6 +120,7 @@ def test_wheel_progress_reports_time_and_steps(bumps_wheel):
     assert steps[-1] == tr.stats["steps"] and lines[-1].group(1) == "4"
 
 
+@pytest.mark.compile
 def test_wheel_chunked_equals_one_call(bumps_wheel):
     one = bumps_wheel.simulate(t_end=4.0, dt_out=0.01)
     chunked = bumps_wheel.simulate(t_end=4.0, dt_out=0.01, progress=Progress(stream=FakeTTY(), delay=1e9))
@@ -131,6 +133,7 @@ def test_wheel_chunked_equals_one_call(bumps_wheel):
     assert quiet.stats["steps"] == one.stats["steps"]
 
 
+@pytest.mark.compile
 def test_vehicle_chunked_equals_one_call():
     veh = Vehicle(FlatTerrain())
     pl = veh.place(0.0, 0.5, math.pi / 2, steering_for_rates(0.7, 0.1, 1.0, 1.5))
@@ -146,6 +149,8 @@ def test_vehicle_chunked_equals_one_call():
 
 
 # ------------------------------------------------------------------ planning
+@pytest.mark.slow
+@pytest.mark.compile
 def test_planner_reports_every_ipopt_iteration():
     scen = load_scenario(PROBLEMS / "plan_flat_side.toml")
     scen.settings = dataclasses.replace(scen.settings, intervals=8)

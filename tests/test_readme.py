@@ -3,6 +3,9 @@ import re
 from pathlib import Path
 
 import matplotlib
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.compile, pytest.mark.subprocess]
 
 matplotlib.use("Agg")
 

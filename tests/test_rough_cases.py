@@ -47,6 +47,8 @@ def _on_the_ground(traj, terrain):
     assert cc.max_gap <= 1e-6, f"a wheel floats {cc.max_gap:.3g} m above the ground"
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("correlation", [0.15, 0.25])
 def test_issue_cases_run_20s_on_the_ground(correlation):
     """`wmr terrain generate --extent -3 8 -3 12 --spacing 0.05 --roughness 0.05 --correlation C --seed 3`
@@ -59,6 +61,8 @@ def test_issue_cases_run_20s_on_the_ground(correlation):
     _on_the_ground(traj, terrain)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_rolling_field_runs_20s_on_the_ground():
     """RMS 4 cm, correlation 0.3 m: the hollows' curvature reaches the wheels' (about 3.3 1/m) but mostly
     stays below it; the second contacts there form within 3 cm of the contact."""

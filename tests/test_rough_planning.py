@@ -20,6 +20,8 @@ from wmr_casadi.grids.generate import generate_terrain
 from wmr_casadi.planning.planner import Planner
 from wmr_casadi.planning.settings import Goal, Limits, PlannerSettings
 
+pytestmark = [pytest.mark.slow, pytest.mark.compile]
+
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 EXTENT = (-1.6, 2.2, -0.6, 5.4)        # m: the footprint (2 m wide, the front wheel 1.5 m ahead) stays inside

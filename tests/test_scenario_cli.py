@@ -24,6 +24,7 @@ from helpers import assert_one_error_line, run_cli
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
+@pytest.mark.subprocess
 def test_console_script_is_installed_next_to_the_interpreter():
     script = Path(sys.executable).parent / "wmr"
     assert script.is_file() and os.access(script, os.X_OK)
@@ -35,7 +36,9 @@ def test_console_script_is_installed_next_to_the_interpreter():
 # the shipped scenarios
 # --------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["wheel_flat.toml", "wheel_bumps.toml"])
+@pytest.mark.slow
+@pytest.mark.subprocess
+@pytest.mark.parametrize("name", ["wheel_flat.toml", pytest.param("wheel_bumps.toml", marks=pytest.mark.compile)])
 def test_cli_simulates_shipped_scenario(tmp_path, name):
     out = tmp_path / "out"
     proc = run_cli("simulate", PROBLEMS / name, "--out", out)
@@ -76,6 +79,8 @@ def test_cli_simulates_shipped_scenario(tmp_path, name):
         np.testing.assert_allclose(np.hypot(p[:, 0] - 0.6, p[:, 1]), 0.6, rtol=0, atol=1e-7)
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_cli_run_that_leaves_the_domain_writes_the_partial_trajectory(tmp_path):
     # wz = -0.5: contact on x(t) = -0.6 (1 - cos(t/2)), which reaches the edge x = -0.3 at
     # t* = 2 pi/3 = 2.094 s; with dt_out = 0.01 the samples inside are t = 0 .. 2.09 (210 of them).
@@ -182,6 +187,7 @@ def test_bad_scenario_is_reported_with_file_and_key(tmp_path, case):
         assert part in msg, (part, msg)
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("case", ["unknown-key", "dem-nan", "invalid-toml"])
 def test_cli_reports_bad_scenario_on_one_line(tmp_path, case):
     edit, _, parts = BAD[case]
@@ -196,6 +202,7 @@ def test_cli_reports_bad_scenario_on_one_line(tmp_path, case):
     assert not (out / "trajectory.npz").exists()
 
 
+@pytest.mark.subprocess
 def test_cli_reports_missing_scenario_file(tmp_path):
     proc = run_cli("simulate", tmp_path / "absent.toml", "--out", tmp_path / "out")
     line = assert_one_error_line(proc)
@@ -212,6 +219,7 @@ def test_integrator_failure_is_a_stopped_run(tmp_path):
     assert part.t.tolist() == [0.0] and "integration failed after t = 0 s" in part.message
 
 
+@pytest.mark.subprocess
 def test_cli_integrator_failure_prints_one_error_line(tmp_path):
     f = tmp_path / "steps.toml"
     f.write_text(BASE.replace("dt_out = 0.01", "dt_out = 0.01\nmax_num_steps = 5"))
@@ -220,6 +228,7 @@ def test_cli_integrator_failure_prints_one_error_line(tmp_path):
     assert "integration failed" in line
 
 
+@pytest.mark.subprocess
 def test_cli_refuses_the_wrong_command_for_a_file(tmp_path):
     # a planning file given to `simulate`, and a simulation file given to `plan`: errors (exit 1: the
     # command's statuses are 0, 1 and 130), one line naming the file and the right command, nothing written

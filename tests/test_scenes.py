@@ -50,6 +50,8 @@ def rocky():
     return traj
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_vehicle_of_each_frame_is_at_the_run_s_wheel_centres(rocky):
     fig = rocky.show(color="tilt")
     meta = fig.layout.meta
@@ -76,6 +78,8 @@ def test_the_vehicle_of_each_frame_is_at_the_run_s_wheel_centres(rocky):
     assert [float(s.label) for s in steps] == pytest.approx([rocky.t[int(f.name)] for f in fig.frames], abs=0.006)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_paths_and_transfers_are_the_run_s_arrays(rocky):
     fig = rocky.show(color="slip_speed")
     lift = fig.layout.meta["lift"]
@@ -101,6 +105,8 @@ def test_paths_and_transfers_are_the_run_s_arrays(rocky):
     assert np.array_equal(data[:, 2:5], ev[:, 2:5])
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_ground_of_a_run_on_a_dem_is_its_own_nodes_around_the_motion(rocky):
     fig = rocky.show()
     g = trace(fig, "terrain")
@@ -123,6 +129,7 @@ def _utm_bumps(tmp_path) -> Path:
     return path
 
 
+@pytest.mark.compile
 def test_a_scene_on_a_utm_dem_is_in_the_file_s_coordinates(tmp_path):
     terrain = DEMTerrain.from_file(_utm_bumps(tmp_path))
     veh = Vehicle(terrain)
@@ -201,6 +208,7 @@ def test_a_3601_tile_gives_a_page_of_at_most_20_mb(tmp_path):
     assert "every 6th node of 3601 x 3601" in fig.layout.annotations[0].text
 
 
+@pytest.mark.compile
 def test_show_without_plotly_names_the_extra(monkeypatch, rocky):
     for name in [m for m in sys.modules if m == "plotly" or m.startswith("plotly.")]:
         monkeypatch.setitem(sys.modules, name, None)
@@ -217,6 +225,8 @@ def test_show_without_plotly_names_the_extra(monkeypatch, rocky):
         plan.show()
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_plan_scene_draws_its_nodes_goal_and_obstacles(rocky):
     plan = Plan(success=True, status="Solve_Succeeded", message="planned", t=np.linspace(0, 6, 4),
                 inputs=np.zeros((4, 3)), states=np.zeros((4, 21)), platform_p=rocky.platform_p[::100],
@@ -237,6 +247,7 @@ def test_a_plan_scene_draws_its_nodes_goal_and_obstacles(rocky):
     assert fig.layout.title.text == "plan: planned"
 
 
+@pytest.mark.compile
 def test_colour_signals_and_bad_values_are_named(rocky):
     fig = rocky.show(color="kmin", frames=0, time=3.0)
     assert np.array_equal(np.asarray(trace(fig, "contact 3").line.color), rocky.kmin[:, 2])
@@ -253,6 +264,7 @@ def test_colour_signals_and_bad_values_are_named(rocky):
         rocky.show(exaggeration=0)
 
 
+@pytest.mark.subprocess
 def test_importing_the_package_and_the_results_loads_no_plotly():
     code = ("import sys, json\nimport wmr_casadi\nfrom wmr_casadi import Trajectory, DEMTerrain\n"
             "from wmr_casadi.planning.plan import Plan\nimport wmr_casadi.apps.cli\n"
@@ -262,6 +274,8 @@ def test_importing_the_package_and_the_results_loads_no_plotly():
     assert json.loads(out.stdout.splitlines()[-1]) == []
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_scene_of_a_run_read_back_from_its_file_matches_the_live_one(tmp_path, rocky):
     from wmr_casadi import Trajectory
     rocky.to_npz(tmp_path / "trajectory.npz")

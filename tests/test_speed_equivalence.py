@@ -76,7 +76,7 @@ def _dae_functions(sim):
     return res, jac
 
 
-@pytest.mark.parametrize("jit_on", [False, True])
+@pytest.mark.parametrize("jit_on", [False, pytest.param(True, marks=pytest.mark.compile)])
 def test_dae_residual_and_jacobian_match_the_bspline_model(jit_on):
     veh, pl, sim = _vehicle_and_state(jit_on)
     res, jac = _dae_functions(sim)
@@ -95,6 +95,7 @@ def test_dae_residual_and_jacobian_match_the_bspline_model(jit_on):
     assert np.allclose(J, Jref, rtol=0, atol=1e-11 * np.abs(Jref).max())
 
 
+@pytest.mark.compile
 def test_compiled_and_interpreted_runs_agree():
     veh, pl, sim_c = _vehicle_and_state(True)
     _, _, sim_i = _vehicle_and_state(False)
@@ -111,6 +112,7 @@ def _square():
     return ca.Function("twice_test", [v], [ca.vertcat(v[0] ** 2 + ca.sin(v[1]), v[0] * v[1])])
 
 
+@pytest.mark.compile
 def test_compiled_function_gives_the_same_numbers_and_is_cached(tmp_path, monkeypatch):
     monkeypatch.setenv("WMR_JIT_CACHE", str(tmp_path))
     f = _square()
@@ -160,6 +162,7 @@ def test_closed_form_torus_geometry_equals_the_general_formulas():
             assert np.allclose(np.array(a), np.array(b), rtol=0, atol=1e-12 * max(1.0, float(np.abs(np.array(b)).max())))
 
 
+@pytest.mark.compile
 def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
     from wmr_casadi.models.vehicle import VehicleParams
 
@@ -175,6 +178,7 @@ def test_two_compiled_vehicle_models_in_one_process_keep_their_own_code():
         assert np.allclose(ode, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
+@pytest.mark.compile
 @pytest.mark.needs_compiler
 @pytest.mark.parametrize("uniform", [True, False])
 @pytest.mark.parametrize("degree", [3, 5])
@@ -211,6 +215,7 @@ def test_compiled_span_lookup_returns_the_rows_of_span_table(uniform, degree):
         fun[0](P[:ns].T, tab)
 
 
+@pytest.mark.compile
 @pytest.mark.needs_compiler
 def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
     """The C signals the compiled model calls against Signal.expr (SX) and its time derivative."""
@@ -238,6 +243,7 @@ def test_compiled_signals_match_the_signal_expressions_and_their_derivatives():
         fun[0](0.5, sid + 1000)
 
 
+@pytest.mark.compile
 @pytest.mark.needs_compiler
 def test_with_a_compiler_the_dem_model_is_one_compiled_call():
     """What the integrator evaluates on a DEM: one call of the compiled model (no interpolant

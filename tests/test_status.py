@@ -106,6 +106,7 @@ def _flat_run(inputs, t_end, domain=None):
     return VehicleSimulator(veh, inputs).simulate(veh.place(0.0, 0.0, math.pi / 2), t_end=t_end, dt_out=0.05)
 
 
+@pytest.mark.compile
 def test_runs_carry_members_of_the_table_and_their_summaries_say_what_they_mean(tmp_path):
     done = _flat_run([1.0, 1.0, 0.0], 1.0)
     assert done.status is Status.COMPLETED and done.success
@@ -119,6 +120,7 @@ def test_runs_carry_members_of_the_table_and_their_summaries_say_what_they_mean(
     assert Trajectory.from_npz(path).status is Status.DOMAIN
 
 
+@pytest.mark.compile
 def test_a_file_with_a_status_outside_the_table_is_refused(tmp_path):
     traj = _flat_run([1.0, 1.0, 0.0], 0.5)
     data = dict(np.load(traj.to_npz(tmp_path / "t.npz")))

@@ -90,6 +90,7 @@ def test_bad_set_syntax_is_a_clear_error(spec, why):
     assert msg.startswith(f"--set {spec!r}: ") and why in msg, msg
 
 
+@pytest.mark.subprocess
 def test_cli_bad_set_syntax_is_one_line_and_writes_nothing(case1, tmp_path):
     proc = run_cli("sweep", case1, "--set", "vehicle.r1=[0.03,0.05", "--out", tmp_path / "o")
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
@@ -117,6 +118,7 @@ def test_unknown_key_rejects_the_sweep_before_any_run(case1, tmp_path, spec, wor
     assert calls == [] and not out.exists()
 
 
+@pytest.mark.subprocess
 def test_cli_unknown_key_is_one_line(case1, tmp_path):
     proc = run_cli("sweep", case1, "--set", "vehicle.r3=0.1", "--out", tmp_path / "o")
     lines = proc.stderr.splitlines()
@@ -141,6 +143,8 @@ def test_a_key_given_twice_and_terrain_twice_are_errors(case1):
 # the product, a bad value, figures against closed forms and a direct run
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_six_runs_six_rows_one_bad_value(case1, tmp_path):
     out = tmp_path / "o"
     seen = []
@@ -176,6 +180,8 @@ def test_six_runs_six_rows_one_bad_value(case1, tmp_path):
     assert (out / "sweep.png").stat().st_size > 0
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_row_equals_running_the_scenario_directly(tmp_path):
     case = short(tmp_path, "vehicle_case1_flat.toml")
     res = run_sweep(case, {"vehicle.r1": np.array([0.04, 0.06]), "inputs.theta2_dot": [0.2, 0.3]}, workers=2)
@@ -198,6 +204,7 @@ def test_row_equals_running_the_scenario_directly(tmp_path):
     assert row["final_heading"] == pytest.approx(yaw_heading(0.06, 0.25, 0.7, 0.3), abs=1e-8)
 
 
+@pytest.mark.subprocess
 def test_run_that_stops_early_records_error_and_partial_figures(tmp_path):
     # the flat wheel rolls on a circle of radius 0.6 m through the origin at 0.3 m/s: inside a
     # 0.7 m square for 0.5 s, but after 3 s (0.9 m of arc, a chord of 0.82 m) it has left it
@@ -211,6 +218,8 @@ def test_run_that_stops_early_records_error_and_partial_figures(tmp_path):
     assert stopped["max_slip"] < 1e-6 and stopped["final_x"] is not None
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_cli_terrain_files_are_swept(tmp_path):
     wheel = short(tmp_path, "wheel_flat.toml")
     x = y = np.linspace(-2.0, 2.0, 21)
@@ -235,6 +244,9 @@ def test_cli_terrain_files_are_swept(tmp_path):
 # Dask gives the same table
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_dask_gives_the_same_table(case1, tmp_path):
     from distributed import LocalCluster
     sets = ["vehicle.r1=0.04,0.2", "inputs.theta2_dot=0.2,0.3", "vehicle.r2=0.1,0.25"]
@@ -264,6 +276,8 @@ def test_unreachable_scheduler_is_a_clear_error(case1, tmp_path, monkeypatch):
 # interruption keeps the finished rows
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_interrupted_sweep_keeps_finished_rows(case1, tmp_path):
     out = tmp_path / "o"
 
@@ -281,6 +295,7 @@ def test_interrupted_sweep_keeps_finished_rows(case1, tmp_path):
             yaw_heading(r["vehicle.r1"], 0.25, 0.7, r["inputs.theta2_dot"]), abs=1e-8)
 
 
+@pytest.mark.subprocess
 def test_ctrl_c_stops_the_cli_cleanly(tmp_path):
     wheel = short(tmp_path, "wheel_flat.toml")
     out = tmp_path / "o"

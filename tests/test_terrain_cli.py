@@ -87,6 +87,8 @@ def test_terrain_show_writes_a_png(tmp_path, capsys):
     assert "hillshade of 61 x 81 points" in capsys.readouterr().out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_simulate_on_a_utm_dem_writes_geojson_in_its_crs(tmp_path, capsys):
     utm_bumps(tmp_path / "bumps_utm.tif")
     scen = write_toml(tmp_path / "s.toml", {

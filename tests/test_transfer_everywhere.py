@@ -19,6 +19,8 @@ from helpers import dump_toml, slip_away_from_transfers
 from wmr_casadi.apps import cli
 from wmr_casadi.grids.splines import regular_axis
 
+pytestmark = pytest.mark.slow
+
 STONE = (1.0, 0.4, 0.05, 0.08)        # centre x, y, height, base width (m)
 T_END = 2.6                           # s: wheel 1 (from y = -0.1 at 0.3 m/s) is past the stone by then
 
@@ -52,6 +54,7 @@ def _up_and_down(ev):
     assert ev[0, 6] < sy < ev[1, 6] and np.all(np.abs(ev[:, [2, 5]] - sx) <= w / 2 + 0.05)
 
 
+@pytest.mark.compile
 def test_wmr_compare_on_a_stone(stone_file, tmp_path, capsys):
     """Every design crosses the stone (the same wheel 1 track); the slip-free ones stay slip-free away from
     the transfers, and compare.json counts the transfers."""
@@ -83,6 +86,7 @@ CUSTOM_WHEELS = [
 ]
 
 
+@pytest.mark.compile
 def test_custom_vehicle_file_crosses_the_stone(stone_file, tmp_path, capsys):
     """A `kind = "custom"` description (the VLA with a caster, spelled out wheel by wheel) in `wmr simulate`:
     wheel 1's disk goes onto the stone and back, slip-free away from the transfers."""
@@ -103,6 +107,8 @@ def test_custom_vehicle_file_crosses_the_stone(stone_file, tmp_path, capsys):
     assert slip <= 1.0 and share > 0.5, (slip, share)
 
 
+@pytest.mark.compile
+@pytest.mark.subprocess
 def test_sweep_counts_transfers(stone_file, tmp_path):
     """Two placements: wheel 1's track over the stone (two transfers) and 0.5 m to its left (none)."""
     from helpers import write_toml
@@ -118,6 +124,7 @@ def test_sweep_counts_transfers(stone_file, tmp_path):
     assert table == {0.0: 2, -0.5: 0}
 
 
+@pytest.mark.compile
 def test_a_plan_whose_resimulation_transfers_says_so_and_is_judged_on_that_motion(stone_file):
     """The plan's model has one contact per wheel: across the stone its wheel 1 goes through the stone,
     while the re-simulation climbs onto it and comes down (two transfers).  The summary counts them, and
@@ -150,6 +157,7 @@ def test_a_plan_whose_resimulation_transfers_says_so_and_is_judged_on_that_motio
     assert broken and not plan.success
 
 
+@pytest.mark.compile
 def test_the_6dof_vehicle_running_into_a_singular_configuration_on_the_rocky_field_is_named():
     """The 6-DOF vehicle with constant inputs on the shipped rocky field: after wheel 3 climbs a stone its
     passive tilts run away (the three tilt rates grow like 1 / (t* - t)) and IDAS fails a few ms after the

@@ -184,6 +184,7 @@ def test_steering_for_rates_is_paper_eq10():
     assert steering_for_rates(0.5, -0.5, 1.0, 1.5) == pytest.approx(math.pi / 2, abs=1e-15)  # spin in place
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("case", CASE1, ids=[c["id"] for c in CASE1])
 def test_case1_closed_forms(case):
     traj, phi3 = run_case1(case)
@@ -257,6 +258,7 @@ def uneven_run(name):
 UNEVEN = ["case2_incline", "case3_bumps", "skew_coordinated"]
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("name", UNEVEN)
 def test_uneven_terrain_no_slip_and_rigid_closure(name):
     traj, prm = uneven_run(name)
@@ -310,6 +312,7 @@ def test_uneven_terrain_no_slip_and_rigid_closure(name):
     assert np.max(np.abs(traj.joints[:, 3:5])) > 1e-3
 
 
+@pytest.mark.compile
 def test_case2_wheels_stay_on_their_pieces():
     # the scenario's premise (its comment): wheel 1 on the incline proper (x > 0.7), wheels 2
     # and 3 on the flat part (x < 0.3), so no wheel crosses the blend inside these 10 s
@@ -321,6 +324,7 @@ def test_case2_wheels_stay_on_their_pieces():
     np.testing.assert_allclose(z1, math.tan(math.radians(10)) * (xs[:, 0] - 0.5), rtol=0, atol=1e-12)
 
 
+@pytest.mark.compile
 def test_skewed_terrain_tilts_come_from_the_terrain_only():
     # same inputs and coordinated steering (eq. 10) on flat ground and on the skewed terrain: on
     # flat ground the tilts stay at integration-error level (case-1 bound steps * unit); on the
@@ -375,6 +379,7 @@ def numpy_contact_slip(traj0, z, u):
     return np.array(out), np.array(speeds)
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("terrain", ["dem", "skew"])
 @pytest.mark.parametrize("cfg", CONFIGS, ids=["start", "steered_tilted", "steered_right"])
 def test_gruebler_count_three_dof_for_three_inputs(terrain, cfg, request):
@@ -419,6 +424,7 @@ def placed_traj(veh, pl):
     return VehicleSimulator(veh, [0.0, 0.0, 0.0]).trajectory(np.array([0.0]), pl.x0[None, :])
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("x, y, heading, phi3", [(0.0, 0.5, math.pi / 2, 0.0), (1.5, -2.0, 2.5, 0.4),
                                                  (-3.0, 4.0, -2.8, -0.6), (0.2, 0.1, 0.0, 1.2)])
 def test_placement_on_flat_ground(flat_vehicle, x, y, heading, phi3):
@@ -450,6 +456,7 @@ def test_placement_on_flat_ground(flat_vehicle, x, y, heading, phi3):
     np.testing.assert_allclose(tr.wheel_R[0], Rz(heading - math.pi / 2) @ M @ Rz(phis), rtol=0, atol=1e-10)
 
 
+@pytest.mark.compile
 def test_placement_with_tilted_rear_wheels(flat_vehicle):
     # Both rear wheels tilted by d about the platform's forward axis (pitched by p, no roll by
     # symmetry).  With heading pi/2 the world is the yawed frame, and wheel i's axle is
@@ -484,6 +491,7 @@ def test_placement_with_tilted_rear_wheels(flat_vehicle):
     assert np.all(dx > 0)
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("heading", [math.pi / 2, 0.0, 2.2])
 def test_placement_on_inclined_plane(heading):
     s = 0.1
@@ -542,6 +550,7 @@ DOMAIN_YMAX = 2.5
 T_CROSS = (DOMAIN_YMAX - 1.5) / 0.15
 
 
+@pytest.mark.compile
 def test_driving_off_the_domain_stops_with_the_partial_run():
     veh = Vehicle(FlatTerrain(domain=((-5, 5), (-5, DOMAIN_YMAX))))
     pl = veh.place(0.0, 0.5, math.pi / 2)
@@ -601,6 +610,7 @@ def test_singular_velocity_at_perpendicular_front_wheel(flat_vehicle):
     assert "t = 0 s" in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.compile
 def test_steering_into_the_singularity_is_reported_as_singular_velocity(flat_vehicle):
     # phi3 = pi/2 - 0.2 + 0.1 t reaches the singular steering pi/2 at t_s = 2 s (spin in place, so
     # the inputs are consistent there); IDAS cannot pass the singular point.
@@ -614,6 +624,7 @@ def test_steering_into_the_singularity_is_reported_as_singular_velocity(flat_veh
     assert any(abs(v - t_s) <= 0.02 for v in times), part.message
 
 
+@pytest.mark.compile
 def test_idas_failure_names_time_and_idas_message(flat_vehicle):
     pl = flat_vehicle.place(0.0, 0.5, math.pi / 2)
     part = VehicleSimulator(flat_vehicle, [0.5, 0.4, 0.0], IntegratorOptions(max_num_steps=3)).simulate(pl, 1.0, 0.01)
@@ -630,6 +641,7 @@ def test_idas_failure_names_time_and_idas_message(flat_vehicle):
 # 6. The exported file
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.compile
 def test_vehicle_npz_export(tmp_path):
     traj, _ = run_case1(CASE1[0])
     N = len(traj.t)
@@ -656,6 +668,8 @@ def test_vehicle_npz_export(tmp_path):
     np.testing.assert_allclose(rel, joint_rotations(data["joints"]), rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_case3_over_the_papers_20_s_is_slip_free_through_its_fast_transient():
     # With the paper's uncoordinated inputs the rear tilts pass 2 rad and, near t = 13 s, wheel 1
     # swings over quickly (its centre reaches ~2.2 m/s while P moves at ~0.15 m/s).  Finite
@@ -683,6 +697,7 @@ def test_case3_over_the_papers_20_s_is_slip_free_through_its_fast_transient():
     assert v1.max() > 1.0
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("terrain", ["dem", "skew"])
 def test_compiled_outputs_agree_with_the_virtual_machine(terrain, request):
     # the output stage compiled (poses, closure, kmin, velocity system and slip from the span rows

@@ -11,6 +11,8 @@ import pytest
 
 from helpers import run_cli
 
+pytestmark = [pytest.mark.compile, pytest.mark.subprocess]
+
 # Straight ahead at 0.5 rad/s with rho = 0.3 m: 0.15 m/s.  P starts at y = 0.5 (axle midpoint at
 # y = 0), so the front wheel's contact starts at y = 1.5 and crosses the domain's edge y = 2.5 at
 # t* = 1 / 0.15 = 6.667 s: the last sample inside is t = 6.66 s (667 samples at dt = 0.01 s).
@@ -44,6 +46,7 @@ dt_out = 0.01
 T_CROSS = 1.0 / 0.15
 
 
+@pytest.mark.slow
 def test_cli_vehicle_leaving_the_domain(tmp_path):
     f = tmp_path / "off_edge.toml"
     f.write_text(SCENARIO)

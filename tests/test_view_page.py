@@ -19,6 +19,8 @@ pytest.importorskip("plotly")
 
 from helpers import assert_one_error_line, chromium, render_page, run_cli, write_toml  # noqa: E402
 
+pytestmark = pytest.mark.subprocess
+
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 
@@ -56,6 +58,8 @@ def case3(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @needs_chromium
 def test_the_page_of_a_run_draws_the_scene_offline_without_errors(case3):
     page = case3 / "view.html"
@@ -69,6 +73,8 @@ def test_the_page_of_a_run_draws_the_scene_offline_without_errors(case3):
     assert land > 0.05 and land > 0.3 * drawn, (land, drawn)  # much of what is drawn is the terrain
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @needs_chromium
 def test_the_page_works_with_a_plan_and_without_the_ground(tmp_path, case3):
     # a plan.npz beside its re-simulation (here the run of case 3, its P every 0.5 s as the nodes)
@@ -87,6 +93,8 @@ def test_the_page_works_with_a_plan_and_without_the_ground(tmp_path, case3):
     assert terrain_share(run.screenshot)[0] > 0.05
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_simulate_writes_view_html_only_with_figures(tmp_path, case3):
     from wmr_casadi.apps.outputs import OWNS, OutputFolder
     assert OutputFolder(tmp_path, OWNS["simulate"]).owned("view.html")
@@ -104,6 +112,8 @@ def test_simulate_writes_view_html_only_with_figures(tmp_path, case3):
     assert sorted(p.name for p in out.iterdir()) == ["path.geojson", "trajectory.npz"]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_wmr_view_of_a_run_with_the_dem_file_as_ground(tmp_path, case3):
     from wmr_casadi.apps.view import view_figure
     out = tmp_path / "v.html"
@@ -135,6 +145,8 @@ def test_wmr_view_of_a_file_that_is_not_a_run_names_the_file_and_what_it_lacks(t
     assert not (tmp_path / "v.html").exists()
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_wmr_view_without_plotly_names_the_extra(tmp_path, case3, monkeypatch, capsys):
     import sys
     from wmr_casadi.apps import cli

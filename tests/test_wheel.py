@@ -125,7 +125,7 @@ def test_flat_circle_error_decreases_with_tolerance():
 
 def _terrains():
     return [pytest.param(lambda: ExpressionTerrain(SKEW), id="expression-skew"),
-            pytest.param(lambda: DEMTerrain.from_file(BUMPS), id="dem-bumps")]
+            pytest.param(lambda: DEMTerrain.from_file(BUMPS), id="dem-bumps", marks=pytest.mark.compile)]
 
 
 @pytest.mark.parametrize("make_terrain", _terrains())
@@ -189,6 +189,7 @@ def test_audit_detects_a_sliding_drift(paper_flat_run):
     np.testing.assert_allclose(a.relative_slip[:, 0], drift / 0.3, rtol=1e-3)
 
 
+@pytest.mark.compile
 def test_audit_detects_a_centre_drift_on_the_dem():
     tr = WheelSimulator(Torus(R1, R2), DEMTerrain.from_file(BUMPS), [1.0, 0.0, 0.5]).simulate(Q0, 5.0, 0.01)
     base = _audit(tr)
@@ -322,6 +323,7 @@ def test_leaving_a_flat_domain_stops_at_the_closed_form_exit_time():
     assert "-0.3" in part.message
 
 
+@pytest.mark.compile
 def test_leaving_the_dem_stops_with_domain_error():
     # Start 0.2 m from the DEM's edge x = 3, turning towards it (wz > 0: circle about
     # (2.8 + 0.6, 0)).  On flat ground x = 3 is reached when 0.6 (1 - cos(t/2)) = 0.2,
