@@ -510,3 +510,19 @@ def test_a_signal_while_the_modules_load_is_one_line_and_130(tmp_path, entry):
     assert proc.returncode == 130, stderr
     (line,) = stderr.splitlines()
     assert line.startswith("wmr: error: interrupted") and "Traceback" not in stderr
+
+
+def test_an_interrupt_reported_by_python_as_a_system_error_is_an_interrupt(monkeypatch, capsys, tmp_path):
+    """Ctrl-C inside a call into C can surface as ``SystemError: ... returned a result with an exception
+    set`` with the interrupt as its cause (seen while the command's modules loaded): exit 130, one line."""
+    from wmr_casadi.apps import cli
+
+    def interrupted(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("<method 'get' of 'dict' objects> returned a result with an exception set") from exc
+    monkeypatch.setattr(cli, "cmd_simulate", interrupted)
+    code = cli.main(["simulate", str(PROBLEMS / "vehicle_case1_flat.toml"), "--out", str(tmp_path / "o")])
+    assert code == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["wmr: error: interrupted (no output written)"]

@@ -407,10 +407,25 @@ def _run(args) -> int:
             say_error("interrupted (no output written)")
             return 130
         except Exception as exc:  # noqa: BLE001 - the CLI promises one line, never a traceback
+            if _interrupted_inside(exc):
+                say_error("interrupted (no output written)")
+                return 130
             if args.debug:
                 raise
             say_error(f"internal error ({type(exc).__name__}): {exc} (run with --debug for the traceback)")
             return 3
+
+
+def _interrupted_inside(exc: BaseException) -> bool:
+    """Whether ``exc`` stands for a Ctrl-C raised inside a call into C (Python then reports a
+    ``SystemError``, "returned a result with an exception set", with the interrupt as its cause)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":
