@@ -1,5 +1,5 @@
 """The package's layers, read from the source: every import statement of every module (function-level
-imports included) is resolved to the module it names, and the rules of README "Layout" are checked.
+imports included) is resolved to the module it names, and the rules of docs/layout.md "Layout" are checked.
 
 * Each module imports only from strictly lower layers or from its own subpackage (the base
   modules count as one); two packages of one layer do not import each other; the facade
@@ -15,7 +15,7 @@ imports included) is resolved to the module it names, and the rules of README "L
 * No module is longer than MAX_LINES (about 600 lines: a room a reader takes in at one sitting; a
   module that grows past it holds more than one idea and is split along its seams), and none in
   ``planning/`` longer than MAX_PLANNING_LINES.
-* README "Layout" names every module file of the package, and only existing ones.
+* docs/layout.md "Layout" names every module file of the package, and only existing ones.
 
 Each check collects every violation with its ``file:line`` and reports them all at once.
 :func:`check_package` is also run on a small fake package with known faults, so that the checks
@@ -201,7 +201,7 @@ def check_package(root: Path, package: str = PACKAGE, layers: dict[str, int] = L
     for name, path in modules.items():
         my_rank = rank(name)
         if my_rank is None:
-            problems.append(f"{where(path, 1)}: {name} is in no layer (add it to LAYERS and README)")
+            problems.append(f"{where(path, 1)}: {name} is in no layer (add it to LAYERS and docs/layout.md)")
             continue
         for line, target, names in imports_of(path, name, modules):
             top = target.split(".")[0]
@@ -329,9 +329,9 @@ def test_tests_import_no_other_test_module():
 
 
 def layout_section() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "layout.md").read_text() + "\n## end\n"
     m = re.search(r"^## Layout\n(.*?)(?=^## )", text, flags=re.S | re.M)
-    assert m, "README.md has no '## Layout' section"
+    assert m, "docs/layout.md has no '## Layout' section"
     return m.group(1)
 
 
@@ -340,5 +340,5 @@ def test_readme_layout_names_every_module_and_only_existing_ones():
     named = set(re.findall(rf"`({PACKAGE}/[\w/]*?(?:\.py|/))`", section))
     files = {p.relative_to(ROOT).as_posix() for p in (ROOT / PACKAGE).rglob("*.py")}
     covered = {n for n in named if n.endswith(".py")} | {f"{n}__init__.py" for n in named if n.endswith("/")}
-    assert files - covered == set(), "modules missing from README 'Layout'"
-    assert covered - files == set(), "README 'Layout' names modules that do not exist"
+    assert files - covered == set(), "modules missing from docs/layout.md 'Layout'"
+    assert covered - files == set(), "docs/layout.md 'Layout' names modules that do not exist"

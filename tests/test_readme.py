@@ -1,4 +1,5 @@
-"""The Python examples in README.md run as written (output folders redirected to a temporary one)."""
+"""The Python examples in README.md and the guide (docs/guide.md) run as written, in that order (output folders
+redirected to a temporary one); the README stays a front page."""
 import re
 from pathlib import Path
 
@@ -13,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_readme_python_blocks_run(tmp_path, monkeypatch):
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "README.md").read_text() + (ROOT / "docs" / "guide.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert len(blocks) >= 2
     monkeypatch.chdir(ROOT)  # the examples name files in problems/
@@ -24,3 +25,10 @@ def test_readme_python_blocks_run(tmp_path, monkeypatch):
     assert namespace["traj"].audit().max_relative_slip < 1e-6
     assert namespace["plan"].success
     assert (tmp_path / "case3" / "trajectory.npz").is_file()
+
+
+def test_the_readme_is_a_front_page():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    for command in ("make demo", "make test"):
+        assert command in text

@@ -1,6 +1,6 @@
 """wmr-casadi: kinematics of wheeled mobile robots with toroidal wheels on uneven terrain.
 
-The package is built in layers; each imports only from the layers below it (README, "Layout"):
+The package is built in layers; each imports only from the layers below it (docs/layout.md):
 
 * :mod:`wmr_casadi.errors`, :mod:`wmr_casadi.progress`, :mod:`wmr_casadi.layout` -- the base
 * :mod:`wmr_casadi.grids` -- DEM files and numpy splines; :mod:`wmr_casadi.viz` -- figures, animations
